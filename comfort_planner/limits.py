@@ -1,0 +1,132 @@
+"""Vehicle geometry and motion limits shared by every timing method.
+
+All quantities are SI: metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["Wheelchair", "Limits", "ROBCHAIR"]
+
+
+@dataclass(frozen=True)
+class Wheelchair:
+    """Differential-drive geometry of the vehicle (paper §3/§4: RobChair).
+
+    Parameters
+    ----------
+    track_m : float
+        Distance L between the two drive wheels, m.
+    wheel_radius_m : float
+        Drive wheel radius R, m.
+    top_speed_mps : float
+        Top speed of the drive, m/s (7 km/h for RobChair). It also fixes the
+        wheel angular-speed limit ``top_speed_mps / wheel_radius_m``.
+    """
+
+    track_m: float = 0.614
+    wheel_radius_m: float = 0.175
+    top_speed_mps: float = 7.0 / 3.6
+
+    def __post_init__(self) -> None:
+        for name in ("track_m", "wheel_radius_m", "top_speed_mps"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+
+    @property
+    def wheel_speed_max(self) -> float:
+        """Largest wheel angular speed, rad/s."""
+        return self.top_speed_mps / self.wheel_radius_m
+
+    def wheel_speeds(self, v, omega):
+        """Right and left wheel angular speeds from eq. 14, rad/s.
+
+        Parameters
+        ----------
+        v : array_like
+            Linear speed of the axle centre, m/s.
+        omega : array_like
+            Yaw rate, rad/s.
+
+        Returns
+        -------
+        tuple of array_like
+            ``(omega_R, omega_L)`` in rad/s.
+        """
+        half = 0.5 * self.track_m
+        return (v + half * omega) / self.wheel_radius_m, (v - half * omega) / self.wheel_radius_m
+
+
+ROBCHAIR = Wheelchair()
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Comfort and actuator limits a trajectory must respect.
+
+    Parameters
+    ----------
+    aw_max : float
+        Bound on the overall ISO 2631-1 r.m.s. acceleration a_w (eq. 15) of every
+        waypoint segment, m/s². 0.31 keeps a segment "not uncomfortable".
+    v_max : float
+        Speed bound, m/s.
+    a_max : float
+        Bound on the peak tangential |a_t| and the peak lateral |a_n| = v²|κ|, m/s².
+    jerk_max : float
+        Bound on the tangential jerk |da_t/dt| and the lateral jerk |da_n/dt|, m/s³.
+    k_factor : float
+        Multiplying factor of the horizontal axes in eq. 15. The paper uses 1.4;
+        in ISO 2631-1 1.4 is the *health* factor and comfort uses 1.0.
+    vehicle : Wheelchair
+        Geometry fixing the wheel-speed limit of eq. 14.
+    """
+
+    aw_max: float = 0.31
+    v_max: float = 1.5
+    a_max: float = 1.0
+    jerk_max: float = 1.0
+    k_factor: float = 1.4
+    vehicle: Wheelchair = field(default_factory=Wheelchair)
+
+    def __post_init__(self) -> None:
+        for name in ("aw_max", "v_max", "a_max", "jerk_max", "k_factor"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0.0 and value < float("inf")):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+
+    def speed_cap(self, kappa):
+        """Speed allowed by v_max, the lateral bound and the wheel limit at curvature κ.
+
+        Parameters
+        ----------
+        kappa : array_like
+            Path curvature, 1/m.
+
+        Returns
+        -------
+        numpy.ndarray
+            Speed bound, m/s.
+        """
+        import numpy as np
+
+        k = np.abs(np.asarray(kappa, dtype=float))
+        lateral = np.sqrt(self.a_max / np.maximum(k, 1e-12))
+        wheel = self.vehicle.wheel_radius_m * self.vehicle.wheel_speed_max / (
+            1.0 + 0.5 * self.vehicle.track_m * k
+        )
+        return np.minimum(np.minimum(self.v_max, lateral), wheel)
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form used in reports."""
+        return {
+            "aw_max": self.aw_max,
+            "v_max": self.v_max,
+            "a_max": self.a_max,
+            "jerk_max": self.jerk_max,
+            "k_factor": self.k_factor,
+            "track_m": self.vehicle.track_m,
+            "wheel_radius_m": self.vehicle.wheel_radius_m,
+            "wheel_speed_max": self.vehicle.wheel_speed_max,
+        }

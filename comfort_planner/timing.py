@@ -1,0 +1,85 @@
+"""The one interface every time-parameterisation method implements.
+
+A method is an object with a ``name`` and a ``parameterize(path, limits)`` that returns
+a :class:`~comfort_planner.trajectory.Trajectory` or raises :class:`PlanningError`.
+Methods are registered by name in :data:`METHODS` so the CLI and the comparison can
+find them; adding a method means one new module that defines a class and registers it.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Protocol, runtime_checkable
+
+from .geometry import PathLike
+from .limits import Limits
+from .trajectory import Trajectory
+
+__all__ = ["TimeParameterizer", "PlanningError", "METHODS", "register", "get_method"]
+
+
+class PlanningError(RuntimeError):
+    """A timing method could not produce a trajectory that meets the limits.
+
+    Parameters
+    ----------
+    message : str
+        One-line diagnosis, suitable for a CLI error line.
+    status : str
+        Machine-readable cause, e.g. the solver's return status.
+    """
+
+    def __init__(self, message: str, status: str = "failed") -> None:
+        super().__init__(message)
+        self.status = status
+
+
+@runtime_checkable
+class TimeParameterizer(Protocol):
+    """A time-parameterisation method."""
+
+    name: str
+
+    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+        """Time the motion along ``path`` within ``limits``.
+
+        Raises
+        ------
+        PlanningError
+            If no trajectory within the limits was found.
+        """
+        ...
+
+
+#: Registered method factories by name (``"casadi"``, ``"toppra"``, ``"ruckig"``).
+METHODS: dict[str, Callable[[], TimeParameterizer]] = {}
+
+
+def register(name: str):
+    """Class decorator registering a method under ``name`` (its default constructor)."""
+
+    def deco(cls):
+        METHODS[name] = cls
+        return cls
+
+    return deco
+
+
+def get_method(name: str) -> TimeParameterizer:
+    """A default-constructed method by registered name.
+
+    Raises
+    ------
+    KeyError
+        If no method is registered under ``name``.
+    """
+    _load_builtin_methods()
+    try:
+        return METHODS[name]()
+    except KeyError:
+        raise KeyError(f"unknown method {name!r}; known: {', '.join(sorted(METHODS))}") from None
+
+
+def _load_builtin_methods() -> None:
+    # Imported here, not at module import, so `import comfort_planner` stays light and
+    # the method modules may import this one.
+    from . import casadi_timing, ruckig_timing, toppra_timing  # noqa: F401

@@ -1,0 +1,1 @@
+"""Sliding-mode trajectory tracking (SM-TT) of a differential-drive wheelchair."""
