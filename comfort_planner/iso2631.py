@@ -1,0 +1,911 @@
+"""ISO 2631-1:1997 whole-body vibration evaluation, as the paper uses it, plus the weightings.
+
+What is here (SI units throughout: accelerations in m/s², frequencies in Hz, times in s):
+
+* eq. 15 of the paper, the overall value of the three axis r.m.s. accelerations
+  (:func:`overall_aw`), and the standard's comfort reactions (:class:`ComfortClass`,
+  :func:`comfort_class`) with a typed rule for the overlapping bands;
+* the principal frequency weightings Wd (horizontal x/y, seated) and Wk (vertical z) of
+  ISO 2631-1 Annex A: the analogue transfer function (:func:`frequency_response`), a
+  digital IIR realisation (:func:`weighting_filter`) and filtering (:func:`weight_signal`);
+* the evaluation figures of ISO 2631-1 §6: r.m.s. (:func:`rms`), running r.m.s.
+  (:func:`running_rms`, §6.3.1), MTVV (:func:`mtvv`), VDV (:func:`vdv`, §6.3.2) and the
+  crest factor (:func:`crest_factor`), and all of them per axis of a recording
+  (:func:`weighted_figures`, :class:`WeightedFigures`).
+
+Sources of the numbers
+----------------------
+The Annex A parameters of Wd and Wk (:data:`WD_PARAMETERS`, :data:`WK_PARAMETERS`) are
+those of ISO 2631-1:1997 Annex A, as reprinted from ISO 8041 in the Larson Davis HVM200
+Reference Manual, Table 3.1 ("Parameters and transfer functions of the frequency
+weightings (source: ISO 8041)"). With them :func:`frequency_response` reproduces the
+weighting factors that ISO 2631-1 Table 3 prints for the nominal one-third-octave
+frequencies 0.1–80 Hz to within 0.35 % (the table's rounding), the one exception being
+the printed Wd factor at 10 Hz (212 ×10⁻³, where the transfer function and ISO 8041-1
+Annex B give 0.2017, so a misprint), and the ISO 8041-1:2017 Annex B design-goal factors
+(0.1–400 Hz) to their four significant figures. ``tests/test_iso2631.py`` holds both
+tables and says where they come from.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import fft as sp_fft
+from scipy import signal as sp_signal
+from scipy.integrate import trapezoid
+from scipy.ndimage import uniform_filter1d
+
+__all__ = [
+    "WeightingParameters",
+    "Weighting",
+    "WD_PARAMETERS",
+    "WK_PARAMETERS",
+    "frequency_response",
+    "weighting_filter",
+    "dropped_corners",
+    "weight_signal",
+    "rms",
+    "overall_aw",
+    "ComfortClass",
+    "ComfortScheme",
+    "comfort_bands",
+    "comfort_class",
+    "RunningRmsMethod",
+    "running_rms",
+    "mtvv",
+    "vdv",
+    "crest_factor",
+    "AxisFigures",
+    "WeightedFigures",
+    "weighted_figures",
+]
+
+_TWO_PI = 2.0 * math.pi
+
+
+# --------------------------------------------------------------------------------------
+# Frequency weightings (ISO 2631-1 Annex A)
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class WeightingParameters:
+    """Parameters of an ISO 2631-1 Annex A frequency weighting.
+
+    The weighting is the product ``K·H_h·H_l·H_t·H_s`` of, with ``s = j2πf`` and
+    ``ωi = 2πfi``:
+
+    * band-limiting high pass ``H_h = s² / (s² + ω1 s/Q1 + ω1²)``,
+    * band-limiting low pass ``H_l = ω2² / (s² + ω2 s/Q1 + ω2²)`` (ISO 2631-1 uses the
+      same ``Q1 = 1/√2`` for both band-limiting filters; ISO 8041 calls the second Q2),
+    * acceleration–velocity transition ``H_t = (1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²)``,
+    * upward step ``H_s = (1 + s/(Q5 ω5) + s²/ω5²) / (1 + s/(Q6 ω6) + s²/ω6²) · (ω5/ω6)²``.
+
+    A corner frequency of ``math.inf`` removes its terms, as "∞" does in the standard's
+    table (Wd has no upward step: ``f5 = f6 = ∞``).
+
+    Attributes
+    ----------
+    f1, f2 : float
+        Band-limiting high-pass and low-pass corner frequencies, Hz.
+    f3, f4 : float
+        a–v transition zero and pole-pair frequencies, Hz.
+    f5, f6 : float
+        Upward-step zero-pair and pole-pair frequencies, Hz.
+    Q1, Q4, Q5, Q6 : float
+        Quality factors of the band limits, the a–v transition and the upward step.
+    K : float
+        Overall gain (1 for Wd and Wk).
+    """
+
+    f1: float
+    f2: float
+    f3: float
+    f4: float
+    f5: float
+    f6: float
+    Q1: float
+    Q4: float
+    Q5: float
+    Q6: float
+    K: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("f1", "f2", "f3", "f4", "f5", "f6", "Q1", "Q4", "Q5", "Q6", "K"):
+            value = getattr(self, name)
+            if not value > 0.0 or math.isnan(value):
+                raise ValueError(f"{name} must be positive, got {value!r}")
+        for name in ("f1", "f2", "Q1", "Q4", "Q5", "Q6", "K"):
+            if math.isinf(getattr(self, name)):
+                raise ValueError(f"{name} must be finite")
+        if math.isinf(self.f5) != math.isinf(self.f6):
+            raise ValueError("f5 and f6 must be both finite or both infinite")
+        if not self.f1 < self.f2:
+            raise ValueError(f"f1 ({self.f1} Hz) must be below f2 ({self.f2} Hz)")
+
+
+#: Wd, horizontal (x, y) vibration of a seated person (ISO 2631-1 Annex A).
+WD_PARAMETERS = WeightingParameters(
+    f1=0.4,
+    f2=100.0,
+    f3=2.0,
+    f4=2.0,
+    f5=math.inf,
+    f6=math.inf,
+    Q1=1.0 / math.sqrt(2.0),
+    Q4=0.63,
+    Q5=1.0,
+    Q6=1.0,
+    K=1.0,
+)
+
+#: Wk, vertical (z) vibration of a seated person (ISO 2631-1 Annex A).
+WK_PARAMETERS = WeightingParameters(
+    f1=0.4,
+    f2=100.0,
+    f3=12.5,
+    f4=12.5,
+    f5=2.37,
+    f6=3.35,
+    Q1=1.0 / math.sqrt(2.0),
+    Q4=0.63,
+    Q5=0.91,
+    Q6=0.91,
+    K=1.0,
+)
+
+
+class Weighting(enum.Enum):
+    """The two principal ISO 2631-1 weightings used for a seated person."""
+
+    WD = "Wd"
+    """Horizontal x (fore-aft) and y (lateral) axes."""
+    WK = "Wk"
+    """Vertical z axis."""
+
+    @property
+    def parameters(self) -> WeightingParameters:
+        """The Annex A parameters of this weighting."""
+        return WD_PARAMETERS if self is Weighting.WD else WK_PARAMETERS
+
+    @property
+    def label(self) -> str:
+        """The standard's symbol, ``"Wd"`` or ``"Wk"``."""
+        return self.value
+
+
+@dataclass(frozen=True)
+class _Part:
+    """One analogue factor of a weighting in normalised root form.
+
+    ``H(s) = gain · s^n_origin · Π(1 − s/z_i) / Π(1 − s/p_i)``; roots in rad/s.
+    """
+
+    name: str
+    zeros: tuple[complex, ...]
+    poles: tuple[complex, ...]
+    n_origin: int
+    gain: float
+
+
+def _quadratic_roots(omega: float, q: float) -> tuple[complex, complex]:
+    """Roots of ``s² + (ω/Q) s + ω²``, rad/s (a conjugate pair, or two reals)."""
+    r = np.roots([1.0, omega / q, omega * omega]).astype(complex)
+    return complex(r[0]), complex(r[1])
+
+
+def _parts(p: WeightingParameters) -> tuple[_Part, ...]:
+    w1, w2 = _TWO_PI * p.f1, _TWO_PI * p.f2
+    parts = [
+        # s²/(s² + ω1 s/Q1 + ω1²) = (s/ω1)² / Π(1 − s/p_i)
+        _Part("high-pass", (), _quadratic_roots(w1, p.Q1), 2, 1.0 / (w1 * w1)),
+        _Part("low-pass", (), _quadratic_roots(w2, p.Q1), 0, 1.0),
+    ]
+    zeros: tuple[complex, ...] = ()
+    poles: tuple[complex, ...] = ()
+    if math.isfinite(p.f3):
+        zeros = (complex(-_TWO_PI * p.f3),)
+    if math.isfinite(p.f4):
+        poles = _quadratic_roots(_TWO_PI * p.f4, p.Q4)
+    parts.append(_Part("a-v transition", zeros, poles, 0, 1.0))
+    if math.isfinite(p.f5):
+        w5, w6 = _TWO_PI * p.f5, _TWO_PI * p.f6
+        parts.append(
+            _Part(
+                "upward step",
+                _quadratic_roots(w5, p.Q5),
+                _quadratic_roots(w6, p.Q6),
+                0,
+                (w5 / w6) ** 2,
+            )
+        )
+    return tuple(parts)
+
+
+def _as_weighting(weighting: Weighting) -> Weighting:
+    if not isinstance(weighting, Weighting):
+        raise TypeError(f"weighting must be a Weighting, got {weighting!r}")
+    return weighting
+
+
+def frequency_response(weighting: Weighting, f_hz) -> np.ndarray:
+    """Analogue transfer function ``K·H_h·H_l·H_t·H_s`` of ISO 2631-1 Annex A at ``s = j2πf``.
+
+    Parameters
+    ----------
+    weighting : Weighting
+        :attr:`Weighting.WD` or :attr:`Weighting.WK`.
+    f_hz : array_like
+        Frequencies, Hz (finite, ≥ 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex response, same shape as ``f_hz`` (dimensionless: weighted acceleration
+        per acceleration). ``abs()`` of it is the weighting factor of ISO 2631-1 Table 3.
+    """
+    p = _as_weighting(weighting).parameters
+    f = np.asarray(f_hz, dtype=float)
+    if not np.all(np.isfinite(f)) or np.any(f < 0.0):
+        raise ValueError("f_hz must be finite and non-negative")
+    s = 1j * _TWO_PI * f
+    h = np.full(f.shape, p.K, dtype=complex)
+    for part in _parts(p):
+        h = h * part.gain * s**part.n_origin
+        for z in part.zeros:
+            h = h * (1.0 - s / z)
+        for q in part.poles:
+            h = h / (1.0 - s / q)
+    return h
+
+
+# --------------------------------------------------------------------------------------
+# Digital realisation
+# --------------------------------------------------------------------------------------
+
+
+def _check_fs(fs_hz: float) -> float:
+    fs = float(fs_hz)
+    if not (math.isfinite(fs) and fs > 0.0):
+        raise ValueError(f"fs_hz must be a positive finite number, got {fs_hz!r}")
+    return fs
+
+
+def _list_hz(freqs) -> str:
+    """``"2.37, 3.35"``: sorted, 4 significant figures, duplicates removed."""
+    return ", ".join(dict.fromkeys(f"{f:.4g}" for f in sorted(freqs)))
+
+
+@functools.lru_cache(maxsize=64)
+def _design(weighting: Weighting, fs: float) -> tuple[np.ndarray, tuple[str, ...]]:
+    p = weighting.parameters
+    nyquist = 0.5 * fs
+    if not nyquist > p.f1:
+        raise ValueError(
+            f"sampling rate {fs:g} Hz is too low for {weighting.label}: the Nyquist frequency "
+            f"must exceed the band-limiting high-pass corner f1 = {p.f1:g} Hz"
+        )
+    zeros: list[complex] = []
+    poles: list[complex] = []
+    gain = p.K  # of the normalised form  G·s^n·Π(1 − s/z)/Π(1 − s/p)
+    n_origin = 0
+    dropped: list[str] = []
+    for part in _parts(p):
+        corners = [abs(r) / _TWO_PI for r in (*part.zeros, *part.poles)]
+        n_origin += part.n_origin
+        gain *= part.gain
+        if corners and min(corners) >= nyquist and part.n_origin == 0:
+            # A part whose corners all lie at or above the Nyquist frequency cannot be
+            # placed by the bilinear transform. Each factor (1 − s/r) is replaced by its
+            # low-frequency asymptote 1 (the part's gain is kept): the limit the prewarped
+            # factor tends to as its corner approaches fs/2 from below, so the design is
+            # continuous in fs. Below fs/2 the part is close to that asymptote.
+            listed = _list_hz(corners)
+            dropped.append(f"{part.name} ({listed} Hz)")
+            continue
+        if corners and max(corners) >= nyquist:
+            raise ValueError(
+                f"sampling rate {fs:g} Hz is too low for {weighting.label}: its {part.name} "
+                f"has corners at {_list_hz(corners)} Hz, "
+                f"so the Nyquist frequency must exceed {max(corners):.4g} Hz"
+            )
+        for roots, out in ((part.zeros, zeros), (part.poles, poles)):
+            for r in roots:
+                m = abs(r)
+                # Prewarp: move the root radially so that the bilinear transform puts its
+                # natural frequency exactly at m/2π (its angle, i.e. its Q, is kept).
+                out.append(r * (2.0 * fs * math.tan(m / (2.0 * fs)) / m))
+    # normalised form → zpk: (1 − s/z) = (s − z)/(−z) and 1/(1 − s/p) = (−p)/(s − p)
+    k_zpk = gain * np.prod([-q for q in poles]) / np.prod([-z for z in zeros])
+    z_all = np.concatenate([np.zeros(n_origin), np.array(zeros, dtype=complex)])
+    p_all = np.array(poles, dtype=complex)
+    zd, pd, kd = sp_signal.bilinear_zpk(z_all, p_all, float(np.real(k_zpk)), fs)
+    sos = sp_signal.zpk2sos(zd, pd, kd)
+    sos.setflags(write=False)
+    return sos, tuple(dropped)
+
+
+def weighting_filter(weighting: Weighting, fs_hz: float) -> np.ndarray:
+    """Digital IIR realisation of a weighting at sampling rate ``fs_hz``, as second-order sections.
+
+    Design: the analogue zeros and poles of the four parts (``frequency_response``) are
+    each prewarped to their own natural frequency and mapped by the bilinear transform
+    (:func:`scipy.signal.bilinear_zpk`), so every corner frequency of Annex A lands exactly
+    where it belongs and the Q of every pole pair is kept. Corners at or above the Nyquist
+    frequency ``fs/2`` — the 100 Hz band-limiting low pass whenever ``fs ≤ 200 Hz``, and
+    Wk's 12.5 Hz a–v transition whenever ``fs ≤ 25 Hz`` — are replaced by their
+    low-frequency asymptote 1. That is the limit of the prewarped design as the corner
+    approaches ``fs/2``, and up to ``fs/4`` the dropped factor differs from 1 by little:
+    the band-limiting low pass by ≤ 3 % in magnitude (up to 50 Hz; in phase it is a
+    ~2.2 ms delay), Wk's a–v transition by ≤ 2.5 %. Near ``fs/2`` itself the dropped low
+    pass would have attenuated by up to 29 % (at 100 Hz), which the bilinear design cannot
+    reproduce anyway.
+
+    Accuracy against the analogue :func:`frequency_response`, measured over
+    0.1 Hz … min(f_max, 80 Hz) for 60 sampling rates from 20 to 2000 Hz (the tests check
+    it): the magnitude is within ±0.8 % up to ``f_max = fs/20``, within −3.3 %/+2.4 % up to
+    ``fs/10``, and within −21 %/+12 % up to ``fs/4``, where the bilinear frequency
+    compression makes the digital response fall short on the weightings' 1/f slopes. The
+    phase is within 8° (``fs/20``), 16° (``fs/10``) and 41° (``fs/4``), mostly the ~2.2 ms
+    delay of the 100 Hz low pass, lost where that is dropped or prewarped far out. Sample
+    at ≥ 10–20 times the highest frequency of interest, or use
+    ``weight_signal(..., zero_phase=True)`` (exact analogue magnitude) where a causal filter
+    is not needed.
+
+    Parameters
+    ----------
+    weighting : Weighting
+        :attr:`Weighting.WD` or :attr:`Weighting.WK`.
+    fs_hz : float
+        Sampling rate, Hz. Must exceed ``2·f1`` = 0.8 Hz.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_sections, 6)`` array for :func:`scipy.signal.sosfilt` (a new array on every
+        call; the design itself is cached).
+
+    Raises
+    ------
+    ValueError
+        If ``fs_hz`` is not a positive finite number, if the Nyquist frequency does not
+        exceed the 0.4 Hz band-limiting high-pass corner, or if it falls between the
+        corners of one part (Wk's upward step, 2.37 and 3.35 Hz: 4.74 < fs ≤ 6.7 Hz).
+    """
+    # a fresh, writable copy: scipy's sosfilt refuses read-only coefficient arrays
+    return _design(_as_weighting(weighting), _check_fs(fs_hz))[0].copy()
+
+
+def dropped_corners(weighting: Weighting, fs_hz: float) -> tuple[str, ...]:
+    """Descriptions of the analogue roots :func:`weighting_filter` drops at ``fs_hz``.
+
+    Empty when every corner lies below the Nyquist frequency (``fs_hz > 200`` Hz).
+    """
+    return _design(_as_weighting(weighting), _check_fs(fs_hz))[1]
+
+
+def _as_signal(signal, name: str = "signal") -> np.ndarray:
+    x = np.asarray(signal, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {x.shape}")
+    if x.size == 0:
+        raise ValueError(f"{name} is empty")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} contains non-finite values")
+    return x
+
+
+def weight_signal(
+    weighting: Weighting, signal, fs_hz: float, zero_phase: bool = False
+) -> np.ndarray:
+    """Frequency-weight an acceleration record.
+
+    Parameters
+    ----------
+    weighting : Weighting
+        :attr:`Weighting.WD` (x, y) or :attr:`Weighting.WK` (z).
+    signal : array_like
+        Acceleration, m/s², uniformly sampled at ``fs_hz``.
+    fs_hz : float
+        Sampling rate, Hz.
+    zero_phase : bool, optional
+        ``False`` (default): causal IIR filtering with :func:`weighting_filter` and
+        :func:`scipy.signal.sosfilt`, as a vibration meter does. The filter starts from
+        rest, i.e. the signal is taken as zero before its first sample — exact for a
+        trajectory that starts at rest. A record that starts away from zero produces a
+        start transient, set by the 0.4 Hz high pass (poles at −1.78 ± 1.78j rad/s): after
+        a unit step the weighted output stays below ~1 % of its peak from about 3 s on
+        (0.1 % from 4 s). Discard that much, or start the record at rest.
+        ``True``: non-causal filtering in the frequency domain by the exact analogue
+        magnitude ``|frequency_response|`` with zero phase (the record is zero-padded by
+        20 s on each side before the FFT, so wrap-around is negligible). The r.m.s. is
+        then free of the digital filter's frequency warping; peaks, MTVV and crest factor
+        are not those of the standard's (causal, phase-shifting) weighting.
+        (:func:`scipy.signal.sosfiltfilt` is not used: it would apply the magnitude twice.)
+
+    Returns
+    -------
+    numpy.ndarray
+        Weighted acceleration, m/s², same length as ``signal``.
+    """
+    weighting = _as_weighting(weighting)
+    fs = _check_fs(fs_hz)
+    x = _as_signal(signal)
+    if not zero_phase:
+        return sp_signal.sosfilt(weighting_filter(weighting, fs), x)
+    if not 0.5 * fs > weighting.parameters.f1:
+        raise ValueError(
+            f"sampling rate {fs:g} Hz is too low for {weighting.label}: the Nyquist frequency "
+            f"must exceed {weighting.parameters.f1:g} Hz"
+        )
+    pad = int(math.ceil(20.0 * fs))
+    n_fft = sp_fft.next_fast_len(x.size + 2 * pad, real=True)
+    padded = np.zeros(n_fft)
+    padded[pad : pad + x.size] = x
+    gain = np.abs(frequency_response(weighting, sp_fft.rfftfreq(n_fft, d=1.0 / fs)))
+    y = sp_fft.irfft(sp_fft.rfft(padded) * gain, n=n_fft)
+    return y[pad : pad + x.size]
+
+
+# --------------------------------------------------------------------------------------
+# r.m.s. and eq. 15
+# --------------------------------------------------------------------------------------
+
+
+def rms(signal, t=None) -> float:
+    """Root-mean-square value of a record, same unit as the signal (m/s² for accelerations).
+
+    Parameters
+    ----------
+    signal : array_like
+        Samples.
+    t : array_like, optional
+        Sample times, s, strictly increasing, same length as ``signal`` (≥ 2 samples).
+        If given, the mean square is time-weighted: ``∫a² dt / (t[-1] − t[0])`` by the
+        trapezoidal rule, so non-uniform sampling is handled. If omitted, the plain mean
+        of the squared samples (uniform sampling, each sample standing for one interval).
+
+    Returns
+    -------
+    float
+        The r.m.s. value (≥ 0).
+    """
+    x = _as_signal(signal)
+    if t is None:
+        return float(np.sqrt(np.mean(x * x)))
+    tt = _as_signal(t, "t")
+    if tt.shape != x.shape:
+        raise ValueError(f"t has {tt.size} samples but signal has {x.size}")
+    if x.size < 2:
+        raise ValueError("a time-weighted r.m.s. needs at least two samples")
+    if not np.all(np.diff(tt) > 0.0):
+        raise ValueError("t must be strictly increasing")
+    return float(np.sqrt(trapezoid(x * x, tt) / (tt[-1] - tt[0])))
+
+
+def _check_nonneg(name: str, value: float) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v >= 0.0):
+        raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
+    return v
+
+
+def overall_aw(
+    a_wx: float, a_wy: float, a_wz: float = 0.0, k: float = 1.4, kz: float = 1.0
+) -> float:
+    """Overall r.m.s. acceleration of eq. 15: ``sqrt(k²·a_wx² + k²·a_wy² + kz²·a_wz²)``, m/s².
+
+    The paper uses ``k = 1.4`` on x and y and ``kz = 1`` (ISO 2631-1 clause 7: the factors
+    for the *health* evaluation of a seated person). For *comfort* ISO 2631-1 clause 8 uses
+    ``k = 1`` on all three axes of the seat surface. The paper's evaluation is nevertheless
+    a comfort one (Table 1), so ``k`` is an argument; the toolkit's default stays 1.4, as
+    in the paper (:attr:`comfort_planner.limits.Limits.k_factor`).
+
+    Parameters
+    ----------
+    a_wx, a_wy, a_wz : float
+        r.m.s. (frequency-weighted, in ISO 2631-1) accelerations along x, y, z, m/s² (≥ 0).
+        For motion in the xy-plane ``a_wz = 0``.
+    k : float
+        Multiplying factor of both horizontal axes (dimensionless, ≥ 0).
+    kz : float
+        Multiplying factor of the vertical axis (dimensionless, ≥ 0).
+
+    Returns
+    -------
+    float
+        ``a_w``, m/s².
+    """
+    ax = _check_nonneg("a_wx", a_wx)
+    ay = _check_nonneg("a_wy", a_wy)
+    az = _check_nonneg("a_wz", a_wz)
+    kk = _check_nonneg("k", k)
+    kkz = _check_nonneg("kz", kz)
+    # hypot: no overflow or underflow of the squares
+    return float(math.hypot(kk * ax, kk * ay, kkz * az))
+
+
+# --------------------------------------------------------------------------------------
+# Comfort reactions (ISO 2631-1 Annex C, the paper's Table 1)
+# --------------------------------------------------------------------------------------
+
+
+class ComfortClass(enum.Enum):
+    """Likely reaction to an overall vibration total value ``a_w`` (ISO 2631-1 Annex C).
+
+    The standard's ranges overlap; :attr:`standard_range` gives them as printed, and
+    :func:`comfort_class` resolves the overlap by a :class:`ComfortScheme`.
+    """
+
+    NOT_UNCOMFORTABLE = "not uncomfortable"
+    A_LITTLE_UNCOMFORTABLE = "a little uncomfortable"
+    FAIRLY_UNCOMFORTABLE = "fairly uncomfortable"
+    UNCOMFORTABLE = "uncomfortable"
+    VERY_UNCOMFORTABLE = "very uncomfortable"
+    EXTREMELY_UNCOMFORTABLE = "extremely uncomfortable"
+
+    @property
+    def label(self) -> str:
+        """Human-readable reaction, e.g. ``"a little uncomfortable"``."""
+        return self.value
+
+    @property
+    def standard_range(self) -> tuple[float, float]:
+        """The (overlapping) range of ``a_w`` the standard prints for this reaction, m/s².
+
+        The top class is "greater than 2 m/s²" in ISO 2631-1 (the paper's Table 1 prints
+        "> 2.5"); the upper end of an open range is ``math.inf``.
+        """
+        return _STANDARD_RANGES[self]
+
+
+_STANDARD_RANGES = {
+    ComfortClass.NOT_UNCOMFORTABLE: (0.0, 0.315),
+    ComfortClass.A_LITTLE_UNCOMFORTABLE: (0.315, 0.63),
+    ComfortClass.FAIRLY_UNCOMFORTABLE: (0.5, 1.0),
+    ComfortClass.UNCOMFORTABLE: (0.8, 1.6),
+    ComfortClass.VERY_UNCOMFORTABLE: (1.25, 2.5),
+    ComfortClass.EXTREMELY_UNCOMFORTABLE: (2.0, math.inf),
+}
+
+
+class ComfortScheme(enum.Enum):
+    """How :func:`comfort_class` cuts the standard's overlapping ranges into classes.
+
+    Both schemes give every class the range from the previous class's upper bound to its
+    own printed upper bound — boundaries 0.315 / 0.63 / 1.0 / 1.6 m/s² — and differ only
+    in where the top class begins. A value equal to a boundary belongs to the higher class
+    (the tables' bounds are strict: "a_w < 0.315" is not uncomfortable).
+    """
+
+    PAPER = "paper"
+    """Very uncomfortable up to 2.5 m/s², extremely uncomfortable above (paper Table 1)."""
+    ISO = "iso"
+    """Very uncomfortable up to 2.0 m/s², extremely uncomfortable above (ISO 2631-1 Annex C:
+    "greater than 2 m/s²")."""
+
+
+_BOUNDS = (0.315, 0.63, 1.0, 1.6)
+_TOP = {ComfortScheme.PAPER: 2.5, ComfortScheme.ISO: 2.0}
+_ORDER = tuple(ComfortClass)
+
+
+def comfort_bands(
+    scheme: ComfortScheme = ComfortScheme.PAPER,
+) -> tuple[tuple[ComfortClass, float, float], ...]:
+    """The non-overlapping classes of ``scheme`` as ``(class, lower, upper)``, m/s².
+
+    Each class holds ``lower ≤ a_w < upper``; the first lower bound is 0 and the last
+    upper bound ``math.inf``.
+    """
+    if not isinstance(scheme, ComfortScheme):
+        raise TypeError(f"scheme must be a ComfortScheme, got {scheme!r}")
+    edges = (0.0, *_BOUNDS, _TOP[scheme], math.inf)
+    return tuple((c, edges[i], edges[i + 1]) for i, c in enumerate(_ORDER))
+
+
+def comfort_class(a_w: float, scheme: ComfortScheme = ComfortScheme.PAPER) -> ComfortClass:
+    """Comfort reaction to an overall r.m.s. acceleration ``a_w`` (m/s²) under ``scheme``.
+
+    Boundaries 0.315 / 0.63 / 1.0 / 1.6 / 2.5 m/s² (:attr:`ComfortScheme.PAPER`, default)
+    or 0.315 / 0.63 / 1.0 / 1.6 / 2.0 m/s² (:attr:`ComfortScheme.ISO`); a value on a
+    boundary belongs to the higher class.
+
+    Raises
+    ------
+    ValueError
+        If ``a_w`` is negative or not finite.
+    """
+    a = _check_nonneg("a_w", a_w)
+    for cls, _lo, hi in comfort_bands(scheme):
+        if a < hi:
+            return cls
+    raise AssertionError("unreachable: the last band is open")  # pragma: no cover
+
+
+# --------------------------------------------------------------------------------------
+# Running r.m.s., MTVV, VDV, crest factor (ISO 2631-1 §6.3)
+# --------------------------------------------------------------------------------------
+
+
+class RunningRmsMethod(enum.Enum):
+    """Integration of the running r.m.s. (ISO 2631-1 §6.3.1)."""
+
+    LINEAR = "linear"
+    """Mean of a² over the last τ seconds (linear integration)."""
+    EXPONENTIAL = "exponential"
+    """Exponentially weighted mean of a² with time constant τ (exponential integration;
+    τ = 1 s is the "slow" time constant of sound level meters)."""
+
+
+def _check_tau(tau: float) -> float:
+    t = float(tau)
+    if not (math.isfinite(t) and t > 0.0):
+        raise ValueError(f"tau must be a positive finite number, got {tau!r}")
+    return t
+
+
+def running_rms(
+    signal,
+    fs_hz: float,
+    tau: float = 1.0,
+    method: RunningRmsMethod = RunningRmsMethod.LINEAR,
+) -> np.ndarray:
+    """Running r.m.s. of a uniformly sampled record (ISO 2631-1 §6.3.1), same unit as the signal.
+
+    Parameters
+    ----------
+    signal : array_like
+        (Weighted) acceleration, m/s².
+    fs_hz : float
+        Sampling rate, Hz.
+    tau : float
+        Integration time, s (the standard recommends 1 s for MTVV).
+    method : RunningRmsMethod
+        ``LINEAR`` (default): ``sqrt(mean of a² over the last N samples)`` with
+        ``N = max(1, round(τ·fs))``, i.e. the linear integral by the rectangle rule.
+        ``EXPONENTIAL``: ``y[n] = α·y[n−1] + (1−α)·a²[n]``, ``α = exp(−1/(τ·fs))`` (the
+        exponential integral discretised with unit DC gain), then the square root.
+
+    Returns
+    -------
+    numpy.ndarray
+        Running r.m.s. at every sample, same length as ``signal``. The record is taken as
+        zero before its first sample (as in a meter started at rest), so the first ``τ``
+        seconds ramp up rather than averaging over a shorter window.
+    """
+    fs = _check_fs(fs_hz)
+    x = _as_signal(signal)
+    t = _check_tau(tau)
+    sq = x * x
+    if method is RunningRmsMethod.LINEAR:
+        n = max(1, int(round(t * fs)))
+        # trailing window [i − n + 1, i], zeros before the record (mode="constant")
+        ms = uniform_filter1d(sq, size=n, mode="constant", cval=0.0, origin=(n - 1) // 2)
+    elif method is RunningRmsMethod.EXPONENTIAL:
+        alpha = math.exp(-1.0 / (t * fs))
+        ms = sp_signal.lfilter([1.0 - alpha], [1.0, -alpha], sq)
+    else:
+        raise TypeError(f"method must be a RunningRmsMethod, got {method!r}")
+    # the running sum can leave tiny negative rounding residues
+    return np.sqrt(np.maximum(ms, 0.0))
+
+
+def mtvv(
+    signal,
+    fs_hz: float,
+    tau: float = 1.0,
+    method: RunningRmsMethod = RunningRmsMethod.LINEAR,
+) -> float:
+    """Maximum transient vibration value: the largest running r.m.s. (ISO 2631-1 §6.3.1), m/s²."""
+    return float(np.max(running_rms(signal, fs_hz, tau, method)))
+
+
+def vdv(signal, fs_hz: float) -> float:
+    """Fourth-power vibration dose value ``(∫a⁴ dt)^(1/4)`` (ISO 2631-1 §6.3.2), m/s^1.75.
+
+    The integral is the rectangle rule ``Σa⁴/fs``: each of the N samples stands for one
+    sampling interval, so the record lasts ``N/fs`` seconds, as for :func:`rms` without ``t``
+    and for :func:`running_rms`.
+    """
+    fs = _check_fs(fs_hz)
+    x = _as_signal(signal)
+    return float((np.sum(x**4) / fs) ** 0.25)
+
+
+def crest_factor(signal) -> float:
+    """Crest factor: peak ``|a|`` over r.m.s. (ISO 2631-1 §6.2.1), dimensionless.
+
+    Raises
+    ------
+    ValueError
+        If the signal is identically zero (the ratio is undefined).
+    """
+    x = _as_signal(signal)
+    r = rms(x)
+    if r == 0.0:
+        raise ValueError("the crest factor of an all-zero signal is undefined")
+    return float(np.max(np.abs(x)) / r)
+
+
+# --------------------------------------------------------------------------------------
+# All figures of a three-axis record
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AxisFigures:
+    """ISO 2631-1 figures of one frequency-weighted axis (before any multiplying factor).
+
+    Attributes
+    ----------
+    weighting : Weighting
+        The weighting applied (Wd on x and y, Wk on z).
+    rms : float
+        Weighted r.m.s. acceleration ``a_w,i``, m/s².
+    mtvv : float
+        Maximum transient vibration value (linear running r.m.s., τ = 1 s), m/s².
+    vdv : float
+        Vibration dose value, m/s^1.75.
+    crest_factor : float or None
+        Peak over r.m.s. of the weighted signal; ``None`` when the weighted signal is
+        identically zero.
+    """
+
+    weighting: Weighting
+    rms: float
+    mtvv: float
+    vdv: float
+    crest_factor: float | None
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form."""
+        return {
+            "weighting": self.weighting.label,
+            "rms": self.rms,
+            "mtvv": self.mtvv,
+            "vdv": self.vdv,
+            "crest_factor": self.crest_factor,
+        }
+
+
+@dataclass(frozen=True)
+class WeightedFigures:
+    """Frequency-weighted evaluation of a three-axis acceleration record (SI units).
+
+    Attributes
+    ----------
+    x, y : AxisFigures
+        Horizontal axes (Wd).
+    z : AxisFigures or None
+        Vertical axis (Wk); ``None`` when no vertical record was given (planar motion,
+        ``a_wz = 0`` in eq. 15).
+    a_w : float
+        Overall value of eq. 15 from the weighted r.m.s. values with ``k`` and ``kz``, m/s².
+    k, kz : float
+        Multiplying factors used for the horizontal axes and the vertical axis.
+    fs_hz : float
+        Sampling rate, Hz.
+    duration_s : float
+        Record length ``N/fs``, s.
+    zero_phase : bool
+        Whether the weighting was applied with zero phase (see :func:`weight_signal`).
+    """
+
+    x: AxisFigures
+    y: AxisFigures
+    z: AxisFigures | None
+    a_w: float
+    k: float
+    kz: float
+    fs_hz: float
+    duration_s: float
+    zero_phase: bool = False
+
+    @property
+    def a_wx(self) -> float:
+        """Weighted r.m.s. along x, m/s²."""
+        return self.x.rms
+
+    @property
+    def a_wy(self) -> float:
+        """Weighted r.m.s. along y, m/s²."""
+        return self.y.rms
+
+    @property
+    def a_wz(self) -> float:
+        """Weighted r.m.s. along z, m/s² (0 when no vertical record was given)."""
+        return 0.0 if self.z is None else self.z.rms
+
+    @property
+    def comfort(self) -> ComfortClass:
+        """Comfort class of :attr:`a_w` under the default :class:`ComfortScheme`."""
+        return comfort_class(self.a_w)
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (no NaN: an undefined crest factor is ``None``)."""
+        return {
+            "a_wx": self.a_wx,
+            "a_wy": self.a_wy,
+            "a_wz": self.a_wz,
+            "a_w": self.a_w,
+            "comfort": self.comfort.label,
+            "k": self.k,
+            "kz": self.kz,
+            "fs_hz": self.fs_hz,
+            "duration_s": self.duration_s,
+            "zero_phase": self.zero_phase,
+            "x": self.x.as_dict(),
+            "y": self.y.as_dict(),
+            "z": None if self.z is None else self.z.as_dict(),
+        }
+
+
+def _axis(weighting: Weighting, a, fs: float, zero_phase: bool) -> AxisFigures:
+    w = weight_signal(weighting, a, fs, zero_phase=zero_phase)
+    r = rms(w)
+    return AxisFigures(
+        weighting=weighting,
+        rms=r,
+        mtvv=mtvv(w, fs),
+        vdv=vdv(w, fs),
+        crest_factor=None if r == 0.0 else float(np.max(np.abs(w)) / r),
+    )
+
+
+def weighted_figures(
+    a_x,
+    a_y,
+    a_z,
+    fs_hz: float,
+    k: float = 1.4,
+    kz: float = 1.0,
+    zero_phase: bool = False,
+) -> WeightedFigures:
+    """Weight a three-axis record (Wd on x, y; Wk on z) and compute every ISO 2631-1 figure.
+
+    Parameters
+    ----------
+    a_x, a_y : array_like
+        Fore-aft and lateral acceleration, m/s², uniformly sampled at ``fs_hz`` (for a
+        planned trajectory: tangential ``a_t`` and lateral ``a_n``).
+    a_z : array_like or None
+        Vertical acceleration, m/s², or ``None`` for planar motion.
+    fs_hz : float
+        Sampling rate, Hz.
+    k, kz : float
+        Multiplying factors of eq. 15 (see :func:`overall_aw`: 1.4 as in the paper; 1.0 on
+        all axes for the standard's comfort evaluation).
+    zero_phase : bool
+        Passed to :func:`weight_signal`.
+
+    Returns
+    -------
+    WeightedFigures
+    """
+    fs = _check_fs(fs_hz)
+    axes: Sequence = (a_x, a_y) if a_z is None else (a_x, a_y, a_z)
+    sizes = {np.asarray(a).size for a in axes}
+    if len(sizes) != 1:
+        raise ValueError(f"the axis records have different lengths: {sorted(sizes)}")
+    fx = _axis(Weighting.WD, a_x, fs, zero_phase)
+    fy = _axis(Weighting.WD, a_y, fs, zero_phase)
+    fz = None if a_z is None else _axis(Weighting.WK, a_z, fs, zero_phase)
+    a_w = overall_aw(fx.rms, fy.rms, 0.0 if fz is None else fz.rms, k=k, kz=kz)
+    return WeightedFigures(
+        x=fx,
+        y=fy,
+        z=fz,
+        a_w=a_w,
+        k=float(k),
+        kz=float(kz),
+        fs_hz=fs,
+        duration_s=sizes.pop() / fs,
+        zero_phase=bool(zero_phase),
+    )
