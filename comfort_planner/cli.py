@@ -1,0 +1,250 @@
+"""``plan``: waypoints CSV → comfort-optimal trajectory, report and figures.
+
+Exit codes: 0 success; 2 bad input (one line naming the file, row and problem);
+3 the timing method failed (with its diagnosis); 4 the swept footprint hits an
+obstacle. Outputs are written only on success, all together, atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "write_trajectory_csv"]
+
+EXIT_OK, EXIT_INPUT, EXIT_PLANNER, EXIT_COLLISION = 0, 2, 3, 4
+METHOD_CHOICES = ("casadi", "toppra", "ruckig", "all")
+
+
+class UsageError(Exception):
+    """Bad command line or input file: one line, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, not usage + traceback
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``plan`` argument parser."""
+    p = _Parser(
+        prog="plan",
+        description="Plan a comfort-optimal (ISO 2631-1) trajectory through waypoints.",
+    )
+    p.add_argument("waypoints", help="CSV with columns name,x,y,theta (metres, radians)")
+    p.add_argument("-o", "--output", help="write the sampled trajectory CSV here")
+    p.add_argument("--report", help="write the JSON report here")
+    p.add_argument("--plot", help="write a PNG with the path, profiles and per-segment a_w")
+    p.add_argument(
+        "--method",
+        choices=METHOD_CHOICES,
+        default="casadi",
+        help="timing method, or 'all' to compare them (default casadi)",
+    )
+    p.add_argument("--degrees", action="store_true", help="theta column is in degrees")
+    p.add_argument("--dt", type=float, default=0.01, help="output sample period, s (0.01)")
+    p.add_argument("--ds", type=float, default=0.25, help="CasADi grid spacing, m (0.25)")
+    p.add_argument("--max-iter", type=int, default=3000, help="CasADi/IPOPT iteration limit")
+    p.add_argument("--aw-max", type=float, default=0.31, help="per-segment a_w bound, m/s²")
+    p.add_argument("--v-max", type=float, default=1.5, help="speed bound, m/s")
+    p.add_argument("--a-max", type=float, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
+    p.add_argument(
+        "--jerk-max", type=float, default=1.0, help="tangential/lateral jerk bound, m/s³"
+    )
+    p.add_argument(
+        "--k-factor",
+        type=float,
+        default=1.4,
+        help="eq. 15 factor on x and y (1.4 as in the paper; ISO comfort uses 1.0)",
+    )
+    return p
+
+
+def write_trajectory_csv(traj, path: Path, dt: float) -> None:
+    """Write ``traj`` sampled at ``dt`` with the columns of :data:`CSV_COLUMNS`.
+
+    Values are written with 17 significant digits so finite differences of the file
+    reproduce the trajectory's derivatives.
+    """
+    from .trajectory import CSV_COLUMNS
+
+    smp = traj.sample(dt)
+    cols = [smp.column(c) for c in CSV_COLUMNS[:-1]]
+    table = np.column_stack(cols)
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(",".join(CSV_COLUMNS) + "\n")
+        for row, seg in zip(table, smp.segment, strict=True):
+            f.write(",".join(f"{v:.17g}" for v in row) + f",{int(seg)}\n")
+
+
+def _limits(args):
+    from .limits import Limits
+
+    try:
+        return Limits(
+            aw_max=args.aw_max,
+            v_max=args.v_max,
+            a_max=args.a_max,
+            jerk_max=args.jerk_max,
+            k_factor=args.k_factor,
+        )
+    except ValueError as exc:
+        raise UsageError(f"plan: {exc}") from None
+
+
+def _method(name: str, args):
+    from .timing import get_method
+
+    if name == "casadi":
+        from .casadi_timing import CasadiTiming
+
+        if not args.ds > 0:
+            raise UsageError(f"plan: --ds must be positive, got {args.ds}")
+        if args.max_iter < 1:
+            raise UsageError(f"plan: --max-iter must be at least 1, got {args.max_iter}")
+        return CasadiTiming(ds=args.ds, max_iter=args.max_iter)
+    return get_method(name)
+
+
+def _segment_table(report: dict) -> str:
+    rows = [
+        f"{'segment':>8} {'length m':>9} {'time s':>8} {'a_wx':>7} {'a_wy':>7} {'a_w':>7}  comfort"
+    ]
+    for s in report["segments"]:
+        rows.append(
+            f"{s['name']:>8} {s['length_m']:9.2f} {s['duration_s']:8.2f} {s['a_wx']:7.3f} "
+            f"{s['a_wy']:7.3f} {s['a_w']:7.3f}  {s['comfort']}"
+        )
+    fw = report["frequency_weighted"]
+    bound = report["limits"]["aw_max"]
+    held = "hold" if report["verification"]["ok"] else "VIOLATED"
+    rows.append(
+        f"{report['method']}: trip {report['duration_s']:.2f} s over {report['length_m']:.2f} m, "
+        f"worst segment a_w {report['worst_segment_a_w']:.3f} m/s² (bound {bound:g}), "
+        f"Wd-weighted a_w {fw['a_w']:.3f} m/s², "
+        f"planned in {report['planning_time_s'] * 1e3:.0f} ms, limits {held}"
+    )
+    return "\n".join(rows)
+
+
+def _comparison_table(reports: dict) -> str:
+    head = (
+        f"{'method':>7} {'trip s':>8} {'ratio':>6} {'worst a_w':>9} {'Wd a_w':>7} {'|a_t|':>6} "
+        f"{'|a_n|':>6} {'jerk_t':>7} {'jerk_n':>7} {'plan ms':>8}  limits"
+    )
+    ref = reports.get("casadi", next(iter(reports.values())))["duration_s"]
+    rows = [head]
+    for name, r in reports.items():
+        pk = r["peaks"]
+        rows.append(
+            f"{name:>7} {r['duration_s']:8.2f} {r['duration_s'] / ref:6.3f} "
+            f"{r['worst_segment_a_w']:9.3f} {r['frequency_weighted']['a_w']:7.3f} {pk['a_t']:6.3f} "
+            f"{pk['a_n']:6.3f} {_fmt_jerk(r):>7} {pk['jerk_n']:7.3f} "
+            f"{r['planning_time_s'] * 1e3:8.0f}  "
+            + (
+                "hold"
+                if r["verification"]["ok"]
+                else "violated: "
+                + ", ".join(c["name"] for c in r["verification"]["checks"] if not c["ok"])
+            )
+        )
+    return "\n".join(rows)
+
+
+def _fmt_jerk(report: dict) -> str:
+    jt = report["peaks"]["jerk_t"]
+    return "unbnd" if report["solver"].get("jerk_bounded") is False else f"{jt:.3f}"
+
+
+def run(args) -> int:
+    """Run ``plan`` on parsed arguments; returns the exit code."""
+    from waypoints import WaypointError, load_route
+
+    from .comfort import plan_report
+    from .io import AtomicOutputs
+    from .path import PathError, smooth_path
+    from .timing import PlanningError
+    from .verify import verify
+
+    if not args.dt > 0:
+        raise UsageError(f"plan: --dt must be positive, got {args.dt}")
+    limits = _limits(args)
+    try:
+        route = load_route(args.waypoints, degrees=args.degrees)
+        path = smooth_path(route)
+    except (WaypointError, PathError) as exc:
+        raise UsageError(f"plan: {exc}") from None
+    names = ["casadi", "toppra", "ruckig"] if args.method == "all" else [args.method]
+    trajs, reports = {}, {}
+    for name in names:
+        method = _method(name, args)
+        try:
+            traj = method.parameterize(path, limits)
+        except PlanningError as exc:
+            print(f"plan: {args.waypoints}: {name} failed: {exc}", file=sys.stderr)
+            return EXIT_PLANNER
+        trajs[name] = traj
+        reports[name] = plan_report(traj, verify(traj, dt=args.dt), dt=args.dt)
+
+    if args.method == "all":
+        print(_comparison_table(reports))
+        report = {"methods": reports}
+    else:
+        report = reports[args.method]
+        print(_segment_table(report))
+
+    outputs = AtomicOutputs()
+    try:
+        main_traj = trajs[names[0]]
+        if args.output:
+            outputs.add(args.output, lambda f: write_trajectory_csv(main_traj, f, args.dt))
+        if args.report:
+            outputs.add(args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n"))
+        if args.plot:
+            outputs.add(args.plot, lambda f: _save_plot(trajs, route, f))
+    except OSError as exc:
+        outputs.discard()
+        raise UsageError(f"plan: cannot write output: {exc}") from None
+    except BaseException:
+        outputs.discard()
+        raise
+    outputs.commit()
+    return EXIT_OK
+
+
+def _save_plot(trajs: dict, route, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plots import comparison_figure, plan_figure
+
+    fig = (
+        comparison_figure(trajs, route)
+        if len(trajs) > 1
+        else plan_figure(next(iter(trajs.values())), route)
+    )
+    fig.savefig(path, format="png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``plan`` console script."""
+    try:
+        args = build_parser().parse_args(argv)
+        return run(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("plan: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,270 @@
+"""Independent verification of a trajectory from its sampled positions and times only.
+
+Nothing here reads a planner's internal variables, its time profile or the path's
+curvature: speed, heading, tangential and lateral acceleration, both jerks, wheel
+speeds and the per-segment ISO 2631 a_w are recomputed from ``t, x, y`` by
+finite differences (:func:`numpy.gradient`, which handles the uneven last step). The
+``segment`` column is used only to split the record into waypoint segments.
+
+Finite differences smooth a jump of acceleration over one sample, so a trajectory
+whose acceleration jumps (toppra's constant-acceleration output) shows a jerk of
+about ``jump / dt`` here: the honest reading of "unbounded jerk" at that resolution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .limits import Limits
+
+__all__ = ["Check", "Verification", "Kinematics", "recompute", "verify_samples", "verify"]
+
+
+@dataclass(frozen=True)
+class Check:
+    """One verified limit.
+
+    Attributes
+    ----------
+    name : str
+        What was checked, e.g. ``"a_w AB"`` or ``"peak lateral jerk"``.
+    value : float
+        The recomputed worst value (SI units).
+    limit : float
+        The bound it was compared with.
+    ok : bool
+        ``value <= limit * (1 + rtol) + atol`` for the check's tolerances (for the one
+        lower bound, "min speed at interior waypoints", ``value >= limit``).
+    """
+
+    name: str
+    value: float
+    limit: float
+    ok: bool
+
+
+@dataclass(frozen=True, eq=False)
+class Kinematics:
+    """Quantities recomputed from sampled positions (arrays like ``t``; SI units).
+
+    Attributes
+    ----------
+    v : numpy.ndarray
+        Speed |ṗ|, m/s.
+    heading : numpy.ndarray
+        Direction of travel atan2(ẏ, ẋ), rad, unwrapped (NaN where v is ~0).
+    omega : numpy.ndarray
+        Yaw rate of the travel direction, (ẋÿ − ẏẍ)/v², rad/s (0 where v is ~0).
+    a_t, a_n : numpy.ndarray
+        Tangential dv/dt and lateral (ẋÿ − ẏẍ)/v accelerations, m/s².
+    jerk_t, jerk_n : numpy.ndarray
+        Their time derivatives, m/s³.
+    """
+
+    v: np.ndarray
+    heading: np.ndarray
+    omega: np.ndarray
+    a_t: np.ndarray
+    a_n: np.ndarray
+    jerk_t: np.ndarray
+    jerk_n: np.ndarray
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The outcome of :func:`verify_samples`.
+
+    Attributes
+    ----------
+    checks : tuple of Check
+        Every limit, in a fixed order.
+    """
+
+    checks: tuple[Check, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when every check holds."""
+        return all(c.ok for c in self.checks)
+
+    def failures(self) -> tuple[Check, ...]:
+        """The checks that do not hold."""
+        return tuple(c for c in self.checks if not c.ok)
+
+    def get(self, name: str) -> Check:
+        """The check called ``name``."""
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form for reports."""
+        return {
+            "ok": self.ok,
+            "checks": [
+                {"name": c.name, "value": c.value, "limit": c.limit, "ok": c.ok}
+                for c in self.checks
+            ],
+        }
+
+
+def recompute(t, x, y, v_eps: float = 1e-3) -> Kinematics:
+    """Speed, heading, accelerations and jerks from sampled ``t`` (s), ``x``, ``y`` (m).
+
+    Parameters
+    ----------
+    t, x, y : array_like
+        Strictly increasing times and the positions at those times.
+    v_eps : float
+        Below this speed (m/s) the travel direction is undefined: heading is NaN and
+        ω, a_n are set to 0 there.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    # Tangential quantities come from the travelled distance (sum of chords), so that
+    # each nested difference is a divided difference of s(t): a positive-kernel average
+    # of the true derivative, which can never exceed the true peak. First-order edges
+    # keep that property at the ends of the record.
+    dist = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    v = np.gradient(dist, t, edge_order=1)
+    a_t = np.gradient(v, t, edge_order=1)
+    jerk_t = np.gradient(a_t, t, edge_order=1)
+    dx = np.gradient(x, t, edge_order=1)
+    dy = np.gradient(y, t, edge_order=1)
+    ddx = np.gradient(dx, t, edge_order=1)
+    ddy = np.gradient(dy, t, edge_order=1)
+    speed = np.hypot(dx, dy)
+    moving = speed > v_eps
+    safe = np.where(moving, speed, 1.0)
+    cross = dx * ddy - dy * ddx
+    a_n = np.where(moving, cross / safe, 0.0)
+    omega = np.where(moving, cross / safe**2, 0.0)
+    heading = np.full_like(v, np.nan)
+    if moving.any():
+        heading[moving] = np.unwrap(np.arctan2(dy[moving], dx[moving]))
+    return Kinematics(
+        v=v,
+        heading=heading,
+        omega=omega,
+        a_t=a_t,
+        a_n=a_n,
+        jerk_t=jerk_t,
+        jerk_n=np.gradient(a_n, t, edge_order=1),
+    )
+
+
+def _segment_aw(t, a_t, a_n, k):
+    """k·sqrt(rms(a_t)² + rms(a_n)²) with time-weighted (trapezoid) r.m.s."""
+    from scipy.integrate import trapezoid
+
+    duration = t[-1] - t[0]
+    if duration <= 0.0:
+        return 0.0
+    ms = (trapezoid(a_t**2, t) + trapezoid(a_n**2, t)) / duration
+    return float(k * np.sqrt(ms))
+
+
+def verify_samples(
+    t,
+    x,
+    y,
+    segment,
+    limits: Limits,
+    *,
+    theta=None,
+    segment_names=None,
+    rtol: float = 0.02,
+    check_jerk: bool = True,
+) -> Verification:
+    """Check every limit from samples.
+
+    Parameters
+    ----------
+    t, x, y : array_like
+        Sample times (s) and positions (m).
+    segment : array_like of int
+        Waypoint-segment index of each sample.
+    limits : Limits
+        The limits to check.
+    theta : array_like, optional
+        The trajectory's own heading column (rad); if given, it must match the
+        direction of travel recomputed from x, y wherever the chair moves.
+    segment_names : sequence of str, optional
+        Names used in the check labels (default ``"segment 0"``, ...).
+    rtol : float
+        Relative tolerance on every bound, for the finite-difference error.
+    check_jerk : bool
+        Include the jerk bounds (a method that cannot bound jerk still gets them
+        reported; this only exists for callers that want the other checks alone).
+
+    Returns
+    -------
+    Verification
+    """
+    t = np.asarray(t, dtype=float)
+    seg = np.asarray(segment, dtype=int)
+    kin = recompute(t, x, y)
+    veh = limits.vehicle
+    checks: list[Check] = []
+
+    def add(name, value, limit, atol=1e-6):
+        value = float(value)
+        checks.append(Check(name, value, float(limit), value <= limit * (1 + rtol) + atol))
+
+    add("peak speed", kin.v.max(), limits.v_max)
+    add("peak |a_t|", np.abs(kin.a_t).max(), limits.a_max)
+    add("peak |a_n|", np.abs(kin.a_n).max(), limits.a_max)
+    if check_jerk:
+        add("peak tangential jerk", np.abs(kin.jerk_t).max(), limits.jerk_max)
+        add("peak lateral jerk", np.abs(kin.jerk_n).max(), limits.jerk_max)
+    w_r, w_l = veh.wheel_speeds(kin.v, kin.omega)
+    add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)).max(), veh.wheel_speed_max)
+    add("speed at start", kin.v[0], 0.0, atol=1e-3)
+    add("speed at end", kin.v[-1], 0.0, atol=1e-3)
+    add("|a_t| at start", abs(kin.a_t[0]), 0.0, atol=2e-2)
+    add("|a_t| at end", abs(kin.a_t[-1]), 0.0, atol=2e-2)
+    if theta is not None:
+        th = np.unwrap(np.asarray(theta, dtype=float))
+        moving = ~np.isnan(kin.heading)
+        diff = np.angle(np.exp(1j * (th[moving] - kin.heading[moving])))
+        add("heading vs travel direction", np.abs(diff).max() if diff.size else 0.0, 0.0, atol=1e-2)
+    n_seg = int(seg.max()) + 1 if seg.size else 0
+    names = (
+        list(segment_names) if segment_names is not None else [f"segment {i}" for i in range(n_seg)]
+    )
+    for k in range(n_seg):
+        idx = np.flatnonzero(seg == k)
+        if idx.size < 2:
+            continue
+        # Include the sample after the segment's last one so the pieces tile the record.
+        hi = min(idx[-1] + 2, t.size)
+        sl = slice(idx[0], hi)
+        add(
+            f"a_w {names[k]}",
+            _segment_aw(t[sl], kin.a_t[sl], kin.a_n[sl], limits.k_factor),
+            limits.aw_max,
+        )
+    interior = seg[1:] != seg[:-1]
+    if interior.any():
+        v_min = float(kin.v[1:][interior].min())
+        checks.append(Check("min speed at interior waypoints", v_min, 1e-3, v_min >= 1e-3))
+    return Verification(tuple(checks))
+
+
+def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
+    """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`."""
+    smp = trajectory.sample(dt)
+    return verify_samples(
+        smp.t,
+        smp.x,
+        smp.y,
+        smp.segment,
+        trajectory.limits,
+        theta=smp.theta,
+        segment_names=trajectory.path.segment_names,
+        rtol=rtol,
+    )

@@ -1,0 +1,131 @@
+"""The ``plan`` CLI: outputs, exit codes and one-line errors, no partial files."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from comfort_planner import Limits
+from comfort_planner.cli import main
+from comfort_planner.trajectory import CSV_COLUMNS
+from comfort_planner.verify import verify_samples
+from waypoints import bundled
+
+AL = str(bundled("AL.csv"))
+
+
+def run(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_plan_prints_table_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run([AL], capsys)
+    assert code == 0, err
+    assert "AB" in out and "KL" in out and "trip" in out
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_outputs_are_complete_and_consistent(tmp_path, capsys):
+    csv, rep, png = tmp_path / "t.csv", tmp_path / "r.json", tmp_path / "p.png"
+    code, _, err = run([AL, "-o", str(csv), "--report", str(rep), "--plot", str(png)], capsys)
+    assert code == 0, err
+    header = csv.read_text().splitlines()[0].split(",")
+    assert tuple(header) == CSV_COLUMNS
+    data = np.genfromtxt(csv, delimiter=",", names=True)
+    assert np.all(np.diff(data["t"]) > 0) and np.allclose(np.diff(data["t"])[:-1], 0.01)
+    report = json.loads(rep.read_text())
+    assert data["t"][-1] == pytest.approx(report["duration_s"], abs=1e-12)
+    for key in ("method", "duration_s", "length_m", "planning_time_s", "limits", "segments"):
+        assert key in report
+    assert [s["name"] for s in report["segments"]][0] == "AB"
+    assert set(report["segments"][0]) >= {
+        "name",
+        "length_m",
+        "duration_s",
+        "a_wx",
+        "a_wy",
+        "a_w",
+        "comfort",
+    }
+    # The file alone, re-verified from its x, y, t columns, meets every limit.
+    result = verify_samples(
+        data["t"], data["x"], data["y"], data["segment"].astype(int), Limits(), theta=data["theta"]
+    )
+    assert result.ok, result.failures()
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+BAD_ROUTES = {
+    "missing column": ("name,x,y\nA,0,0\nB,1,0\n", "theta"),
+    "non-number": ("name,x,y,theta\nA,0,0,0\nB,abc,0,0\n", ":3:"),
+    "nan": ("name,x,y,theta\nA,0,0,0\nB,nan,0,0\n", ":3:"),
+    "inf": ("name,x,y,theta\nA,0,0,0\nB,inf,0,0\n", ":3:"),
+    "one waypoint": ("name,x,y,theta\nA,0,0,0\n", "two"),
+    "consecutive duplicate": ("name,x,y,theta\nA,0,0,0\nB,0,0,0\n", ":3:"),
+    "theta too large": ("name,x,y,theta\nA,0,0,0\nB,5,0,90\n", "--degrees"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_ROUTES))
+def test_bad_input_is_one_line_exit_2(case, tmp_path, capsys):
+    text, needle = BAD_ROUTES[case]
+    src = tmp_path / "bad.csv"
+    src.write_text(text)
+    out_csv = tmp_path / "out.csv"
+    code, _, err = run([str(src), "-o", str(out_csv), "--report", str(tmp_path / "r.json")], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1
+    assert "bad.csv" in err and needle in err
+    assert not out_csv.exists() and not (tmp_path / "r.json").exists()
+
+
+def test_degrees_flag_accepts_degrees(tmp_path, capsys):
+    src = tmp_path / "deg.csv"
+    src.write_text("name,x,y,theta\nA,0,0,0\nB,6,0,0\nC,8,2,90\n")
+    code, out, err = run([str(src), "--degrees"], capsys)
+    assert code == 0, err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["missing.csv"],
+        [AL, "--aw-max", "-1"],
+        [AL, "--dt", "0"],
+        [AL, "--method", "nope"],
+        [AL, "--v-max", "abc"],
+    ],
+)
+def test_usage_errors_exit_2(argv, capsys):
+    code, _, err = run(argv, capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+def test_unwritable_output_leaves_nothing(tmp_path, capsys):
+    good = tmp_path / "r.json"
+    code, _, err = run([AL, "--report", str(good), "-o", str(tmp_path / "no" / "t.csv")], capsys)
+    assert code == 2 and "cannot write" in err
+    assert not good.exists()
+    assert [p.name for p in tmp_path.iterdir()] == []
+
+
+def test_optimiser_failure_exit_3(tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    code, _, err = run([AL, "--max-iter", "3", "-o", str(out)], capsys)
+    assert code == 3 and "IPOPT" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_console_script_never_tracebacks(tmp_path):
+    src = tmp_path / "bad.csv"
+    src.write_bytes(b"\xff\xfe\x00garbage")
+    proc = subprocess.run(
+        [sys.executable, "-m", "comfort_planner.cli", str(src)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
