@@ -45,6 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="casadi",
         help="timing method, or 'all' to compare them (default casadi)",
     )
+    p.add_argument(
+        "--obstacles",
+        metavar="MAP",
+        help="WKT or GeoJSON polygons (m): check the swept footprint, exit 4 on contact",
+    )
     p.add_argument("--degrees", action="store_true", help="theta column is in degrees")
     p.add_argument("--dt", type=float, default=0.01, help="output sample period, s (0.01)")
     p.add_argument("--ds", type=float, default=0.25, help="CasADi grid spacing, m (0.25)")
@@ -165,6 +170,7 @@ def run(args) -> int:
     from waypoints import WaypointError, load_route
 
     from .comfort import plan_report
+    from .footprint import ObstacleFileError, load_obstacles, sweep
     from .io import AtomicOutputs
     from .path import PathError, smooth_path
     from .timing import PlanningError
@@ -176,7 +182,8 @@ def run(args) -> int:
     try:
         route = load_route(args.waypoints, degrees=args.degrees)
         path = smooth_path(route)
-    except (WaypointError, PathError) as exc:
+        obstacles = load_obstacles(args.obstacles) if args.obstacles else None
+    except (WaypointError, PathError, ObstacleFileError) as exc:
         raise UsageError(f"plan: {exc}") from None
     names = ["casadi", "toppra", "ruckig"] if args.method == "all" else [args.method]
     trajs, reports = {}, {}
@@ -189,6 +196,15 @@ def run(args) -> int:
             return EXIT_PLANNER
         trajs[name] = traj
         reports[name] = plan_report(traj, verify(traj, dt=args.dt), dt=args.dt)
+        if obstacles is not None:
+            swept = sweep(traj.sample(args.dt), obstacles, segment_names=path.segment_names)
+            reports[name]["obstacles"] = swept.as_dict()
+            if swept.first_collision is not None:
+                print(
+                    f"plan: {args.waypoints}: {name}: {swept.first_collision.describe()}",
+                    file=sys.stderr,
+                )
+                return EXIT_COLLISION
 
     if args.method == "all":
         print(_comparison_table(reports))
@@ -196,6 +212,12 @@ def run(args) -> int:
     else:
         report = reports[args.method]
         print(_segment_table(report))
+    if obstacles is not None:
+        clear = reports[names[0]]["obstacles"]["segments"]
+        print(
+            "min clearance m: "
+            + ", ".join(f"{c['name']} {c['min_clearance_m']:.2f}" for c in clear)
+        )
 
     outputs = AtomicOutputs()
     try:

@@ -129,3 +129,36 @@ def test_console_script_never_tracebacks(tmp_path):
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+DATA = __import__("pathlib").Path(__file__).parent / "data"
+
+
+def test_obstacles_that_fit(tmp_path, capsys):
+    rep = tmp_path / "r.json"
+    code, out, err = run(
+        [AL, "--obstacles", str(DATA / "corridor_fits.wkt"), "--report", str(rep)], capsys
+    )
+    assert code == 0, err
+    obs = json.loads(rep.read_text())["obstacles"]
+    assert not obs["collides"]
+    # Walls at y = ±1 around the A–B straight, chair half width 0.34 m.
+    assert obs["segments"][0]["min_clearance_m"] == pytest.approx(0.66, abs=1e-3)
+    assert "min clearance" in out
+
+
+def test_obstacle_hit_exits_4_and_writes_nothing(tmp_path, capsys):
+    out_csv = tmp_path / "t.csv"
+    code, _, err = run(
+        [AL, "--obstacles", str(DATA / "corridor_blocked.geojson"), "-o", str(out_csv)], capsys
+    )
+    assert code == 4
+    assert len(err.strip().splitlines()) == 1 and "segment AB" in err and "pillar" in err
+    assert not out_csv.exists()
+
+
+def test_malformed_obstacle_map_exit_2(tmp_path, capsys):
+    bad = tmp_path / "map.wkt"
+    bad.write_text("POLYGON ((0 0, 1 1\n")
+    code, _, err = run([AL, "--obstacles", str(bad)], capsys)
+    assert code == 2 and "map.wkt" in err and len(err.strip().splitlines()) == 1
