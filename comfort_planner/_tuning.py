@@ -1,0 +1,590 @@
+"""Shared machinery of the two baselines (toppra, ruckig): checking and tuning.
+
+Neither library has an integral (r.m.s.) constraint, so both baselines enforce pointwise
+bounds ``A_t = c·a_max`` on |a_t| and ``A_n = c·a_max`` on |a_n| with a scale factor
+``c ∈ (0, 1]`` and search for the largest scales for which every waypoint segment meets
+ISO 2631 ``a_w ≤ aw_max``. This module holds
+
+* :func:`check_profile` — per-segment a_w and the peak values of a time profile along a
+  path, by Gauss–Legendre quadrature / dense evaluation of the exact profile;
+* :func:`interval_kappa_bound` — an upper bound of |κ| on arc-length intervals, used to
+  turn pointwise speed caps into caps that hold on a whole interval;
+* :func:`tune_scales` — the bisection searches (one common scale or one per segment).
+
+All quantities are SI: metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import PathLike
+from .limits import Limits
+from .profile import TimeProfile
+from .timing import PlanningError
+
+__all__ = [
+    "TuningStrategy",
+    "ProfileCheck",
+    "Candidate",
+    "TuningOutcome",
+    "check_profile",
+    "interval_kappa_bound",
+    "tune_scales",
+    "tune_bounds",
+    "RatioSearch",
+]
+
+# Relative slack when comparing a computed value with a hard limit (float round-off).
+LIMIT_RTOL = 1e-9
+
+
+class TuningStrategy(enum.Enum):
+    """How the pointwise bounds of a baseline are tuned to meet the a_w bound.
+
+    COMMON
+        One scale factor for all segments, bisected.
+    PER_SEGMENT
+        One scale factor per segment, all bisected simultaneously; segments interact
+        only through junction speeds, so brackets that a neighbour's change made
+        invalid are reopened until every segment meets the bound.
+    BEST
+        COMMON, PER_SEGMENT, and PER_SEGMENT warm-started at the common scale; the
+        shortest trajectory is returned.
+    """
+
+    COMMON = "common"
+    PER_SEGMENT = "per_segment"
+    BEST = "best"
+
+
+@dataclass(frozen=True, eq=False)
+class ProfileCheck:
+    """Comfort figures and peak values of a profile along a path (SI units).
+
+    Attributes
+    ----------
+    aw : numpy.ndarray
+        Per-segment ``k·sqrt(mean(a_t²) + mean(a_n²))`` over the time in the segment, m/s².
+    segment_times : numpy.ndarray
+        Time at which each waypoint is reached, s, shape ``(n_segments + 1,)``.
+    v_peak, a_t_peak, a_n_peak : float
+        Largest speed (m/s), |a_t| and |a_n| (m/s²).
+    wheel_peak : float
+        Largest wheel angular speed ``v(1 + L/2·|κ|)/R``, rad/s.
+    jerk_peak : float
+        Largest |da_t/dt| inside the knot intervals, m/s³ (jumps of a_t excluded).
+    accel_jump_peak : float
+        Largest jump of a_t at a knot, including the start and end (at rest), m/s².
+    jerk_n_peak : float
+        Largest |da_n/dt| = |2 v a_t κ + v³ κ'|, m/s³ (both one-sided values at knots).
+    """
+
+    aw: np.ndarray
+    segment_times: np.ndarray
+    v_peak: float
+    a_t_peak: float
+    a_n_peak: float
+    wheel_peak: float
+    jerk_peak: float
+    accel_jump_peak: float
+    jerk_n_peak: float
+
+    def hard_violation(self, limits: Limits) -> dict[str, float]:
+        """Ratios value/limit above ``1 + LIMIT_RTOL`` for v, |a_t|, |a_n|, wheel speed."""
+        ratios = {
+            "v": self.v_peak / limits.v_max,
+            "a_t": self.a_t_peak / limits.a_max,
+            "a_n": self.a_n_peak / limits.a_max,
+            "wheel": self.wheel_peak / limits.vehicle.wheel_speed_max,
+        }
+        return {k: r for k, r in ratios.items() if r > 1.0 + LIMIT_RTOL}
+
+    def as_info(self) -> dict:
+        """Plain-JSON summary for ``Trajectory.info``."""
+        return {
+            "aw_per_segment": [float(x) for x in self.aw],
+            "v_peak": self.v_peak,
+            "a_t_peak": self.a_t_peak,
+            "a_n_peak": self.a_n_peak,
+            "wheel_speed_peak": self.wheel_peak,
+            "max_accel_jump": self.accel_jump_peak,
+            "max_jerk": float("inf") if self.accel_jump_peak > 1e-9 else self.jerk_peak,
+            "max_jerk_within_intervals": self.jerk_peak,
+            "max_lateral_jerk": self.jerk_n_peak,
+        }
+
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
+
+
+def check_profile(
+    path: PathLike, profile: TimeProfile, limits: Limits, dt_max: float = 0.05
+) -> ProfileCheck:
+    """Per-segment a_w and peak values of ``profile`` along ``path``.
+
+    The time axis is cut at every knot and at every waypoint time, and each piece into
+    sub-intervals of at most ``dt_max`` seconds; a_t² and a_n² = (v²κ)² are integrated
+    with 4-point Gauss–Legendre on each (exact for a_t², which is a polynomial of
+    degree ≤ 2 per knot interval). Peaks are taken over the quadrature nodes, both
+    one-sided limits at every knot and the speed maxima inside the intervals.
+
+    Parameters
+    ----------
+    path : PathLike
+        The path the profile runs along.
+    profile : TimeProfile
+        Arc length against time.
+    limits : Limits
+        Supplies ``k_factor`` and the wheelchair geometry.
+    dt_max : float
+        Longest quadrature sub-interval, s.
+
+    Returns
+    -------
+    ProfileCheck
+    """
+    bounds = np.asarray(path.segment_bounds, dtype=float)
+    n_seg = bounds.size - 1
+    seg_t = np.empty(n_seg + 1)
+    seg_t[0], seg_t[-1] = 0.0, profile.duration
+    if n_seg > 1:
+        seg_t[1:-1] = profile.time_at(bounds[1:-1])
+    cuts = np.unique(np.concatenate([profile.t, seg_t]))
+    h = np.diff(cuts)
+    keep = h > 0.0
+    lo, h = cuts[:-1][keep], h[keep]
+    n_sub = np.maximum(np.ceil(h / dt_max).astype(int), 1)
+    sub_h = np.repeat(h / n_sub, n_sub)
+    rank = np.arange(sub_h.size) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
+    sub_lo = np.repeat(lo, n_sub) + rank * sub_h
+    nodes = sub_lo[:, None] + 0.5 * sub_h[:, None] * (1.0 + _GL_X[None, :])
+    weights = 0.5 * sub_h[:, None] * _GL_W[None, :]
+    p = profile.evaluate(nodes.ravel())
+    n_nodes = p.s.size
+
+    # One-sided states at the knots: right limits (interval starts) and left limits
+    # (interval ends), plus the speed extremum inside an interval where a changes sign.
+    hk = np.diff(profile.t)
+    a_end = profile.a + profile.jerk * hk
+    v_end = profile.v + profile.a * hk + profile.jerk * hk**2 / 2
+    s_end = profile.s + profile.v * hk + profile.a * hk**2 / 2 + profile.jerk * hk**3 / 6
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(profile.jerk != 0.0, -profile.a / profile.jerk, -1.0)
+    inner = (tau > 0.0) & (tau < hk)
+    v_in = (profile.v + profile.a * tau + profile.jerk * tau**2 / 2)[inner]
+    s_in = (profile.s + profile.v * tau + profile.a * tau**2 / 2 + profile.jerk * tau**3 / 6)[inner]
+    # One path evaluation for the quadrature nodes (first n_nodes entries) and the knots.
+    ks = np.concatenate([p.s, profile.s, s_end, s_in])
+    vs = np.concatenate([p.v, profile.v, v_end, v_in])
+    as_ = np.concatenate([p.a, profile.a, a_end, np.zeros(v_in.size)])
+    gk = path.evaluate(np.clip(ks, 0.0, path.length))
+    a_t = p.a
+    a_n = p.v**2 * gk.kappa[:n_nodes]
+    seg_of_node = np.clip(np.searchsorted(seg_t, nodes.ravel(), side="right") - 1, 0, n_seg - 1)
+    w = weights.ravel()
+    int_t = np.bincount(seg_of_node, w * a_t**2, minlength=n_seg)
+    int_n = np.bincount(seg_of_node, w * a_n**2, minlength=n_seg)
+    dur = np.diff(seg_t)
+    aw = limits.k_factor * np.sqrt((int_t + int_n) / np.maximum(dur, 1e-300))
+    vehicle = limits.vehicle
+    wheel = np.abs(vs) * (1.0 + 0.5 * vehicle.track_m * np.abs(gk.kappa)) / vehicle.wheel_radius_m
+    jerk_n = 2.0 * vs * as_ * gk.kappa + vs**3 * gk.dkappa
+    jumps = np.concatenate([[profile.a[0]], profile.a[1:] - a_end[:-1], [a_end[-1]]])
+    seg_t.setflags(write=False)
+    aw.setflags(write=False)
+    return ProfileCheck(
+        aw=aw,
+        segment_times=seg_t,
+        v_peak=float(np.max(np.abs(vs))),
+        a_t_peak=float(max(np.max(np.abs(profile.a)), np.max(np.abs(a_end)))),
+        a_n_peak=float(np.max(np.abs(vs**2 * gk.kappa))),
+        wheel_peak=float(np.max(wheel)),
+        jerk_peak=float(np.max(np.abs(profile.jerk))),
+        accel_jump_peak=float(np.max(np.abs(jumps))),
+        jerk_n_peak=float(np.max(np.abs(jerk_n))),
+    )
+
+
+def interval_kappa_bound(path: PathLike, edges: np.ndarray, n_sub: int = 8) -> np.ndarray:
+    """Upper bound of |κ| (1/m) on each arc-length interval ``[edges[i], edges[i+1]]``.
+
+    Samples κ and κ' at ``n_sub + 1`` points per interval and adds half a sample step
+    times the largest sampled |κ'| (a Lipschitz margin: |κ| between two samples exceeds
+    the larger sampled value by at most ``max|κ'|·step/2`` when κ' varies little over the
+    step, which holds for the G2/G3 paths used here).
+
+    Parameters
+    ----------
+    path : PathLike
+        The path.
+    edges : numpy.ndarray
+        Increasing arc lengths, m, shape ``(n + 1,)``.
+    n_sub : int
+        Sub-samples per interval.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n,)``, 1/m.
+    """
+    edges = np.asarray(edges, dtype=float)
+    frac = np.linspace(0.0, 1.0, n_sub + 1)
+    step = np.diff(edges)
+    s = edges[:-1, None] + step[:, None] * frac[None, :]
+    g = path.evaluate(s.ravel())
+    k = np.abs(g.kappa).reshape(s.shape)
+    dk = np.abs(g.dkappa).reshape(s.shape)
+    return k.max(axis=1) + 0.5 * (step / n_sub) * dk.max(axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class Candidate:
+    """One evaluated setting of the tuned scales.
+
+    Attributes
+    ----------
+    scales : numpy.ndarray
+        Scale factor c of every segment: A_t = c·a_max, A_n = min(1, ρ·c)·a_max there.
+    profile : TimeProfile
+        The resulting time profile.
+    check : ProfileCheck
+        Its comfort figures and peaks.
+    extra : dict
+        Method-specific diagnostics (plain JSON values).
+    """
+
+    scales: np.ndarray
+    profile: TimeProfile
+    check: ProfileCheck
+    extra: dict = field(default_factory=dict)
+    lateral_ratio: float = 1.0
+
+    @property
+    def duration(self) -> float:
+        """Trip time, s."""
+        return self.profile.duration
+
+    def meets(self, aw_max: float) -> np.ndarray:
+        """Per-segment ``a_w <= aw_max``."""
+        return self.check.aw <= aw_max
+
+
+@dataclass(frozen=True, eq=False)
+class TuningOutcome:
+    """Result of :func:`tune_scales`.
+
+    Attributes
+    ----------
+    best : Candidate
+        The shortest candidate meeting a_w ≤ aw_max in every segment.
+    winner : str
+        The search that produced ``best``: ``"common"``, ``"per_segment"`` or
+        ``"per_segment_from_common"``.
+    evaluations : int
+        Number of evaluations (one time parameterisation each), all strategies.
+    durations : dict
+        Best trip time (s) found by each search that ran, by search name.
+    iterations : dict
+        Evaluations spent by each search, by search name.
+    """
+
+    best: Candidate
+    winner: str
+    evaluations: int
+    durations: dict
+    iterations: dict
+
+
+class _Search:
+    """Counts evaluations and keeps the best feasible candidate of one strategy."""
+
+    def __init__(self, evaluate: Callable[[np.ndarray], Candidate], aw_max: float, budget: int):
+        self.evaluate = evaluate
+        self.aw_max = aw_max
+        self.budget = budget
+        self.count = 0
+        self.best: Candidate | None = None
+        self.last_error: PlanningError | None = None
+
+    def __call__(self, scales: np.ndarray) -> Candidate | None:
+        self.count += 1
+        try:
+            cand = self.evaluate(np.array(scales, dtype=float))
+        except PlanningError as exc:
+            self.last_error = exc
+            return None
+        if np.all(cand.meets(self.aw_max)) and (
+            self.best is None or cand.duration < self.best.duration
+        ):
+            self.best = cand
+        return cand
+
+    @property
+    def exhausted(self) -> bool:
+        return self.count >= self.budget
+
+
+def _common(search: _Search, n: int, tol: float) -> float | None:
+    """Bisect one scale in (0, 1]; return the largest feasible scale found."""
+    cand = search(np.ones(n))
+    if cand is not None and np.all(cand.meets(search.aw_max)):
+        return 1.0
+    lo, hi = 0.0, 1.0
+    while hi - lo > tol * hi and not search.exhausted:
+        mid = 0.5 * (lo + hi)
+        cand = search(np.full(n, mid))
+        if cand is not None and np.all(cand.meets(search.aw_max)):
+            lo = mid
+        else:
+            hi = mid
+    return lo if lo > 0.0 else None
+
+
+def _per_segment(search: _Search, n: int, tol: float, lo0: float, polish_rounds: int = 3) -> None:
+    """Simultaneous per-segment bisection; the best feasible candidate stays in ``search``.
+
+    All scales at 1 are tried first; a segment meeting the bound there starts closed
+    at 1. Each segment keeps a bracket ``[lo_j, hi_j]``. Every evaluation moves every
+    still-open bracket according to that segment's own a_w. When all brackets are
+    closed the lower ends are evaluated together; a segment that a neighbour's change
+    pushed over the bound gets its bracket reopened below (``[lo_j/2, lo_j]``). Once all
+    segments meet the bound, a segment left with a_w more than ``4·tol`` below the
+    bound (its upper end was cut while a neighbour was still moving) is reopened above,
+    to ``min(1, lo_j·(aw_max/a_w)²)``, at most ``polish_rounds`` times.
+    """
+    lo = np.full(n, lo0)
+    hi = np.ones(n)
+    rounds = 0
+    first = search(hi)
+    if first is not None:
+        ok = first.meets(search.aw_max)
+        if np.all(ok):
+            return
+        lo[ok] = 1.0
+    while not search.exhausted:
+        active = (hi - lo) > tol * hi
+        c = np.where(active, 0.5 * (lo + hi), lo)
+        cand = search(c)
+        ok = np.zeros(n, bool) if cand is None else cand.meets(search.aw_max)
+        if not np.any(active):
+            if np.all(ok):
+                slack = cand.check.aw < search.aw_max * (1.0 - 4.0 * tol)
+                up = np.minimum(1.0, lo * (search.aw_max / np.maximum(cand.check.aw, 1e-12)) ** 2)
+                slack &= up > lo * (1.0 + tol)
+                if rounds >= polish_rounds or not np.any(slack):
+                    return
+                rounds += 1
+                hi[slack] = up[slack]
+                continue
+            bad = ~ok
+            hi[bad] = lo[bad]
+            lo[bad] = 0.5 * lo[bad]
+            continue
+        lo = np.where(active & ok, c, lo)
+        hi = np.where(active & ~ok, c, hi)
+        reopen = ~active & ~ok
+        hi[reopen] = lo[reopen]
+        lo[reopen] = 0.5 * lo[reopen]
+
+
+def tune_scales(
+    evaluate: Callable[[np.ndarray], Candidate],
+    n_segments: int,
+    aw_max: float,
+    strategy: TuningStrategy,
+    tolerance: float,
+    max_evaluations: int,
+) -> TuningOutcome:
+    """Search the per-segment scale factors for the fastest profile meeting ``aw_max``.
+
+    Parameters
+    ----------
+    evaluate : callable
+        Maps scales (shape ``(n_segments,)``, each in (0, 1]) to a :class:`Candidate`;
+        may raise :class:`PlanningError`, which counts as infeasible.
+    n_segments : int
+        Number of waypoint segments.
+    aw_max : float
+        Bound on every segment's a_w, m/s².
+    strategy : TuningStrategy
+        Search to run. BEST runs COMMON, PER_SEGMENT from cold brackets ``(0, 1]`` and
+        PER_SEGMENT warm-started at the common scale (``"per_segment_from_common"``).
+    tolerance : float
+        Relative width at which a bisection bracket counts as closed.
+    max_evaluations : int
+        Evaluation budget per search.
+
+    Returns
+    -------
+    TuningOutcome
+
+    Raises
+    ------
+    PlanningError
+        If no evaluated setting met the a_w bound in every segment.
+    """
+    runs: list[tuple[str, _Search]] = []
+    c_common = 0.0
+    if strategy in (TuningStrategy.COMMON, TuningStrategy.BEST):
+        search = _Search(evaluate, aw_max, max_evaluations)
+        c_common = _common(search, n_segments, tolerance) or 0.0
+        runs.append((TuningStrategy.COMMON.value, search))
+    if strategy is TuningStrategy.PER_SEGMENT or (
+        strategy is TuningStrategy.BEST and c_common < 1.0
+    ):
+        search = _Search(evaluate, aw_max, max_evaluations)
+        _per_segment(search, n_segments, tolerance, 0.0)
+        runs.append((TuningStrategy.PER_SEGMENT.value, search))
+    if strategy is TuningStrategy.BEST and 0.0 < c_common < 1.0:
+        search = _Search(evaluate, aw_max, max_evaluations)
+        _per_segment(search, n_segments, tolerance, c_common)
+        runs.append(("per_segment_from_common", search))
+    found = [(name, s.best) for name, s in runs if s.best is not None]
+    if not found:
+        errors = [s.last_error for _, s in runs if s.last_error is not None]
+        detail = f" (last error: {errors[-1]})" if errors else ""
+        raise PlanningError(
+            f"bound tuning found no setting with a_w <= {aw_max:g} m/s² in every segment{detail}",
+            status="tuning_failed",
+        )
+    winner, best = min(found, key=lambda r: r[1].duration)
+    return TuningOutcome(
+        best=best,
+        winner=winner,
+        evaluations=sum(s.count for _, s in runs),
+        durations={name: c.duration for name, c in found},
+        iterations={name: s.count for name, s in runs},
+    )
+
+
+@dataclass(frozen=True)
+class RatioSearch:
+    """How the lateral-to-tangential bound ratio ρ = A_n/A_t is chosen.
+
+    Parameters
+    ----------
+    fixed : float or None
+        Use this ρ (> 0) and do not search. ``None`` searches.
+    low, high : float
+        Search interval of ρ (golden-section search on log ρ, assuming the trip time
+        is unimodal in ρ, which it was on every path tried).
+    evaluations : int
+        Number of ratios tried when searching (each one a full scale tuning).
+    """
+
+    fixed: float | None = None
+    low: float = 0.25
+    high: float = 16.0
+    evaluations: int = 6
+
+    def __post_init__(self) -> None:
+        if self.fixed is not None and not self.fixed > 0.0:
+            raise ValueError(f"fixed ratio must be positive, got {self.fixed!r}")
+        if not 0.0 < self.low < self.high:
+            raise ValueError(f"need 0 < low < high, got {self.low!r}, {self.high!r}")
+        if self.evaluations < 3:
+            raise ValueError(f"evaluations must be >= 3, got {self.evaluations!r}")
+
+
+def tune_bounds(
+    evaluate: Callable[[np.ndarray, float], Candidate],
+    n_segments: int,
+    aw_max: float,
+    strategy: TuningStrategy,
+    tolerance: float,
+    max_evaluations: int,
+    ratio: RatioSearch,
+) -> tuple[TuningOutcome, list[tuple[float, float]]]:
+    """:func:`tune_scales` inside a search over the lateral ratio ρ = A_n/A_t.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(scales, rho)``: A_t = c·a_max and A_n = min(1, ρ·c)·a_max per segment.
+    n_segments, aw_max, strategy, tolerance, max_evaluations
+        As for :func:`tune_scales`.
+    ratio : RatioSearch
+        Fixed ρ or the search interval and budget.
+
+    Returns
+    -------
+    outcome : TuningOutcome
+        The best outcome over all ratios tried (its candidate records ρ); its
+        ``durations`` hold each search's best trip time over all ratios, its
+        ``iterations`` the evaluations each search spent over all ratios.
+    history : list of (float, float)
+        ``(ρ, trip time in s)`` for every ratio tried (``inf`` if tuning failed).
+
+    Raises
+    ------
+    PlanningError
+        If tuning failed for every ratio tried.
+    """
+    history: list[tuple[float, float]] = []
+    outcomes: list[TuningOutcome] = []
+    errors: list[PlanningError] = []
+    evaluations = [0]
+
+    def counted(c: np.ndarray, rho: float) -> Candidate:
+        evaluations[0] += 1
+        return evaluate(c, rho)
+
+    def at(rho: float) -> float:
+        try:
+            out = tune_scales(
+                lambda c: counted(c, rho),
+                n_segments,
+                aw_max,
+                strategy,
+                tolerance,
+                max_evaluations,
+            )
+        except PlanningError as exc:
+            errors.append(exc)
+            history.append((rho, float("inf")))
+            return float("inf")
+        outcomes.append(out)
+        history.append((rho, out.best.duration))
+        return out.best.duration
+
+    if ratio.fixed is not None:
+        at(float(ratio.fixed))
+    else:
+        # Golden-section search on u = ln ρ (scipy's minimize_scalar would not keep
+        # the bracket nor a fixed evaluation budget).
+        g = (np.sqrt(5.0) - 1.0) / 2.0
+        a, b = np.log(ratio.low), np.log(ratio.high)
+        x1, x2 = b - g * (b - a), a + g * (b - a)
+        f1, f2 = at(float(np.exp(x1))), at(float(np.exp(x2)))
+        for _ in range(ratio.evaluations - 2):
+            if f1 <= f2:
+                b, x2, f2 = x2, x1, f1
+                x1 = b - g * (b - a)
+                f1 = at(float(np.exp(x1)))
+            else:
+                a, x1, f1 = x1, x2, f2
+                x2 = a + g * (b - a)
+                f2 = at(float(np.exp(x2)))
+    if not outcomes:
+        raise errors[-1]
+    best = min(outcomes, key=lambda o: o.best.duration)
+    durations: dict = {}
+    iterations: dict = {}
+    for out in outcomes:
+        for name, d in out.durations.items():
+            durations[name] = min(d, durations.get(name, float("inf")))
+        for name, n in out.iterations.items():
+            iterations[name] = iterations.get(name, 0) + n
+    total = TuningOutcome(
+        best=best.best,
+        winner=best.winner,
+        evaluations=evaluations[0],
+        durations=durations,
+        iterations=iterations,
+    )
+    return total, history

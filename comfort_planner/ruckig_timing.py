@@ -1,0 +1,341 @@
+"""Baseline 2: jerk-limited time-optimal motion with ruckig, piece by piece.
+
+The motion along the arc length is one degree of freedom. Every waypoint segment is cut
+into *pieces* where the curvature-dependent speed cap (``v_max``, lateral
+``sqrt(A_n/|κ|)`` and the wheel limit of eq. 14) changes by more than a factor
+``cap_ratio``; each piece gets the smallest cap over it (an upper bound of |κ| on fine
+sub-intervals is used, so the cap holds everywhere in the piece). One ruckig call per
+piece moves from the junction state ``(s_a, w_a, 0)`` to ``(s_b, w_b, 0)`` with
+``max_velocity = cap``, ``min_velocity = 0`` (no reversal, hence no overshoot past the
+piece end; checked with ``position_extrema``), ``max_acceleration = A_t`` and
+``max_jerk = jerk_max``. The junction speeds ``w`` are the largest the jerk and
+acceleration limits can reach: a backward and a forward pass with the exact distance of
+a zero-to-zero-acceleration S-curve. The bounds ``A_t = A_n = c·a_max`` are tuned
+(:mod:`comfort_planner._tuning`) until every segment meets ``a_w ≤ aw_max``.
+
+ruckig's phase durations, jerks and phase start states (``Trajectory.profiles[0][0]``:
+``t``, ``j``, ``p``, ``v``, ``a``) are copied into the :class:`TimeProfile` as knots, so
+the profile is ruckig's output exactly. ruckig bounds the tangential jerk only: the
+lateral jerk ``d(v²κ)/dt`` is reported, not bounded.
+
+``InputParameter.intermediate_positions`` is never set: with it, the community ruckig
+package sends the problem to a remote service.
+"""
+
+from __future__ import annotations
+
+import time
+from itertools import pairwise
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ._tuning import (
+    Candidate,
+    RatioSearch,
+    TuningStrategy,
+    check_profile,
+    interval_kappa_bound,
+    tune_bounds,
+)
+from .geometry import PathLike
+from .limits import Limits
+from .profile import TimeProfile
+from .timing import PlanningError, register
+from .trajectory import Trajectory
+
+__all__ = ["RuckigTiming", "TuningStrategy", "RatioSearch", "scurve_distance", "reachable_speed"]
+
+# Phases shorter than this (s) are dropped from the profile: ruckig reports unused
+# phases as 0 and rounding can leave ~1e-16; the next phase's start state is ruckig's
+# own, so nothing accumulates.
+_MIN_PHASE = 1e-12
+# Relative slack kept on piece lengths in the reachability passes, so the ruckig
+# problem is never exactly at the edge of feasibility.
+_REACH_MARGIN = 1e-6
+
+
+def scurve_distance(v1: float, v2: float, accel: float, jerk: float) -> float:
+    """Distance (m) of the fastest speed change from v1 to v2 (m/s), a = 0 at both ends.
+
+    The jerk-limited S-curve (jerk ``jerk`` m/s³, acceleration ``accel`` m/s²) is point
+    symmetric about its midpoint, so its distance is the mean speed times its duration
+    ``Δv/A + A/J`` (or ``2·sqrt(Δv/J)`` when A is not reached).
+    """
+    dv = abs(v2 - v1)
+    if dv >= accel**2 / jerk:
+        duration = dv / accel + accel / jerk
+    else:
+        duration = 2.0 * np.sqrt(dv / jerk)
+    return 0.5 * (v1 + v2) * duration
+
+
+def reachable_speed(v1: float, distance: float, cap: float, accel: float, jerk: float) -> float:
+    """Largest speed ≤ ``cap`` (m/s) reachable from ``v1`` within ``distance`` (m).
+
+    Zero acceleration at both ends; the same value bounds a deceleration *to* ``v1``
+    over ``distance`` (the S-curve is time-reversible).
+    """
+    if cap <= v1:
+        return cap
+    if scurve_distance(v1, cap, accel, jerk) <= distance:
+        return cap
+    return float(
+        brentq(lambda v: scurve_distance(v1, v, accel, jerk) - distance, v1, cap, xtol=1e-13)
+    )
+
+
+def _split_levels(cap: np.ndarray, ratio: float, top: float) -> np.ndarray:
+    """Start indices of the runs of equal cap level ``floor(log(cap/top)/log(ratio))``."""
+    level = np.floor(np.log(np.maximum(cap, 1e-300) / top) / np.log(ratio) + 1e-9)
+    return np.flatnonzero(np.concatenate([[True], level[1:] != level[:-1]]))
+
+
+def _merge_short(starts: list[int], edges: np.ndarray, cap: np.ndarray, min_len: float):
+    """Merge pieces shorter than ``min_len`` (m) into the neighbour with the closer cap."""
+    starts = list(starts)
+    n_fine = cap.size
+    while len(starts) > 1:
+        ends = starts[1:] + [n_fine]
+        lengths = [edges[e] - edges[b] for b, e in zip(starts, ends, strict=True)]
+        caps = [cap[b:e].min() for b, e in zip(starts, ends, strict=True)]
+        k = int(np.argmin(lengths))
+        if lengths[k] >= min_len:
+            break
+        if k == 0:
+            del starts[1]
+        elif k == len(starts) - 1:
+            del starts[k]
+        elif abs(caps[k - 1] - caps[k]) <= abs(caps[k + 1] - caps[k]):
+            del starts[k]
+        else:
+            del starts[k + 1]
+    return starts
+
+
+@register("ruckig")
+class RuckigTiming:
+    """ruckig (community, offline) along the arc length, piece by piece, tuned bounds.
+
+    Parameters
+    ----------
+    strategy : TuningStrategy
+        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST).
+    tolerance : float
+        Relative width at which a bisection bracket on a scale factor is closed.
+    lateral_ratio : RatioSearch
+        The ratio ρ = A_n/A_t: fixed, or searched (default) around the scale tuning;
+        A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    max_evaluations : int
+        Budget of full parameterisations per tuning strategy.
+    cap_ratio : float
+        A new piece starts where the speed cap crosses a level ``v_top·cap_ratio^k``.
+    min_piece_length : float
+        Pieces shorter than this (m) are merged into a neighbour (taking the smaller cap).
+    resolution : float
+        Arc-length step (m) of the fine grid on which the speed cap is evaluated.
+    """
+
+    name = "ruckig"
+
+    def __init__(
+        self,
+        strategy: TuningStrategy = TuningStrategy.BEST,
+        tolerance: float = 2e-3,
+        max_evaluations: int = 60,
+        lateral_ratio: RatioSearch | None = None,
+        cap_ratio: float = 0.9,
+        min_piece_length: float = 0.2,
+        resolution: float = 0.01,
+    ) -> None:
+        if not isinstance(strategy, TuningStrategy):
+            raise TypeError(f"strategy must be a TuningStrategy, got {strategy!r}")
+        if not 0.0 < tolerance < 0.5:
+            raise ValueError(f"tolerance must be in (0, 0.5), got {tolerance!r}")
+        if max_evaluations < 2:
+            raise ValueError(f"max_evaluations must be >= 2, got {max_evaluations!r}")
+        if not 0.0 < cap_ratio < 1.0:
+            raise ValueError(f"cap_ratio must be in (0, 1), got {cap_ratio!r}")
+        if not min_piece_length >= 0.0:
+            raise ValueError(f"min_piece_length must be >= 0, got {min_piece_length!r}")
+        if not resolution > 0.0:
+            raise ValueError(f"resolution must be positive, got {resolution!r}")
+        self.strategy = strategy
+        self.tolerance = float(tolerance)
+        self.max_evaluations = int(max_evaluations)
+        self.lateral_ratio = RatioSearch() if lateral_ratio is None else lateral_ratio
+        if not isinstance(self.lateral_ratio, RatioSearch):
+            raise TypeError(f"lateral_ratio must be a RatioSearch, got {lateral_ratio!r}")
+        self.cap_ratio = float(cap_ratio)
+        self.min_piece_length = float(min_piece_length)
+        self.resolution = float(resolution)
+
+    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+        """Time ``path`` within ``limits``; see the module docstring for the method.
+
+        Raises
+        ------
+        PlanningError
+            If a ruckig call fails or no tuned bounds meet a_w ≤ aw_max everywhere.
+        """
+        import ruckig
+
+        t_start = time.perf_counter()
+        bounds = np.asarray(path.segment_bounds, dtype=float)
+        n_seg = bounds.size - 1
+        vehicle = limits.vehicle
+        # Fine grid per segment: the speed cap is evaluated on it.
+        fine = []
+        for a, b in pairwise(bounds):
+            m = max(int(np.ceil((b - a) / self.resolution)), 1)
+            fine.append(np.linspace(a, b, m + 1))
+        kb = [interval_kappa_bound(path, e, 4) for e in fine]
+        wheel_cap = [
+            vehicle.wheel_radius_m * vehicle.wheel_speed_max / (1.0 + 0.5 * vehicle.track_m * k)
+            for k in kb
+        ]
+        top = min(limits.v_max, vehicle.wheel_radius_m * vehicle.wheel_speed_max)
+        otg = ruckig.Ruckig(1)
+        stats = {"ruckig_calls": 0}
+
+        def pieces_for(scales: np.ndarray, rho: float):
+            """Piece edges (m), caps (m/s), accelerations (m/s²), segment of each piece."""
+            edges, caps, accs, segs = [bounds[0]], [], [], []
+            for j in range(n_seg):
+                a_n = min(1.0, rho * scales[j]) * limits.a_max
+                cap = np.minimum(
+                    np.minimum(limits.v_max, np.sqrt(a_n / np.maximum(kb[j], 1e-12))),
+                    wheel_cap[j],
+                )
+                starts = _split_levels(cap, self.cap_ratio, top).tolist()
+                starts = _merge_short(starts, fine[j], cap, self.min_piece_length)
+                ends = starts[1:] + [cap.size]
+                for b, e in zip(starts, ends, strict=True):
+                    edges.append(fine[j][e])
+                    caps.append(float(cap[b:e].min()))
+                    accs.append(scales[j] * limits.a_max)
+                    segs.append(j)
+                edges[-1] = bounds[j + 1]
+            return np.array(edges), np.array(caps), np.array(accs), np.array(segs)
+
+        def junction_speeds(edges, caps, accs) -> np.ndarray:
+            n = caps.size
+            w = np.empty(n + 1)
+            w[0] = w[-1] = 0.0
+            w[1:-1] = np.minimum(caps[:-1], caps[1:])
+            dist = np.diff(edges) * (1.0 - _REACH_MARGIN)
+            jm = limits.jerk_max
+            for i in range(n - 1, -1, -1):
+                w[i] = min(w[i], reachable_speed(w[i + 1], dist[i], caps[i], accs[i], jm))
+            for i in range(n):
+                w[i + 1] = min(w[i + 1], reachable_speed(w[i], dist[i], caps[i], accs[i], jm))
+            return w
+
+        def evaluate(scales: np.ndarray, rho: float) -> Candidate:
+            edges, caps, accs, segs = pieces_for(scales, rho)
+            w = junction_speeds(edges, caps, accs)
+            t_k, s_k, v_k, a_k, j_k = [], [], [], [], []
+            clock = 0.0
+            for i in range(caps.size):
+                inp = ruckig.InputParameter(1)
+                inp.current_position = [float(edges[i])]
+                inp.current_velocity = [float(w[i])]
+                inp.current_acceleration = [0.0]
+                inp.target_position = [float(edges[i + 1])]
+                inp.target_velocity = [float(w[i + 1])]
+                inp.target_acceleration = [0.0]
+                inp.max_velocity = [float(caps[i])]
+                inp.min_velocity = [0.0]
+                inp.max_acceleration = [float(accs[i])]
+                inp.max_jerk = [float(limits.jerk_max)]
+                out = ruckig.Trajectory(1)
+                stats["ruckig_calls"] += 1
+                try:
+                    result = otg.calculate(inp, out)
+                except RuntimeError as exc:
+                    raise PlanningError(f"ruckig rejected piece {i}: {exc}", "ruckig") from exc
+                if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+                    raise PlanningError(f"ruckig failed on piece {i}: {result}", "ruckig")
+                prof = out.profiles[0][0]
+                if prof.brake.duration > 0.0 or prof.accel.duration > 0.0:
+                    raise PlanningError(f"ruckig needed a pre-trajectory on piece {i}", "ruckig")
+                ext = out.position_extrema[0]
+                slack = 1e-9 * max(1.0, abs(edges[i + 1]))
+                if ext.max > edges[i + 1] + slack or ext.min < edges[i] - slack:
+                    raise PlanningError(f"ruckig overshoots piece {i}", "overshoot")
+                if not np.isclose(sum(prof.t), out.duration, rtol=1e-9, atol=1e-12):
+                    raise PlanningError("ruckig phases do not add up", "internal")
+                for k in range(7):
+                    if prof.t[k] > _MIN_PHASE:
+                        t_k.append(clock)
+                        s_k.append(prof.p[k])
+                        v_k.append(prof.v[k])
+                        a_k.append(prof.a[k])
+                        j_k.append(prof.j[k])
+                        clock += prof.t[k]
+            t_k.append(clock)
+            profile = TimeProfile(t=t_k, s=s_k, v=v_k, a=a_k, jerk=j_k)
+            check = check_profile(path, profile, limits)
+            over = check.hard_violation(limits)
+            if over or check.jerk_peak > limits.jerk_max * (1.0 + 1e-9):
+                raise PlanningError(
+                    f"ruckig output exceeds {', '.join(over) or 'jerk'}", status="limits"
+                )
+            return Candidate(
+                scales=scales,
+                lateral_ratio=float(rho),
+                profile=profile,
+                check=check,
+                extra={"pieces": int(caps.size), "junction_speed_min_interior": _min_inner(w)},
+            )
+
+        outcome, ratio_history = tune_bounds(
+            evaluate,
+            n_seg,
+            limits.aw_max,
+            self.strategy,
+            self.tolerance,
+            self.max_evaluations,
+            self.lateral_ratio,
+        )
+        best = outcome.best
+        elapsed = time.perf_counter() - t_start
+        scales = [float(x) for x in best.scales]
+        rho = best.lateral_ratio
+        info = {
+            "library": f"ruckig {ruckig.__version__}",
+            "strategy": self.strategy.value,
+            "winner": outcome.winner,
+            "evaluations": outcome.evaluations,
+            "ruckig_calls": stats["ruckig_calls"],
+            "iterations_by_strategy": outcome.iterations,
+            "duration_by_strategy": outcome.durations,
+            "scales": scales,
+            "lateral_ratio": rho,
+            "ratio_history": [[r, d] for r, d in ratio_history],
+            "tuned_bounds": [
+                {
+                    "A_t": s * limits.a_max,
+                    "A_n": min(1.0, rho * s) * limits.a_max,
+                    "jerk": limits.jerk_max,
+                }
+                for s in scales
+            ],
+            "cap_ratio": self.cap_ratio,
+            "segment_times": [float(x) for x in best.check.segment_times],
+            **best.extra,
+            **best.check.as_info(),
+            "lateral_jerk_exceeds_jerk_max": bool(best.check.jerk_n_peak > limits.jerk_max),
+        }
+        return Trajectory(
+            path=path,
+            profile=best.profile,
+            limits=limits,
+            method=self.name,
+            planning_time_s=elapsed,
+            info=info,
+        )
+
+
+def _min_inner(w: np.ndarray) -> float:
+    return float(np.min(w[1:-1])) if w.size > 2 else 0.0

@@ -1,0 +1,301 @@
+"""Baseline 1: time-optimal path parameterisation with toppra (TOPP-RA).
+
+toppra times a path ``q(s)``; here the path is the 1-DOF identity ``q(s) = s`` over the
+arc length (``toppra.SplineInterpolator`` through ``(0, 0)`` and ``(L, L)``, so
+``q' = 1``, ``q'' = 0`` and the path acceleration ``u = s̈`` *is* the tangential
+acceleration). The geometry enters through one custom canonical linear constraint
+(:class:`toppra.constraint.LinearConstraint`) built from the curvature κ(s):
+
+* ``|u| ≤ A_t`` (``a = 1, b = c = 0, F = [1, -1]ᵀ, g = [A_t, A_t]``), collocated, so it
+  bounds exactly the constant acceleration of each grid interval;
+* ``x = ṡ² ≤ min(v_max², A_n/|κ|, (R ω_max / (1 + L/2·|κ|))²)`` as the ``xbound`` of
+  each grid point, where |κ| is an upper bound over *both* neighbouring intervals.
+  Under toppra's constant-acceleration output ``x`` is linear in ``s`` on an interval,
+  so a bound holding at both interval ends holds on the whole interval: the speed,
+  lateral-acceleration (|a_n| = x|κ| ≤ A_n) and wheel-speed limits (eq. 14) hold
+  everywhere, not only at the grid points.
+
+The output is taken with ``ParametrizeConstAccel`` (``ParametrizeSpline`` overshoots the
+limits) and converted exactly to a :class:`TimeProfile` with zero jerk per interval;
+the acceleration jumps at every knot, so the tangential jerk is unbounded and reported
+as ``max_jerk = inf`` with ``max_accel_jump``. toppra has no integral constraint, so the
+bounds ``A_t = A_n = c·a_max`` are tuned (:mod:`comfort_planner._tuning`) until every
+waypoint segment meets ``a_w ≤ aw_max``. Start and end are at rest, but the
+acceleration jumps from 0 at the start and to 0 at the end: toppra cannot ramp it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from importlib.metadata import version as _version
+from itertools import pairwise
+
+import numpy as np
+
+from ._tuning import (
+    Candidate,
+    RatioSearch,
+    TuningStrategy,
+    check_profile,
+    interval_kappa_bound,
+    tune_bounds,
+)
+from .geometry import PathLike
+from .limits import Limits
+from .profile import TimeProfile
+from .timing import PlanningError, register
+from .trajectory import Trajectory
+
+__all__ = ["ToppraTiming", "TuningStrategy", "RatioSearch"]
+
+# Attempts at tightening the toppra bounds when a hard limit is exceeded after the
+# fact (toppra's forward pass trims x by up to 0.01 % per step, which can make a
+# deceleration marginally larger than the collocated bound).
+_MAX_TIGHTEN = 4
+
+
+def _arc_length_constraint(grid: np.ndarray, accel: np.ndarray, x_upper: np.ndarray):
+    """The custom canonical linear constraint on the identity path (see module doc)."""
+    from toppra.constraint import DiscretizationType, LinearConstraint
+
+    class _ArcLengthConstraint(LinearConstraint):
+        def __init__(self) -> None:
+            super().__init__()
+            self.dof = 1
+            self.identical = False
+            self.set_discretization_type(DiscretizationType.Collocation)
+            self._format_string = "    arc-length |u| <= A_t(s), x <= cap(s)^2\n"
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            if gridpoints.shape != grid.shape or not np.array_equal(gridpoints, grid):
+                raise ValueError("constraint built for another grid")
+            n1 = grid.size
+            a = np.ones((n1, 1))
+            b = np.zeros((n1, 1))
+            c = np.zeros((n1, 1))
+            f = np.tile(np.array([[1.0], [-1.0]]), (n1, 1, 1))
+            g = np.column_stack([accel, accel])
+            xbound = np.column_stack([np.zeros(n1), x_upper])
+            return a, b, c, f, g, None, xbound
+
+    return _ArcLengthConstraint()
+
+
+@register("toppra")
+class ToppraTiming:
+    """toppra (TOPP-RA, seidel solver) on the arc length, with tuned bounds.
+
+    Parameters
+    ----------
+    grid_intervals : int
+        Least number of toppra grid intervals over the whole path (shared among segments
+        in proportion to their length, at least 4 each; waypoints are grid points).
+    max_grid_step : float
+        Longest grid interval, m; more intervals are used on long paths.
+    strategy : TuningStrategy
+        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST).
+    tolerance : float
+        Relative width at which a bisection bracket on a scale factor is closed.
+    lateral_ratio : RatioSearch
+        The ratio ρ = A_n/A_t: fixed, or searched (default) around the scale tuning;
+        A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    max_evaluations : int
+        Budget of toppra runs per tuning strategy.
+    kappa_samples : int
+        Curvature samples per grid interval for the interval bound of |κ|.
+    """
+
+    name = "toppra"
+
+    def __init__(
+        self,
+        grid_intervals: int = 200,
+        max_grid_step: float = 0.1,
+        strategy: TuningStrategy = TuningStrategy.BEST,
+        tolerance: float = 2e-3,
+        max_evaluations: int = 60,
+        lateral_ratio: RatioSearch | None = None,
+        kappa_samples: int = 8,
+    ) -> None:
+        if grid_intervals < 8:
+            raise ValueError(f"grid_intervals must be >= 8, got {grid_intervals!r}")
+        if not max_grid_step > 0.0:
+            raise ValueError(f"max_grid_step must be positive, got {max_grid_step!r}")
+        if not isinstance(strategy, TuningStrategy):
+            raise TypeError(f"strategy must be a TuningStrategy, got {strategy!r}")
+        if not 0.0 < tolerance < 0.5:
+            raise ValueError(f"tolerance must be in (0, 0.5), got {tolerance!r}")
+        if max_evaluations < 2:
+            raise ValueError(f"max_evaluations must be >= 2, got {max_evaluations!r}")
+        if kappa_samples < 1:
+            raise ValueError(f"kappa_samples must be >= 1, got {kappa_samples!r}")
+        self.grid_intervals = int(grid_intervals)
+        self.max_grid_step = float(max_grid_step)
+        self.strategy = strategy
+        self.tolerance = float(tolerance)
+        self.max_evaluations = int(max_evaluations)
+        self.lateral_ratio = RatioSearch() if lateral_ratio is None else lateral_ratio
+        if not isinstance(self.lateral_ratio, RatioSearch):
+            raise TypeError(f"lateral_ratio must be a RatioSearch, got {lateral_ratio!r}")
+        self.kappa_samples = int(kappa_samples)
+
+    def _grid(self, path: PathLike) -> np.ndarray:
+        bounds = np.asarray(path.segment_bounds, dtype=float)
+        lengths = np.diff(bounds)
+        total = max(self.grid_intervals, int(np.ceil(path.length / self.max_grid_step)))
+        counts = np.maximum(np.rint(total * lengths / path.length), 4).astype(int)
+        pieces = [
+            np.linspace(a, b, m + 1)[:-1]
+            for (a, b), m in zip(pairwise(bounds), counts, strict=True)
+        ]
+        grid = np.concatenate([*pieces, [float(path.length)]])
+        grid[0] = 0.0
+        return grid
+
+    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+        """Time ``path`` within ``limits``; see the module docstring for the method.
+
+        Raises
+        ------
+        PlanningError
+            If toppra fails or no tuned bounds meet a_w ≤ aw_max in every segment.
+        """
+        import toppra
+        from toppra.parametrizer import ParametrizeConstAccel
+
+        t_start = time.perf_counter()
+        length = float(path.length)
+        bounds = np.asarray(path.segment_bounds, dtype=float)
+        n_seg = bounds.size - 1
+        grid = self._grid(path)
+        delta = np.diff(grid)
+        seg = np.clip(np.searchsorted(bounds, grid[:-1], side="right") - 1, 0, n_seg - 1)
+        kb = interval_kappa_bound(path, grid, self.kappa_samples)
+        vehicle = limits.vehicle
+        wheel_cap2 = (
+            vehicle.wheel_radius_m * vehicle.wheel_speed_max / (1.0 + 0.5 * vehicle.track_m * kb)
+        ) ** 2
+        identity = toppra.SplineInterpolator([0.0, length], [[0.0], [length]])
+        stats = {"toppra_runs": 0}
+
+        def run(accel_int: np.ndarray, cap2_int: np.ndarray) -> TimeProfile:
+            accel = np.append(accel_int, accel_int[-1])
+            x_upper = np.minimum(
+                np.append(cap2_int, cap2_int[-1]), np.append(cap2_int[0], cap2_int)
+            )
+            constraint = _arc_length_constraint(grid, accel, x_upper)
+            algo = toppra.algorithm.TOPPRA(
+                [constraint],
+                identity,
+                gridpoints=grid,
+                solver_wrapper="seidel",
+                parametrizer="ParametrizeConstAccel",
+            )
+            stats["toppra_runs"] += 1
+            _, sd, _ = algo.compute_parameterization(0.0, 0.0)
+            code = algo.problem_data.return_code
+            if sd is None or code != toppra.algorithm.ParameterizationReturnCode.Ok:
+                raise PlanningError(f"toppra failed: {code}", status="toppra_failed")
+            sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+            sd[0] = sd[-1] = 0.0
+            # toppra's constant-acceleration parametrisation, written as knots:
+            # u_i = (x_{i+1} − x_i)/(2Δ_i), Δt_i = 2Δ_i/(ṡ_i + ṡ_{i+1}).
+            x = sd**2
+            u = (x[1:] - x[:-1]) / (2.0 * delta)
+            dt = 2.0 * delta / (sd[:-1] + sd[1:])
+            t = np.concatenate([[0.0], np.cumsum(dt)])
+            out = ParametrizeConstAccel(identity, grid, sd)
+            if not np.isclose(out.duration, t[-1], rtol=1e-9, atol=0.0):
+                raise PlanningError("toppra output and its knots disagree", status="internal")
+            return TimeProfile(t=t, s=grid[:-1], v=sd[:-1], a=u, jerk=np.zeros(u.size))
+
+        def evaluate(scales: np.ndarray, rho: float) -> Candidate:
+            c = scales[seg]
+            c_n = np.minimum(1.0, rho * c)
+            guard_a, guard_x = 1.0, 1.0
+            for attempt in range(_MAX_TIGHTEN + 1):
+                accel_int = guard_a * c * limits.a_max
+                cap2_int = guard_x * np.minimum(
+                    np.minimum(limits.v_max**2, c_n * limits.a_max / np.maximum(kb, 1e-12)),
+                    wheel_cap2,
+                )
+                profile = run(accel_int, cap2_int)
+                check = check_profile(path, profile, limits)
+                over = check.hard_violation(limits)
+                if not over:
+                    return Candidate(
+                        scales=scales,
+                        lateral_ratio=float(rho),
+                        profile=profile,
+                        check=check,
+                        extra={"tighten_steps": attempt, "guard_a": guard_a, "guard_x": guard_x},
+                    )
+                if "a_t" in over:
+                    guard_a /= over["a_t"] * (1.0 + 1e-6)
+                rx = max(
+                    [over.get("v", 1.0) ** 2, over.get("a_n", 1.0), over.get("wheel", 1.0) ** 2]
+                )
+                if rx > 1.0:
+                    guard_x /= rx * (1.0 + 1e-6)
+            raise PlanningError(
+                f"toppra output exceeds {', '.join(over)} after tightening", status="limits"
+            )
+
+        # toppra logs a warning for every infeasible trial of the bisection; silence it
+        # for the duration of the search only.
+        logger = logging.getLogger("toppra")
+        level = logger.level
+        logger.setLevel(logging.ERROR)
+        try:
+            outcome, ratio_history = tune_bounds(
+                evaluate,
+                n_seg,
+                limits.aw_max,
+                self.strategy,
+                self.tolerance,
+                self.max_evaluations,
+                self.lateral_ratio,
+            )
+        finally:
+            logger.setLevel(level)
+        best = outcome.best
+        elapsed = time.perf_counter() - t_start
+        scales = [float(x) for x in best.scales]
+        rho = best.lateral_ratio
+        info = {
+            "library": f"toppra {_version('toppra')}",
+            "solver": "TOPPRA, seidel, ParametrizeConstAccel",
+            "grid_intervals": int(delta.size),
+            "strategy": self.strategy.value,
+            "winner": outcome.winner,
+            "evaluations": outcome.evaluations,
+            "toppra_runs": stats["toppra_runs"],
+            "iterations_by_strategy": outcome.iterations,
+            "duration_by_strategy": outcome.durations,
+            "scales": scales,
+            "lateral_ratio": rho,
+            "ratio_history": [[r, d] for r, d in ratio_history],
+            "tuned_bounds": [
+                {
+                    "A_t": s * limits.a_max,
+                    "A_n": min(1.0, rho * s) * limits.a_max,
+                    "v_max": limits.v_max,
+                }
+                for s in scales
+            ],
+            "segment_times": [float(x) for x in best.check.segment_times],
+            "start_accel": float(best.profile.a[0]),
+            "end_accel": float(best.profile.a[-1]),
+            **best.extra,
+            **best.check.as_info(),
+            "lateral_jerk_exceeds_jerk_max": bool(best.check.jerk_n_peak > limits.jerk_max),
+        }
+        return Trajectory(
+            path=path,
+            profile=best.profile,
+            limits=limits,
+            method=self.name,
+            planning_time_s=elapsed,
+            info=info,
+        )
