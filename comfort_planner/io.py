@@ -62,7 +62,7 @@ class AtomicOutputs:
                 tmp.unlink()
         self._pending.clear()
 
-    def __enter__(self) -> "AtomicOutputs":
+    def __enter__(self) -> AtomicOutputs:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

@@ -70,7 +70,7 @@ class TimeProfile:
             raise ValueError("TimeProfile values must be finite")
 
     @classmethod
-    def from_knots(cls, t, s, v, a, jerk) -> "TimeProfile":
+    def from_knots(cls, t, s, v, a, jerk) -> TimeProfile:
         """Build from knot states ``s, v, a`` of shape (n + 1,) and ``jerk`` of shape (n,).
 
         Only the start-of-interval values are kept; the end states are implied by the

@@ -8,7 +8,8 @@ find them; adding a method means one new module that defines a class and registe
 
 from __future__ import annotations
 
-from typing import Callable, Protocol, runtime_checkable
+from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 from .geometry import PathLike
 from .limits import Limits

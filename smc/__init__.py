@@ -1,1 +1,19 @@
-"""Sliding-mode trajectory tracking (SM-TT) of a differential-drive wheelchair."""
+"""Sliding-mode trajectory tracking (SM-TT) of a differential-drive wheelchair.
+
+Closed-loop verification of planned trajectories, after Solea et al. §1.2–1.3, §3, §4:
+
+* :mod:`smc.reference` — :class:`~smc.reference.Reference` (desired pose, velocities and
+  their exact derivatives), :func:`~smc.reference.read_trajectory_csv` for any CSV with
+  ``t,x,y,theta,v,omega``;
+* :mod:`smc.controller` — :class:`~smc.controller.SMTTController` (eq. 11–13; the printed
+  surface, the corrected mirror-symmetric one — default — and a reversible variant; the
+  derivation is in the module docstring) and :class:`~smc.controller.KanayamaController`;
+* :mod:`smc.plant` — PI-controlled 24 V DC drives with the chair's inertia, PWM
+  saturation, anti-windup and encoders at Tc = 5 ms; :mod:`smc.odometry` — the
+  :class:`~smc.odometry.Estimator` protocol and dead reckoning;
+* :mod:`smc.simulation` — :func:`~smc.simulation.simulate`, fixed-step, seeded, batched
+  over B runs; :mod:`smc.metrics` — Table-2 figures and settling time;
+* :mod:`smc.track` — :func:`~smc.track.track_trajectory` (what ``track`` and
+  ``plan --track`` run), :mod:`smc.plots` — Figs. 9, 11, 12; :mod:`smc.cli` — ``track``;
+* :mod:`smc.synthetic` — analytic wheelchair routes for tests and benchmarks.
+"""

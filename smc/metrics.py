@@ -1,0 +1,199 @@
+"""Table-2 figures of a closed-loop run: tracking errors, body accelerations, settling.
+
+* Errors (m, m, rad, absolute values): maximum and r.m.s. of xe, ye, θe over a window,
+  from the controller's error (estimated pose, as the paper's Table 2 reports what the
+  chair measured) or from the true pose (:class:`ErrorSource`).
+* Accelerations of the simulated body, sampled at Tc: longitudinal a_x = dv_r/dt and
+  lateral a_y = v_r·ω_r of the true motion; a_z = 0 in the plane unless a vertical signal
+  is given. ``a_wx, a_wy, a_wz`` are their plain r.m.s. values and ``a_w`` is eq. 15 with
+  factor k (as the planner's per-segment figures); the ``*_weighted`` values use the
+  ISO 2631-1 weightings (Wd on x, y; Wk on z), filtered causally from the start of the
+  run (which starts at rest) and then averaged over the window.
+* Settling time: the first instant after which ‖(xe, ye)‖ stays below a threshold
+  (5 cm) to the end of the run; ``None`` (NaN in arrays) if the error is above it at the
+  end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from enum import Enum
+
+import numpy as np
+
+from comfort_planner.iso2631 import Weighting, overall_aw, rms, weight_signal
+
+from .simulation import SimulationResult
+
+__all__ = [
+    "ErrorSource",
+    "TrackingMetrics",
+    "settle_times",
+    "tracking_metrics",
+    "SETTLE_THRESHOLD_M",
+]
+
+#: Settling threshold on ‖(xe, ye)‖, m.
+SETTLE_THRESHOLD_M = 0.05
+
+
+class ErrorSource(Enum):
+    """Which pose the tracking errors are computed from."""
+
+    #: The estimated pose the controller sees (what a real chair can report).
+    ESTIMATED = "estimated"
+    #: The simulated true pose.
+    TRUE = "true"
+
+
+def _errors(result: SimulationResult, source: ErrorSource):
+    if source is ErrorSource.TRUE:
+        return result.xe_true, result.ye_true, result.theta_e_true
+    return result.xe, result.ye, result.theta_e
+
+
+def settle_times(
+    result: SimulationResult,
+    threshold: float = SETTLE_THRESHOLD_M,
+    source: ErrorSource = ErrorSource.ESTIMATED,
+) -> np.ndarray:
+    """Settling time of every run, s after the start; NaN where it never settles.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    threshold : float
+        Bound on ‖(xe, ye)‖, m.
+    source : ErrorSource
+        Error of the estimated or the true pose.
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        ``t_s − t[0]`` with t_s the first controller instant from which
+        ‖(xe, ye)‖ < threshold holds at every later instant.
+    """
+    xe, ye, _ = _errors(result, source)
+    inside = np.hypot(xe, ye) < threshold
+    n = inside.shape[1]
+    # index of the last sample outside, per run (−1 if none)
+    last_out = n - 1 - np.argmax(~inside[:, ::-1], axis=1)
+    last_out = np.where(inside.all(axis=1), -1, last_out)
+    first_in = last_out + 1
+    t = result.t - result.t[0]
+    out = np.full(xe.shape[0], np.nan)
+    ok = first_in < n
+    out[ok] = t[first_in[ok]]
+    return out
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    """Table-2 figures over a time window (SI units).
+
+    Attributes
+    ----------
+    max_xe, rms_xe, max_ye, rms_ye : float
+        Maximum absolute and r.m.s. longitudinal and lateral errors, m.
+    max_theta_e, rms_theta_e : float
+        Same for the heading error, rad.
+    a_wx, a_wy, a_wz : float
+        Unweighted r.m.s. of the body accelerations dv/dt, v·ω and vertical, m/s².
+    a_w : float
+        Eq. 15 of those with factor k, m/s².
+    a_wx_weighted, a_wy_weighted, a_wz_weighted, a_w_weighted : float
+        The same with ISO 2631-1 frequency weighting (Wd, Wd, Wk), m/s².
+    start_s, end_s : float
+        The window, s after the start of the run.
+    """
+
+    max_xe: float
+    rms_xe: float
+    max_ye: float
+    rms_ye: float
+    max_theta_e: float
+    rms_theta_e: float
+    a_wx: float
+    a_wy: float
+    a_wz: float
+    a_w: float
+    a_wx_weighted: float
+    a_wy_weighted: float
+    a_wz_weighted: float
+    a_w_weighted: float
+    start_s: float
+    end_s: float
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the report's ``metrics`` objects)."""
+        return {k: float(v) for k, v in asdict(self).items()}
+
+
+def tracking_metrics(
+    result: SimulationResult,
+    *,
+    run: int = 0,
+    start: float = 0.0,
+    source: ErrorSource = ErrorSource.ESTIMATED,
+    k: float = 1.4,
+    vertical: np.ndarray | None = None,
+) -> TrackingMetrics:
+    """Table-2 figures of one run from ``start`` seconds after the start to the end.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    run : int
+        Which run of the batch.
+    start : float
+        Window start, s after ``result.t[0]`` (e.g. the settling time).
+    source : ErrorSource
+        Error of the estimated (default) or the true pose.
+    k : float
+        Eq. 15 factor on x and y (1.4 as in the paper).
+    vertical : numpy.ndarray, optional
+        Vertical body acceleration at the Tc instants ``result.t_fast``, m/s²; 0 if omitted.
+
+    Returns
+    -------
+    TrackingMetrics
+    """
+    xe, ye, the = (a[run] for a in _errors(result, source))
+    t = result.t - result.t[0]
+    tf = result.t_fast - result.t_fast[0]
+    end = float(t[-1])
+    if not 0.0 <= start <= end:
+        raise ValueError(f"window start {start!r} s is outside the run [0, {end}] s")
+    sel = t >= start - 1e-9
+    self_fast = tf >= start - 1e-9
+    fs = 1.0 / result.tc
+    ax = result.a_long_fast[run]
+    ay = result.a_lat_fast[run]
+    az = np.zeros_like(ax) if vertical is None else np.asarray(vertical, dtype=float)
+    if az.shape != ax.shape:
+        raise ValueError(f"vertical must have shape {ax.shape}, got {az.shape}")
+    wx = weight_signal(Weighting.WD, ax, fs)
+    wy = weight_signal(Weighting.WD, ay, fs)
+    wz = weight_signal(Weighting.WK, az, fs)
+    r = [rms(a[self_fast]) for a in (ax, ay, az)]
+    rw = [rms(a[self_fast]) for a in (wx, wy, wz)]
+    return TrackingMetrics(
+        max_xe=float(np.max(np.abs(xe[sel]))),
+        rms_xe=rms(xe[sel]),
+        max_ye=float(np.max(np.abs(ye[sel]))),
+        rms_ye=rms(ye[sel]),
+        max_theta_e=float(np.max(np.abs(the[sel]))),
+        rms_theta_e=rms(the[sel]),
+        a_wx=r[0],
+        a_wy=r[1],
+        a_wz=r[2],
+        a_w=overall_aw(r[0], r[1], r[2], k=k),
+        a_wx_weighted=rw[0],
+        a_wy_weighted=rw[1],
+        a_wz_weighted=rw[2],
+        a_w_weighted=overall_aw(rw[0], rw[1], rw[2], k=k),
+        start_s=float(start),
+        end_s=end,
+    )

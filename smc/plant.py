@@ -1,0 +1,472 @@
+r"""The simulated wheelchair: two PI-controlled DC drives, the chair's inertia, encoders.
+
+Low level (paper §3): each wheel has a digital PI speed loop with cycle time Tc = 5 ms
+driving a DC motor through a PWM power stage (voltage clipped to ±24 V, the two 12 V
+batteries in series). The wheel speed the PI sees is measured from the encoder counts
+over the last Tc. The plant is simulated at Tc for a batch of B chairs at once.
+
+Drive model
+-----------
+Per wheel w ∈ {R, L}, with motor current i_w (A), wheel speed ω_w (rad/s), wheel angle
+φ_w (rad), PWM voltage V_w and gear ratio N:
+
+    La di_w/dt = V_w − Ra i_w − Ke N ω_w
+    M [ω̇_R, ω̇_L]ᵀ = N Kt [i_R, i_L]ᵀ − b [ω_R, ω_L]ᵀ + [τ_R, τ_L]ᵀ
+    φ̇_w = ω_w
+
+The chair's mass m and yaw inertia J couple the wheels through the reflected inertia
+matrix (kinetic energy ½mv² + ½Jω² + ½J_w(ω_R² + ω_L²) with v = R(ω_R + ω_L)/2,
+ω = R(ω_R − ω_L)/L):
+
+    M = J_w I + (m R²/4) [[1, 1], [1, 1]] + (J R²/L²) [[1, −1], [−1, 1]],
+    J_w = N² J_m + J_wheel.
+
+τ_w = −τ_rr tanh(ω_w/ε) is rolling resistance (c_rr m g R/2 per wheel), evaluated at
+the start of each step. The linear part is discretised exactly for a zero-order-held
+input (PWM average voltage and τ held over Tc) with ``scipy.signal.cont2discrete``, so
+the only approximation is τ being held over 5 ms.
+
+The chair's true motion follows the wheel angles: over each Tc step the ground travel of
+wheel w is R_w·Δφ_w·(1 + ε_w) with the true radius R_w = R(1 + δ_w) and a random slip
+ε_w ~ N(0, σ_slip²), and the pose moves along the arc of constant curvature with
+ds = (d_R + d_L)/2, dθ = (d_R − d_L)/L_true (exact for constant wheel speeds over the
+step; the wheel-angle increments themselves are exact). The reported body velocity and
+longitudinal acceleration are the wheel-kinematic ones (without the slip noise).
+
+Parameter values are for a typical 24 V wheelchair drive (≈ 250 W motor, 32:1 gearbox,
+500-line quadrature encoder on the motor shaft) and a 120 kg chair with occupant; they
+are not RobChair's measured values (the paper gives none besides L, R, 24 V, 7 km/h).
+With them the no-load top speed at 24 V is ≈ 2.3 m/s (> 7 km/h), the electrical time
+constant La/Ra = 2 ms and the mechanical one τm ≈ 0.16 s (straight-line motion). The PI
+has Kp = 7.3 V·s/rad (≈ 25 rad/s loop crossover) and Ti = Kp/Ki = 81 ms ≈ τm/2: faster
+rejection of the rolling resistance than cancelling the mechanical pole (Ti = τm, whose
+disturbance response keeps the slow τm), at the price of ≈ 9 % overshoot to a set-point
+step (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import cont2discrete
+
+from comfort_planner.limits import ROBCHAIR, Wheelchair
+
+from .odometry import arc_step
+
+__all__ = [
+    "MotorParameters",
+    "BodyParameters",
+    "WheelPI",
+    "EncoderParameters",
+    "OdometryErrors",
+    "PlantParameters",
+    "WheelchairPlant",
+    "BlockRecord",
+]
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class MotorParameters:
+    """One DC drive (motor + gearbox); SI units.
+
+    Parameters
+    ----------
+    supply_voltage : float
+        PWM saturation ±V, V (two 12 V batteries in series).
+    resistance : float
+        Armature resistance Ra, Ω.
+    inductance : float
+        Armature inductance La, H.
+    torque_constant : float
+        Kt = Ke, N·m/A = V·s/rad (motor side).
+    gear_ratio : float
+        N, motor speed / wheel speed.
+    rotor_inertia : float
+        J_m, motor-side inertia of rotor and gearbox input, kg·m².
+    wheel_inertia : float
+        Inertia of the drive wheel and gearbox output, kg·m² (wheel side).
+    viscous_friction : float
+        b, wheel-side viscous friction, N·m·s/rad.
+    """
+
+    supply_voltage: float = 24.0
+    resistance: float = 0.25
+    inductance: float = 0.5e-3
+    torque_constant: float = 0.056
+    gear_ratio: float = 32.0
+    rotor_inertia: float = 2.0e-4
+    wheel_inertia: float = 0.05
+    viscous_friction: float = 0.1
+
+
+@dataclass(frozen=True)
+class BodyParameters:
+    """Rigid body of chair plus occupant.
+
+    Parameters
+    ----------
+    mass : float
+        m, kg.
+    yaw_inertia : float
+        J about the vertical axis through the axle centre, kg·m².
+    rolling_resistance : float
+        Rolling-resistance coefficient c_rr (dimensionless).
+    friction_speed : float
+        ε of the tanh regularisation of rolling resistance, rad/s (wheel speed).
+    """
+
+    mass: float = 120.0
+    yaw_inertia: float = 8.0
+    rolling_resistance: float = 0.015
+    friction_speed: float = 0.05
+
+
+@dataclass(frozen=True)
+class WheelPI:
+    """Digital PI wheel-speed loop, V = Kp e + I, with back-calculation anti-windup
+    İ = Ki e + Kaw (V_sat − V).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain, V·s/rad.
+    ki : float
+        Integral gain, V/rad.
+    kaw : float
+        Back-calculation gain, 1/s.
+    """
+
+    kp: float = 7.3
+    ki: float = 90.0
+    kaw: float = 12.0
+
+
+@dataclass(frozen=True)
+class EncoderParameters:
+    """Incremental wheel encoders.
+
+    Parameters
+    ----------
+    counts_per_wheel_rev : int
+        Counts per wheel revolution (500 lines × 4 quadrature × 32 gear = 64000).
+    """
+
+    counts_per_wheel_rev: int = 64000
+
+
+@dataclass(frozen=True)
+class OdometryErrors:
+    """Differences between the real chair and the nominal model odometry uses.
+
+    All default to 0 (a perfect model): odometry then errs only by encoder quantisation
+    and the constant-speed assumption over Ts.
+
+    Parameters
+    ----------
+    wheel_radius_right, wheel_radius_left : float
+        Relative error of the true wheel radius: R_true = R (1 + δ).
+    track_width : float
+        Relative error of the true track: L_true = L (1 + δ).
+    slip_std : float
+        Standard deviation of the relative random slip of each wheel per Tc step.
+    """
+
+    wheel_radius_right: float = 0.0
+    wheel_radius_left: float = 0.0
+    track_width: float = 0.0
+    slip_std: float = 0.0
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """Everything the simulated wheelchair is made of.
+
+    Parameters
+    ----------
+    wheelchair : Wheelchair
+        Nominal geometry (L, R, top speed): used by eq. 14, the wheel-speed limit and
+        odometry.
+    motor, body, pi, encoder, errors
+        See the respective classes.
+    tc : float
+        Low-level cycle time Tc, s.
+    """
+
+    wheelchair: Wheelchair = ROBCHAIR
+    motor: MotorParameters = field(default_factory=MotorParameters)
+    body: BodyParameters = field(default_factory=BodyParameters)
+    pi: WheelPI = field(default_factory=WheelPI)
+    encoder: EncoderParameters = field(default_factory=EncoderParameters)
+    errors: OdometryErrors = field(default_factory=OdometryErrors)
+    tc: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not self.tc > 0.0:
+            raise ValueError(f"tc must be positive, got {self.tc!r}")
+        if self.encoder.counts_per_wheel_rev < 1:
+            raise ValueError("counts_per_wheel_rev must be at least 1")
+
+    @property
+    def true_geometry(self) -> tuple[float, float, float]:
+        """True ``(R_right, R_left, L)``, m."""
+        R, L, e = self.wheelchair.wheel_radius_m, self.wheelchair.track_m, self.errors
+        return (
+            R * (1 + e.wheel_radius_right),
+            R * (1 + e.wheel_radius_left),
+            L * (1 + e.track_width),
+        )
+
+    def mass_matrix(self) -> np.ndarray:
+        """Reflected inertia matrix M (2×2), kg·m², on the wheel speeds (ω_R, ω_L)."""
+        R, L = self.wheelchair.wheel_radius_m, self.wheelchair.track_m
+        mo, bo = self.motor, self.body
+        jw = mo.gear_ratio**2 * mo.rotor_inertia + mo.wheel_inertia
+        one = np.ones((2, 2))
+        diff = np.array([[1.0, -1.0], [-1.0, 1.0]])
+        return jw * np.eye(2) + bo.mass * R**2 / 4.0 * one + bo.yaw_inertia * R**2 / L**2 * diff
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous ``(A, B)`` of state ``[i_R, i_L, ω_R, ω_L, φ_R, φ_L]`` and input
+        ``[V_R, V_L, τ_R, τ_L]``."""
+        mo = self.motor
+        n, kt = mo.gear_ratio, mo.torque_constant
+        minv = np.linalg.inv(self.mass_matrix())
+        a = np.zeros((6, 6))
+        b = np.zeros((6, 4))
+        eye = np.eye(2)
+        a[0:2, 0:2] = -mo.resistance / mo.inductance * eye
+        a[0:2, 2:4] = -kt * n / mo.inductance * eye
+        a[2:4, 0:2] = minv * (n * kt)
+        a[2:4, 2:4] = -minv * mo.viscous_friction
+        a[4:6, 2:4] = eye
+        b[0:2, 0:2] = eye / mo.inductance
+        b[2:4, 2:4] = minv
+        return a, b
+
+
+@dataclass(frozen=True)
+class BlockRecord:
+    """What the plant did over one controller period, at every Tc step end.
+
+    Arrays have shape ``(steps, B)``: body speed v (m/s), yaw rate ω (rad/s),
+    longitudinal acceleration dv/dt (m/s²), wheel speeds (rad/s) and PWM voltages (V).
+    """
+
+    v: np.ndarray
+    omega: np.ndarray
+    a_long: np.ndarray
+    wheel_right: np.ndarray
+    wheel_left: np.ndarray
+    volt_right: np.ndarray
+    volt_left: np.ndarray
+
+
+# Columns of the per-cycle state row S (one row per chair). The physical state is
+# scaled so that each cycle needs as few numpy calls as possible: wheel speeds in units
+# of the friction speed ε (so tanh needs no scaling), wheel angles in encoder counts
+# plus a per-wheel phase offset (so the encoder reading is floor()), the PI error in
+# counts per cycle, and the PI integrator inside the linear update.
+_I, _W, _PHI, _INT, _V, _TANH, _ERR = (slice(2 * k, 2 * k + 2) for k in range(7))
+_NCOL = 14
+
+
+class WheelchairPlant:
+    """A batch of B simulated wheelchairs stepped at Tc.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The chair.
+    batch : int
+        Number B of chairs simulated together.
+    rng : numpy.random.Generator
+        Source of encoder phase offsets and wheel slip.
+    """
+
+    def __init__(self, params: PlantParameters, batch: int, rng: np.random.Generator) -> None:
+        self.params = params
+        self.batch = int(batch)
+        self._rng = rng
+        mo, bo, pi, tc = params.motor, params.body, params.pi, params.tc
+        a, b = params.state_space()
+        ad, bd, *_ = cont2discrete((a, b, np.eye(6), np.zeros((6, 4))), tc, method="zoh")
+        cpr = params.encoder.counts_per_wheel_rev
+        self._counts_per_rad = cpr / (2.0 * np.pi)
+        self._rad_per_count = 2.0 * np.pi / cpr
+        self._eps = bo.friction_speed
+        self._tau_rr = bo.rolling_resistance * bo.mass * GRAVITY * params.wheelchair.wheel_radius_m
+        self._tau_rr /= 2.0
+        # physical x = [i, ω, φ] -> scaled [i, ω/ε, φ·c (+ offset)]
+        scale = np.array([1.0, 1.0, 1 / self._eps, 1 / self._eps] + [self._counts_per_rad] * 2)
+        ad_s = scale[:, None] * ad / scale[None, :]
+        bd_s = scale[:, None] * bd
+        bd_s[:, 2:4] *= -self._tau_rr  # input column holds tanh(ω/ε); τ = −τ_rr tanh
+        # PI in counts: e = (ω_ref − ω_meas)·Tc·c, V_free = Kp' e + I with Kp' = Kp/(Tc c)
+        self._kp = pi.kp / (tc * self._counts_per_rad)
+        ki = pi.ki * tc / (tc * self._counts_per_rad)
+        kaw = pi.kaw * tc
+        m = np.zeros((_NCOL, _NCOL))  # column form: S_next = m @ S
+        rows = np.r_[0:6]
+        cols_x, cols_u = np.r_[0:6], np.r_[_V, _TANH]
+        m[np.ix_(rows, cols_x)] = ad_s
+        m[np.ix_(rows, cols_u)] = bd_s
+        # back-calculation anti-windup, linear in [I, V_sat, e]:
+        # I+ = I + Ki e + Kaw (V_sat − (Kp e + I)) = (1 − Kaw) I + (Ki − Kaw Kp) e + Kaw V_sat
+        eye = np.eye(2)
+        m[_INT, _INT] = (1.0 - kaw) * eye
+        m[_INT, _ERR] = (ki - kaw * self._kp) * eye
+        m[_INT, _V] = kaw * eye
+        self._G = np.ascontiguousarray(m.T)
+        # wheel accelerations ω̇ = M⁻¹ (N Kt i − b ω + τ) from a scaled row
+        acc = np.zeros((_NCOL, 2))
+        acc[_I] = a[2:4, 0:2].T
+        acc[_W] = a[2:4, 2:4].T * self._eps
+        acc[_TANH] = b[2:4, 2:4].T * -self._tau_rr
+        self._acc = acc
+        self._vmax = mo.supply_voltage
+        self._rR, self._rL, self._L = params.true_geometry
+        self.reset(np.zeros((self.batch, 3)))
+
+    # ------------------------------------------------------------------ state
+    def reset(self, pose0: np.ndarray) -> None:
+        """Put the chairs at rest at ``pose0`` (B, 3), PI integrators empty."""
+        pose0 = np.asarray(pose0, dtype=float)
+        if pose0.shape != (self.batch, 3):
+            raise ValueError(f"pose0 must have shape ({self.batch}, 3), got {pose0.shape}")
+        self._S = np.zeros((self.batch, _NCOL))
+        # a random encoder phase per wheel: where within a count each wheel starts
+        self._S[:, _PHI] = self._rng.random((self.batch, 2))
+        self._S[:, _TANH] = 0.0
+        self._cnt = np.floor(self._S[:, _PHI])
+        self._pi_prev = self._cnt.copy()
+        self._pose = pose0.copy()
+
+    @property
+    def pose(self) -> np.ndarray:
+        """True poses (B, 3), m, m, rad (a copy)."""
+        return self._pose.copy()
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Encoder counts (B, 2) for (right, left), as floats holding integers."""
+        return self._cnt.copy()
+
+    @property
+    def rad_per_count(self) -> float:
+        """Wheel angle of one encoder count, rad."""
+        return self._rad_per_count
+
+    def wheel_speeds(self) -> np.ndarray:
+        """True wheel speeds (B, 2) for (right, left) now, rad/s."""
+        return self._S[:, _W] * self._eps
+
+    def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """True ``(v, ω)`` now, m/s and rad/s, each (B,)."""
+        w = self.wheel_speeds()
+        wr, wl = w[:, 0], w[:, 1]
+        return 0.5 * (self._rR * wr + self._rL * wl), (self._rR * wr - self._rL * wl) / self._L
+
+    # ------------------------------------------------------------------ stepping
+    def _buffers(self, steps: int):
+        cached = getattr(self, "_buf", None)
+        if cached is not None and cached[0].shape[0] == steps + 1:
+            return cached
+        full = np.zeros((steps + 1, self.batch, _NCOL))
+        views = [
+            (
+                full[j],
+                full[j][:, _PHI],
+                full[j][:, _ERR],
+                full[j][:, _INT],
+                full[j][:, _V],
+                full[j][:, _W],
+                full[j][:, _TANH],
+                full[j + 1],
+            )
+            for j in range(steps)
+        ]
+        self._buf = (full, views)
+        self._cnt_buf = np.empty((self.batch, 2))
+        self._uf_buf = np.empty((self.batch, 2))
+        return self._buf
+
+    def advance(self, wheel_ref: np.ndarray, steps: int) -> BlockRecord:
+        """Run ``steps`` Tc cycles of both PI loops with wheel-speed set-points
+        ``wheel_ref`` (B, 2), rad/s, held constant; move the true pose.
+
+        Each cycle: read the encoders, PI on the speed measured from the count
+        increment over the last cycle, clip the PWM voltage to ±V, evaluate rolling
+        resistance, then advance the exact ZOH discretisation of the drives.
+
+        Returns
+        -------
+        BlockRecord
+            The body and drive signals at the end of each cycle.
+        """
+        p = self.params
+        kp, vmax, G = self._kp, self._vmax, self._G
+        ref_counts = np.asarray(wheel_ref, dtype=float) * (p.tc * self._counts_per_rad)
+        full, views = self._buffers(steps)
+        full[0] = self._S
+        cnt, prev = self._cnt_buf, self._pi_prev.copy()
+        uf = self._uf_buf
+        neg = -vmax
+        # Hand-written loop: the encoder quantisation, PWM clipping and friction are
+        # non-linear, so the cycles cannot be lifted into one linear map. Each cycle is
+        # nine numpy calls on pre-made views of the whole batch (row j holds the state
+        # at the start of cycle j and receives that cycle's inputs).
+        for S, phi, err, integ, volt, w, th, nxt in views:
+            np.floor(phi, out=cnt)
+            np.subtract(cnt, prev, out=prev)  # count increment over the last cycle
+            np.subtract(ref_counts, prev, out=err)
+            np.multiply(err, kp, out=uf)
+            np.add(uf, integ, out=uf)
+            np.minimum(uf, vmax, out=uf)
+            np.maximum(uf, neg, out=volt)
+            np.tanh(w, out=th)
+            np.matmul(S, G, out=nxt)
+            cnt, prev = prev, cnt
+        self._cnt_buf = cnt
+        self._pi_prev = prev.copy()  # the reading at the start of the last cycle
+        full = full.copy()  # the buffer is reused by the next block
+        last = full[steps]
+        self._cnt = np.floor(last[:, _PHI])
+        self._S = last.copy()
+        # true pose along the wheel-angle increments
+        dphi = np.diff(full[:, :, _PHI], axis=0) * self._rad_per_count
+        if p.errors.slip_std > 0.0:
+            dphi = dphi * (1.0 + p.errors.slip_std * self._rng.standard_normal(dphi.shape))
+        d_r = self._rR * dphi[:, :, 0]
+        d_l = self._rL * dphi[:, :, 1]
+        ds = 0.5 * (d_r + d_l)
+        dth = (d_r - d_l) / self._L
+        # arc_step chained over the cycles, vectorised: headings by cumulative sum
+        th_end = self._pose[:, 2] + np.cumsum(dth, axis=0)
+        chord_x, chord_y, _ = arc_step(0.0, 0.0, th_end - dth, ds, dth)
+        self._pose = np.stack(
+            [
+                self._pose[:, 0] + chord_x.sum(axis=0),
+                self._pose[:, 1] + chord_y.sum(axis=0),
+                th_end[-1],
+            ],
+            axis=1,
+        )
+        ends = full[1:]
+        # friction input of the next cycle = tanh at the record instant
+        np.tanh(ends[:, :, _W], out=ends[:, :, _TANH])
+        w = ends[:, :, _W] * self._eps
+        acc = ends @ self._acc
+        wr, wl = w[:, :, 0], w[:, :, 1]
+        return BlockRecord(
+            v=0.5 * (self._rR * wr + self._rL * wl),
+            omega=(self._rR * wr - self._rL * wl) / self._L,
+            a_long=0.5 * (self._rR * acc[:, :, 0] + self._rL * acc[:, :, 1]),
+            wheel_right=wr,
+            wheel_left=wl,
+            volt_right=full[:-1, :, 8],
+            volt_left=full[:-1, :, 9],
+        )

@@ -1,0 +1,310 @@
+"""The desired motion the tracker follows: a virtual unicycle (paper eq. 2).
+
+A :class:`Reference` is a time table of the desired pose ``(x_d, y_d, θ_d)``, the desired
+velocities ``(v_d, ω_d)`` and their time derivatives ``(v̇_d, ω̇_d)``, which the
+sliding-mode law (eq. 13) needs as feed-forward. The derivatives come from the
+trajectory itself (the planner's exact tangential acceleration and yaw acceleration),
+never from differencing noisy samples.
+
+Three ways to build one:
+
+* :meth:`Reference.from_trajectory` — sample a :class:`comfort_planner.trajectory.Trajectory`
+  (exact ``a_t`` and ``omega_dot``);
+* :meth:`Reference.from_samples` — wrap a :class:`~comfort_planner.trajectory.TrajectorySamples`;
+* :func:`read_trajectory_csv` — any CSV with at least ``t,x,y,theta,v,omega`` (the planner's
+  ``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment`` or another planner's).
+
+All quantities are SI: s, m, rad, m/s, rad/s, m/s², rad/s².
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline, make_interp_spline
+
+__all__ = ["Reference", "ReferencePoint", "TrajectoryFileError", "read_trajectory_csv"]
+
+#: Columns a trajectory CSV must have.
+REQUIRED_COLUMNS = ("t", "x", "y", "theta", "v", "omega")
+
+
+class TrajectoryFileError(ValueError):
+    """A trajectory CSV is unreadable or invalid.
+
+    ``str(error)`` is one line naming the file and, where it applies, the row
+    (1-based line number in the file, header = line 1).
+
+    Attributes
+    ----------
+    file : str
+        The file.
+    row : int or None
+        Line number of the offending row, if any.
+    """
+
+    def __init__(self, file: str | os.PathLike, message: str, row: int | None = None) -> None:
+        self.file = str(file)
+        self.row = row
+        self.reason = message
+        where = f"{self.file}:{row}" if row is not None else self.file
+        super().__init__(f"{where}: {message}")
+
+
+def _frozen(a) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class ReferencePoint:
+    """The reference at a set of times (arrays of one shape, SI units)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    v_dot: np.ndarray
+    omega_dot: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """Desired motion of the virtual unicycle, sampled in time.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times, s (n >= 2).
+    x, y : array_like, shape (n,)
+        Desired position, m.
+    theta : array_like, shape (n,)
+        Desired heading, rad; unwrapped on construction.
+    v, omega : array_like, shape (n,)
+        Desired linear speed (m/s) and yaw rate (rad/s).
+    v_dot, omega_dot : array_like, shape (n,)
+        Their time derivatives, m/s² and rad/s².
+
+    Notes
+    -----
+    :meth:`at` interpolates pose and velocities with cubic Hermite splines whose
+    slopes are the kinematically consistent derivatives (ẋ = v cos θ, ẏ = v sin θ,
+    θ̇ = ω, v̇, ω̇), and the derivatives themselves linearly. Outside ``[t[0], t[-1]]``
+    the reference holds its end pose with zero velocity (before the start: the start
+    pose), which is what a chair waiting at a waypoint does.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    v_dot: np.ndarray
+    omega_dot: np.ndarray
+
+    def __post_init__(self) -> None:
+        names = ("t", "x", "y", "theta", "v", "omega", "v_dot", "omega_dot")
+        for name in names:
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        n = self.t.size
+        if n < 2 or any(getattr(self, k).shape != (n,) for k in names):
+            raise ValueError("Reference needs n >= 2 samples of equal length in every array")
+        if not all(np.all(np.isfinite(getattr(self, k))) for k in names):
+            raise ValueError("Reference values must be finite")
+        if not np.all(np.diff(self.t) > 0.0):
+            raise ValueError("Reference times must increase strictly")
+        object.__setattr__(self, "theta", _frozen(np.unwrap(self.theta)))
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_samples(cls, samples) -> Reference:
+        """Wrap a :class:`comfort_planner.trajectory.TrajectorySamples` (uses its exact
+        ``a_t`` as v̇_d and ``omega_dot`` as ω̇_d)."""
+        return cls(
+            t=samples.t,
+            x=samples.x,
+            y=samples.y,
+            theta=samples.theta,
+            v=samples.v,
+            omega=samples.omega,
+            v_dot=samples.a_t,
+            omega_dot=samples.omega_dot,
+        )
+
+    @classmethod
+    def from_trajectory(cls, trajectory, dt: float = 0.01) -> Reference:
+        """Sample a :class:`comfort_planner.trajectory.Trajectory` every ``dt`` seconds.
+
+        Parameters
+        ----------
+        trajectory : Trajectory
+            The planner's exact trajectory.
+        dt : float
+            Sampling step, s. A divisor of the controller period (50 ms) makes the
+            controller instants coincide with samples.
+        """
+        return cls.from_samples(trajectory.sample(dt))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def t0(self) -> float:
+        """Start time, s."""
+        return float(self.t[0])
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]``, s."""
+        return float(self.t[-1] - self.t[0])
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    # ------------------------------------------------------------------ evaluation
+    def at(self, t) -> ReferencePoint:
+        """The reference at times ``t`` (s), see the class notes for the interpolation."""
+        tq = np.asarray(t, dtype=float)
+        tc = np.clip(tq, self.t[0], self.t[-1])
+        splines = self._splines()
+        x = splines["x"](tc)
+        y = splines["y"](tc)
+        theta = splines["theta"](tc)
+        v = splines["v"](tc)
+        omega = splines["omega"](tc)
+        v_dot = np.interp(tc, self.t, self.v_dot)
+        omega_dot = np.interp(tc, self.t, self.omega_dot)
+        outside = (tq < self.t[0]) | (tq > self.t[-1])
+        if np.any(outside):
+            zero = np.zeros_like(tc)
+            v, omega = np.where(outside, zero, v), np.where(outside, zero, omega)
+            v_dot = np.where(outside, zero, v_dot)
+            omega_dot = np.where(outside, zero, omega_dot)
+        return ReferencePoint(
+            t=tq, x=x, y=y, theta=theta, v=v, omega=omega, v_dot=v_dot, omega_dot=omega_dot
+        )
+
+    def _splines(self) -> dict:
+        cache = self.__dict__.get("_spline_cache")
+        if cache is None:
+            c, s = np.cos(self.theta), np.sin(self.theta)
+            cache = {
+                "x": CubicHermiteSpline(self.t, self.x, self.v * c),
+                "y": CubicHermiteSpline(self.t, self.y, self.v * s),
+                "theta": CubicHermiteSpline(self.t, self.theta, self.omega),
+                "v": CubicHermiteSpline(self.t, self.v, self.v_dot),
+                "omega": CubicHermiteSpline(self.t, self.omega, self.omega_dot),
+            }
+            object.__setattr__(self, "_spline_cache", cache)
+        return cache
+
+
+# ---------------------------------------------------------------------- CSV reader
+def _derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """dy/dt of a sampled signal from the interpolating cubic spline through it
+    (:func:`scipy.interpolate.make_interp_spline`, not-a-knot ends), not from finite
+    differences.
+
+    For a smooth trajectory written with 10 significant digits at 10 ms the error is
+    below 1e-3 m/s² (tested). A smoothing spline with a cross-validated smoothing
+    parameter was tried and rejected: it takes seconds on a one-minute trajectory and
+    was less accurate on clean planner output. Short tables use the highest spline order
+    the sample count allows.
+    """
+    k = min(3, t.size - 1)
+    return make_interp_spline(t, y, k=k).derivative()(t)
+
+
+def read_trajectory_csv(path: str | os.PathLike) -> Reference:
+    """Read a trajectory CSV into a :class:`Reference`.
+
+    The file needs a header with at least ``t,x,y,theta,v,omega`` (s, m, m, rad, m/s,
+    rad/s); other columns are optional and column order is free. ``v_dot`` is taken
+    from an ``a_t`` column when present (the planner writes the exact tangential
+    acceleration there), otherwise from a spline derivative of ``v``. ``omega_dot`` is
+    taken from an ``omega_dot`` column when present, otherwise from a spline
+    derivative of ``omega`` (cubic spline, see :func:`_derivative`). ``theta`` may be wrapped; it is
+    unwrapped.
+
+    Raises
+    ------
+    TrajectoryFileError
+        One-line message naming the file and row: missing file or columns, a value
+        that is not a finite number, a wrong field count, fewer than two rows, or
+        times that do not increase strictly.
+    """
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except FileNotFoundError:
+        raise TrajectoryFileError(p, "no such file") from None
+    except IsADirectoryError:
+        raise TrajectoryFileError(p, "is a directory, not a CSV file") from None
+    except UnicodeDecodeError:
+        raise TrajectoryFileError(p, "not a text (UTF-8) file") from None
+    except OSError as exc:
+        raise TrajectoryFileError(p, f"cannot read: {exc.strerror or exc}") from None
+    except csv.Error as exc:
+        raise TrajectoryFileError(p, f"malformed CSV: {exc}") from None
+
+    # skip blank lines but keep the file line numbers for messages
+    numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(c.strip() for c in r)]
+    if not numbered:
+        raise TrajectoryFileError(p, "empty file, expected a header with t,x,y,theta,v,omega")
+    header_line, header = numbered[0]
+    names = [h.strip() for h in header]
+    missing = [c for c in REQUIRED_COLUMNS if c not in names]
+    if missing:
+        raise TrajectoryFileError(
+            p, f"missing column(s) {', '.join(missing)} in the header", header_line
+        )
+    wanted = list(REQUIRED_COLUMNS) + [c for c in ("a_t", "omega_dot") if c in names]
+    index = {c: names.index(c) for c in wanted}
+    data = {c: [] for c in wanted}
+    lines = []
+    for line, row in numbered[1:]:
+        if len(row) != len(names):
+            raise TrajectoryFileError(p, f"expected {len(names)} fields, found {len(row)}", line)
+        for c in wanted:
+            text = row[index[c]].strip()
+            try:
+                value = float(text)
+            except ValueError:
+                raise TrajectoryFileError(
+                    p, f"column {c}: {text!r} is not a number", line
+                ) from None
+            if not math.isfinite(value):
+                raise TrajectoryFileError(p, f"column {c}: {text!r} is not finite", line)
+            data[c].append(value)
+        lines.append(line)
+    if len(lines) < 2:
+        raise TrajectoryFileError(p, f"needs at least 2 data rows, found {len(lines)}")
+    arr = {c: np.asarray(v, dtype=float) for c, v in data.items()}
+    dt = np.diff(arr["t"])
+    bad = np.flatnonzero(~(dt > 0.0))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise TrajectoryFileError(
+            p, f"time {arr['t'][i]!r} does not increase (previous {arr['t'][i - 1]!r})", lines[i]
+        )
+    t = arr["t"]
+    v_dot = arr["a_t"] if "a_t" in arr else _derivative(t, arr["v"])
+    omega_dot = arr["omega_dot"] if "omega_dot" in arr else _derivative(t, arr["omega"])
+    return Reference(
+        t=t,
+        x=arr["x"],
+        y=arr["y"],
+        theta=arr["theta"],
+        v=arr["v"],
+        omega=arr["omega"],
+        v_dot=v_dot,
+        omega_dot=omega_dot,
+    )

@@ -1,0 +1,313 @@
+"""Closed-loop, fixed-step simulation of a batch of chairs tracking one reference.
+
+Timing (paper §3): the controller runs every Ts (its ``period``, 50 ms) and its commands
+(v_c, ω_c) are held; eq. 14 turns them into wheel-speed set-points; the two PI loops
+and the drives run every Tc (5 ms). At each controller instant t_k = t_0 + k·Ts:
+
+1. the wheel travels since t_{k−1} are computed from the encoder counts with the nominal
+   radius and passed to ``estimator.predict``; then ``estimator.observe`` is called;
+2. the controller gets the reference at t_k, the *estimated* pose and the velocities
+   measured from the same encoder increments, and returns (v_c, ω_c);
+3. the wheel set-points (eq. 14, nominal L and R) are scaled down together, keeping
+   their ratio (the path curvature), if one exceeds the wheel-speed limit top speed / R;
+4. the plant runs Ts/Tc cycles.
+
+The run is deterministic for a given ``seed`` (encoder phase offsets, wheel slip and any
+estimator noise draw from one ``numpy.random.Generator``), and B runs — different
+initial errors, or Monte Carlo draws — are simulated together as one vectorised batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .controller import Controller, tracking_error
+from .odometry import Estimator, Odometry
+from .plant import PlantParameters, WheelchairPlant
+from .reference import Reference, ReferencePoint
+
+__all__ = ["SimulationResult", "simulate", "initial_pose"]
+
+
+def _ro(a) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def initial_pose(reference: Reference, init_error) -> np.ndarray:
+    """Real poses (B, 3) whose tracking error (eq. 3) at the reference start is ``init_error``.
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion; its pose at ``t[0]`` defines the frame.
+    init_error : array_like, shape (3,) or (B, 3)
+        ``(xe, ye, θe)`` in m, m, rad, in the desired frame.
+    """
+    e = np.atleast_2d(np.asarray(init_error, dtype=float))
+    if e.ndim != 2 or e.shape[1] != 3 or not np.all(np.isfinite(e)):
+        raise ValueError(f"init_error must be finite with shape (3,) or (B, 3), got {e.shape}")
+    xd, yd, thd = float(reference.x[0]), float(reference.y[0]), float(reference.theta[0])
+    c, s = np.cos(thd), np.sin(thd)
+    return np.stack(
+        [xd + c * e[:, 0] - s * e[:, 1], yd + s * e[:, 0] + c * e[:, 1], thd + e[:, 2]], axis=1
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """All time series of a batched closed-loop run (read-only arrays, SI units).
+
+    Controller-rate series (every Ts, times ``t`` of shape (n,)) have shape (B, n);
+    the reference series are the same for every run (broadcast views).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, (n,)
+        Controller instants, s.
+    x_d, y_d, theta_d, v_d, omega_d : numpy.ndarray, (B, n)
+        Desired pose (m, m, rad) and velocities (m/s, rad/s).
+    x_est, y_est, theta_est : numpy.ndarray, (B, n)
+        Estimated pose, what the controller sees.
+    x_true, y_true, theta_true : numpy.ndarray, (B, n)
+        True pose of the simulated chair.
+    xe, ye, theta_e : numpy.ndarray, (B, n)
+        Tracking error (eq. 3) of the estimated pose — the controller's error.
+    xe_true, ye_true, theta_e_true : numpy.ndarray, (B, n)
+        Tracking error of the true pose.
+    v_c, omega_c : numpy.ndarray, (B, n)
+        Commands issued at t_k and held until t_{k+1}.
+    v_r, omega_r : numpy.ndarray, (B, n)
+        True body velocity at t_k.
+    wheel_ref_right, wheel_ref_left : numpy.ndarray, (B, n)
+        Wheel-speed set-points after the limit (eq. 14), rad/s.
+    wheel_right, wheel_left : numpy.ndarray, (B, n)
+        True wheel speeds at t_k, rad/s.
+    covariance : numpy.ndarray or None, (B, n, 3, 3)
+        The estimator's covariance, if it has one.
+    t_fast : numpy.ndarray, (m,)
+        Plant instants, every Tc, s.
+    v_fast, omega_fast, a_long_fast : numpy.ndarray, (B, m)
+        True speed (m/s), yaw rate (rad/s), longitudinal acceleration dv/dt (m/s²).
+    volt_right_fast, volt_left_fast : numpy.ndarray, (B, m)
+        PWM voltages, V.
+    init_error : numpy.ndarray, (B, 3)
+        Initial (xe, ye, θe).
+    controller : str
+        Controller name.
+    period, tc : float
+        Ts and Tc, s.
+    seed : int
+        The random seed.
+    """
+
+    t: np.ndarray
+    x_d: np.ndarray
+    y_d: np.ndarray
+    theta_d: np.ndarray
+    v_d: np.ndarray
+    omega_d: np.ndarray
+    x_est: np.ndarray
+    y_est: np.ndarray
+    theta_est: np.ndarray
+    x_true: np.ndarray
+    y_true: np.ndarray
+    theta_true: np.ndarray
+    xe: np.ndarray
+    ye: np.ndarray
+    theta_e: np.ndarray
+    xe_true: np.ndarray
+    ye_true: np.ndarray
+    theta_e_true: np.ndarray
+    v_c: np.ndarray
+    omega_c: np.ndarray
+    v_r: np.ndarray
+    omega_r: np.ndarray
+    wheel_ref_right: np.ndarray
+    wheel_ref_left: np.ndarray
+    wheel_right: np.ndarray
+    wheel_left: np.ndarray
+    covariance: np.ndarray | None
+    t_fast: np.ndarray
+    v_fast: np.ndarray
+    omega_fast: np.ndarray
+    a_long_fast: np.ndarray
+    volt_right_fast: np.ndarray
+    volt_left_fast: np.ndarray
+    init_error: np.ndarray
+    controller: str
+    period: float
+    tc: float
+    seed: int
+    info: dict = field(default_factory=dict)
+
+    @property
+    def batch(self) -> int:
+        """Number of runs B."""
+        return int(self.xe.shape[0])
+
+    @property
+    def a_lat_fast(self) -> np.ndarray:
+        """Lateral (centripetal) acceleration v·ω of the true motion, m/s², (B, m)."""
+        return self.v_fast * self.omega_fast
+
+
+def simulate(
+    reference: Reference,
+    controller: Controller,
+    *,
+    plant: PlantParameters | None = None,
+    estimator: Estimator | None = None,
+    init_error=(0.0, 0.0, 0.0),
+    seed: int = 0,
+    extra_time: float = 0.0,
+) -> SimulationResult:
+    """Simulate B chairs tracking ``reference`` in closed loop.
+
+    Parameters
+    ----------
+    reference : Reference
+        Desired motion.
+    controller : Controller
+        The tracking law; its ``period`` is Ts.
+    plant : PlantParameters, optional
+        The simulated chair (its ``tc`` is Tc; Ts must be a multiple of it); default
+        ``PlantParameters()``.
+    estimator : Estimator or None
+        Pose estimator; default :class:`~smc.odometry.Odometry` with the nominal track.
+    init_error : array_like, shape (3,) or (B, 3)
+        Initial ``(xe, ye, θe)`` (m, m, rad) in the desired frame at ``t[0]``, eq. 3; one
+        row per run. The estimator starts at the true initial pose.
+    seed : int
+        Seed of the random generator.
+    extra_time : float
+        Time to keep simulating after the reference ends (it then holds still), s.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    plant = PlantParameters() if plant is None else plant
+    ts = float(controller.period)
+    tc = float(plant.tc)
+    ratio = int(round(ts / tc))
+    if ratio < 1 or abs(ratio * tc - ts) > 1e-9 * ts:
+        raise ValueError(f"controller period {ts} s must be a multiple of Tc = {tc} s")
+    if not extra_time >= 0.0:
+        raise ValueError("extra_time must be non-negative")
+    pose0 = initial_pose(reference, init_error)
+    batch = pose0.shape[0]
+    rng = np.random.default_rng(seed)
+    wc = plant.wheelchair
+    if estimator is None:
+        estimator = Odometry(wc.track_m)
+
+    n = int(np.ceil((reference.duration + extra_time) / ts - 1e-9)) + 1
+    t = reference.t0 + ts * np.arange(n)
+    ref = reference.at(t)
+
+    dev = WheelchairPlant(plant, batch, rng)
+    dev.reset(pose0)
+    estimator.reset(pose0)
+    controller.reset(batch)
+
+    names = (
+        "x_est", "y_est", "theta_est", "x_true", "y_true", "theta_true", "v_c", "omega_c",
+        "v_r", "omega_r", "wheel_ref_right", "wheel_ref_left", "wheel_right", "wheel_left",
+    )  # fmt: skip
+    slow = {k: np.empty((n, batch)) for k in names}
+    cov = None
+    m = (n - 1) * ratio + 1
+    fast = {
+        k: np.zeros((m, batch))
+        for k in ("v_fast", "omega_fast", "a_long_fast", "volt_right_fast", "volt_left_fast")
+    }
+    meters_per_count = dev.rad_per_count * wc.wheel_radius_m
+    w_lim = wc.wheel_speed_max
+    half_l, r_nom = 0.5 * wc.track_m, wc.wheel_radius_m
+    counts_prev = dev.counts
+    v_meas = np.zeros(batch)
+    w_meas = np.zeros(batch)
+
+    for k in range(n):
+        if k > 0:
+            counts = dev.counts
+            d = (counts - counts_prev) * meters_per_count
+            counts_prev = counts
+            estimator.predict(d[:, 0], d[:, 1])
+            v_meas = 0.5 * (d[:, 0] + d[:, 1]) / ts
+            w_meas = (d[:, 0] - d[:, 1]) / (wc.track_m * ts)
+        true_pose = dev.pose
+        estimator.observe(float(t[k]), true_pose, rng)
+        pose_e = estimator.pose
+        refk = _point(ref, k)
+        v_c, w_c = controller.step(refk, pose_e, v_meas, w_meas)
+        w_r = (v_c + half_l * w_c) / r_nom
+        w_l = (v_c - half_l * w_c) / r_nom
+        peak = np.maximum(np.abs(w_r), np.abs(w_l))
+        scale = np.where(peak > w_lim, w_lim / np.maximum(peak, 1e-300), 1.0)
+        w_r, w_l = w_r * scale, w_l * scale
+
+        v_true, om_true = dev.body_velocity()
+        row = slow
+        row["x_est"][k], row["y_est"][k], row["theta_est"][k] = pose_e.T
+        row["x_true"][k], row["y_true"][k], row["theta_true"][k] = true_pose.T
+        row["v_c"][k], row["omega_c"][k] = v_c, w_c
+        row["v_r"][k], row["omega_r"][k] = v_true, om_true
+        row["wheel_ref_right"][k], row["wheel_ref_left"][k] = w_r, w_l
+        row["wheel_right"][k], row["wheel_left"][k] = dev.wheel_speeds().T
+        c = estimator.covariance
+        if c is not None:
+            if cov is None:
+                cov = np.full((n, batch, 3, 3), np.nan)
+            cov[k] = c
+        if k == n - 1:
+            break
+        blk = dev.advance(np.stack([w_r, w_l], axis=1), ratio)
+        sl = slice(k * ratio + 1, (k + 1) * ratio + 1)
+        fast["v_fast"][sl] = blk.v
+        fast["omega_fast"][sl] = blk.omega
+        fast["a_long_fast"][sl] = blk.a_long
+        fast["volt_right_fast"][sl] = blk.volt_right
+        fast["volt_left_fast"][sl] = blk.volt_left
+
+    est_pose = np.stack([slow["x_est"], slow["y_est"], slow["theta_est"]], axis=-1)
+    tru_pose = np.stack([slow["x_true"], slow["y_true"], slow["theta_true"]], axis=-1)
+    xe, ye, the = tracking_error(est_pose, ref.x[:, None], ref.y[:, None], ref.theta[:, None])
+    xt, yt, tht = tracking_error(tru_pose, ref.x[:, None], ref.y[:, None], ref.theta[:, None])
+
+    def bc(a):
+        return np.broadcast_to(_ro(a), (batch, n))
+
+    return SimulationResult(
+        t=_ro(t),
+        x_d=bc(ref.x),
+        y_d=bc(ref.y),
+        theta_d=bc(ref.theta),
+        v_d=bc(ref.v),
+        omega_d=bc(ref.omega),
+        **{k: _ro(v.T) for k, v in slow.items()},
+        xe=_ro(xe.T),
+        ye=_ro(ye.T),
+        theta_e=_ro(the.T),
+        xe_true=_ro(xt.T),
+        ye_true=_ro(yt.T),
+        theta_e_true=_ro(tht.T),
+        covariance=None if cov is None else _ro(cov.transpose(1, 0, 2, 3)),
+        t_fast=_ro(reference.t0 + tc * np.arange(m)),
+        **{k: _ro(v.T) for k, v in fast.items()},
+        init_error=_ro(np.atleast_2d(np.asarray(init_error, dtype=float)) * np.ones((batch, 1))),
+        controller=controller.name,
+        period=ts,
+        tc=tc,
+        seed=int(seed),
+    )
+
+
+def _point(ref: ReferencePoint, k: int) -> ReferencePoint:
+    return ReferencePoint(
+        **{f.name: float(getattr(ref, f.name)[k]) for f in fields(ReferencePoint)}
+    )

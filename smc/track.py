@@ -1,0 +1,296 @@
+"""One tracking verification: reference in, simulated run, Table-2 report out.
+
+This is what ``track`` runs and what ``plan --track`` calls:
+
+>>> options = TrackOptions(init_error=(-1.0, -1.0, 0.0))  # doctest: +SKIP
+>>> result = track_trajectory(reference, options)        # doctest: +SKIP
+>>> result.report()["settle_time_s"]                     # doctest: +SKIP
+>>> write_track_csv(result, "track.csv")                 # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from .controller import (
+    Controller,
+    KanayamaController,
+    KanayamaGains,
+    ReachingLaw,
+    SMTTController,
+    SMTTGains,
+    SurfaceKind,
+)
+from .metrics import SETTLE_THRESHOLD_M, ErrorSource, TrackingMetrics, settle_times
+from .metrics import tracking_metrics as _metrics
+from .odometry import Estimator
+from .plant import PlantParameters
+from .reference import Reference
+from .simulation import SimulationResult, simulate
+
+__all__ = [
+    "ControllerKind",
+    "TrackOptions",
+    "TrackResult",
+    "make_controller",
+    "track_trajectory",
+    "write_track_csv",
+    "table2_line",
+    "TRACK_CSV_COLUMNS",
+]
+
+
+class ControllerKind(Enum):
+    """Tracking law to verify with."""
+
+    #: SM-TT with the corrected, mirror-symmetric surface (default).
+    SMTT = "smtt"
+    #: SM-TT exactly as printed (eq. 11 with sgn(ye)); for reproduction only.
+    SMTT_PAPER = "smtt-paper"
+    #: Kanayama et al. (1990), for comparison.
+    KANAYAMA = "kanayama"
+
+
+@dataclass(frozen=True)
+class TrackOptions:
+    """How to verify a trajectory in closed loop.
+
+    Parameters
+    ----------
+    controller : ControllerKind
+        Tracking law.
+    reaching : ReachingLaw
+        Reaching law of the SM-TT laws (ignored by Kanayama).
+    init_error : tuple of float
+        Initial (xe, ye, θe) in the desired frame, m, m, rad.
+    seed : int
+        Random seed of the simulation.
+    period : float
+        Controller period Ts, s.
+    plant : PlantParameters
+        The simulated chair.
+    smtt_gains, kanayama_gains
+        Controller gains.
+    estimator : callable or None
+        ``estimator(plant) -> Estimator``; None = odometry.
+    settle_threshold : float
+        Settling bound on ‖(xe, ye)‖, m.
+    extra_time : float
+        Simulated time after the reference ends, s.
+    k_factor : float
+        Eq. 15 factor on x and y.
+    """
+
+    controller: ControllerKind = ControllerKind.SMTT
+    reaching: ReachingLaw = ReachingLaw.PROPORTIONAL
+    init_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    seed: int = 0
+    period: float = 0.05
+    plant: PlantParameters = field(default_factory=PlantParameters)
+    smtt_gains: SMTTGains = field(default_factory=SMTTGains)
+    kanayama_gains: KanayamaGains = field(default_factory=KanayamaGains)
+    estimator: Callable[[PlantParameters], Estimator] | None = None
+    settle_threshold: float = SETTLE_THRESHOLD_M
+    extra_time: float = 0.0
+    k_factor: float = 1.4
+
+    def __post_init__(self) -> None:
+        e = tuple(float(v) for v in self.init_error)
+        if len(e) != 3 or not all(math.isfinite(v) for v in e):
+            raise ValueError(f"init_error must be three finite numbers, got {self.init_error!r}")
+        object.__setattr__(self, "init_error", e)
+        object.__setattr__(self, "controller", ControllerKind(self.controller))
+        object.__setattr__(self, "reaching", ReachingLaw(self.reaching))
+        if not self.settle_threshold > 0.0:
+            raise ValueError("settle_threshold must be positive")
+
+
+def make_controller(options: TrackOptions) -> Controller:
+    """The controller ``options`` ask for."""
+    if options.controller is ControllerKind.KANAYAMA:
+        return KanayamaController(options.kanayama_gains, period=options.period)
+    surface = (
+        SurfaceKind.PAPER if options.controller is ControllerKind.SMTT_PAPER
+        else SurfaceKind.CORRECTED
+    )  # fmt: skip
+    return SMTTController(options.smtt_gains, surface, options.reaching, period=options.period)
+
+
+@dataclass(frozen=True, eq=False)
+class TrackResult:
+    """A verified run (batch of one) with its Table-2 figures.
+
+    Attributes
+    ----------
+    reference : Reference
+        What was tracked.
+    options : TrackOptions
+        How.
+    simulation : SimulationResult
+        All time series (B = 1).
+    settle_time_s : float or None
+        Settling time of the controller's error, s (None if never).
+    metrics : TrackingMetrics or None
+        Figures after settling (None if never settled).
+    metrics_whole_run : TrackingMetrics
+        Figures over the whole run.
+    settle_time_true_s : float or None
+        Settling time of the true-pose error, s.
+    metrics_true : TrackingMetrics or None
+        True-pose figures after that settling.
+    """
+
+    reference: Reference
+    options: TrackOptions
+    simulation: SimulationResult
+    settle_time_s: float | None
+    metrics: TrackingMetrics | None
+    metrics_whole_run: TrackingMetrics
+    settle_time_true_s: float | None
+    metrics_true: TrackingMetrics | None
+
+    def report(self) -> dict:
+        """Plain-JSON report (the ``track`` JSON and the ``track`` object of ``plan``'s)."""
+        sim, o = self.simulation, self.options
+        g = o.smtt_gains
+        controller = {"kind": o.controller.value}
+        if o.controller is ControllerKind.KANAYAMA:
+            kg = o.kanayama_gains
+            controller["gains"] = {"kx": kg.kx, "ky": kg.ky, "ktheta": kg.ktheta}
+        else:
+            controller["surface"] = (
+                "paper" if o.controller is ControllerKind.SMTT_PAPER else "corrected"
+            )
+            controller["reaching"] = o.reaching.value
+            controller["gains"] = {
+                "k0": g.k0, "k1": g.k1, "k2": g.k2, "p1": g.p1, "p2": g.p2,
+                "q1": g.q1, "q2": g.q2, "boundary": g.boundary,
+            }  # fmt: skip
+        volt = np.concatenate([sim.volt_right_fast[0], sim.volt_left_fast[0]])
+        vmax = o.plant.motor.supply_voltage
+        return {
+            "controller": controller,
+            "init_error": list(o.init_error),
+            "seed": o.seed,
+            "ts_s": sim.period,
+            "tc_s": sim.tc,
+            "duration_s": float(sim.t[-1] - sim.t[0]),
+            "errors_from": "estimated pose (what the controller sees)",
+            "settle_threshold_m": o.settle_threshold,
+            "settle_time_s": self.settle_time_s,
+            "metrics": None if self.metrics is None else self.metrics.as_dict(),
+            "metrics_whole_run": self.metrics_whole_run.as_dict(),
+            "true_pose": {
+                "settle_time_s": self.settle_time_true_s,
+                "metrics": None if self.metrics_true is None else self.metrics_true.as_dict(),
+            },
+            "final_error": {
+                "xe": float(sim.xe[0, -1]),
+                "ye": float(sim.ye[0, -1]),
+                "theta_e": float(sim.theta_e[0, -1]),
+            },
+            "max_speed_mps": float(np.max(np.abs(sim.v_fast[0]))),
+            "voltage_saturated_fraction": float(np.mean(np.abs(volt) >= vmax * (1 - 1e-9))),
+            "k_factor": o.k_factor,
+        }
+
+
+def _none_if_nan(x: float) -> float | None:
+    return None if not np.isfinite(x) else float(x)
+
+
+def track_trajectory(reference: Reference, options: TrackOptions = TrackOptions()) -> TrackResult:
+    """Simulate tracking ``reference`` once and compute its Table-2 figures.
+
+    Parameters
+    ----------
+    reference : Reference
+        The trajectory to verify (e.g. ``Reference.from_trajectory(plan, dt)``).
+    options : TrackOptions
+        Controller, initial error, seed, plant.
+
+    Returns
+    -------
+    TrackResult
+    """
+    estimator = None if options.estimator is None else options.estimator(options.plant)
+    sim = simulate(
+        reference,
+        make_controller(options),
+        plant=options.plant,
+        estimator=estimator,
+        init_error=options.init_error,
+        seed=options.seed,
+        extra_time=options.extra_time,
+    )
+    k = options.k_factor
+    ts = _none_if_nan(settle_times(sim, options.settle_threshold)[0])
+    ts_true = _none_if_nan(settle_times(sim, options.settle_threshold, ErrorSource.TRUE)[0])
+    return TrackResult(
+        reference=reference,
+        options=options,
+        simulation=sim,
+        settle_time_s=ts,
+        metrics=None if ts is None else _metrics(sim, start=ts, k=k),
+        metrics_whole_run=_metrics(sim, k=k),
+        settle_time_true_s=ts_true,
+        metrics_true=(
+            None if ts_true is None else _metrics(sim, start=ts_true, source=ErrorSource.TRUE, k=k)
+        ),  # fmt: skip
+    )
+
+
+#: Columns of the track CSV (one row per controller instant; SI units).
+TRACK_CSV_COLUMNS = (
+    "t",
+    "x_d", "y_d", "theta_d",
+    "x_est", "y_est", "theta_est",
+    "x_true", "y_true", "theta_true",
+    "xe", "ye", "theta_e",
+    "xe_true", "ye_true", "theta_e_true",
+    "v_d", "omega_d", "v_c", "omega_c", "v_r", "omega_r",
+    "wheel_ref_right", "wheel_ref_left", "wheel_right", "wheel_left",
+)  # fmt: skip
+
+
+def write_track_csv(result: TrackResult, path: str | os.PathLike) -> None:
+    """Write the run's controller-rate series with :data:`TRACK_CSV_COLUMNS`.
+
+    ``xe, ye, theta_e`` are the controller's (estimated-pose) errors; ``*_true`` those
+    of the true pose; ``v_r, omega_r`` and ``wheel_*`` are true values; ``wheel_ref_*``
+    the PI set-points (rad/s).
+    """
+    sim = result.simulation
+    cols = [sim.t] + [getattr(sim, c)[0] for c in TRACK_CSV_COLUMNS[1:]]
+    table = np.column_stack(cols)
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(",".join(TRACK_CSV_COLUMNS) + "\n")
+        for row in table:
+            f.write(",".join(f"{v:.10g}" for v in row) + "\n")
+
+
+def table2_line(result: TrackResult) -> str:
+    """A one-line Table-2 summary (after settling when the run settled)."""
+    o = result.options
+    name = o.controller.value
+    if o.controller is not ControllerKind.KANAYAMA:
+        name += f" ({o.reaching.value})"
+    m = result.metrics if result.metrics is not None else result.metrics_whole_run
+    settle = (
+        "never settles" if result.settle_time_s is None
+        else f"settles at {result.settle_time_s:.2f} s"
+    )  # fmt: skip
+    window = "after settling" if result.metrics is not None else "whole run"
+    return (
+        f"{name}: {settle}; {window}: "
+        f"Max xe {m.max_xe:.4f} RMS xe {m.rms_xe:.4f} m | "
+        f"Max ye {m.max_ye:.4f} RMS ye {m.rms_ye:.4f} m | "
+        f"Max θe {m.max_theta_e:.4f} RMS θe {m.rms_theta_e:.4f} rad | "
+        f"a_wx {m.a_wx:.4f} a_wy {m.a_wy:.4f} a_wz {m.a_wz:.4f} a_w {m.a_w:.4f} m/s²"
+    )

@@ -1,0 +1,181 @@
+"""The ``track`` command and the ``track_trajectory`` API that ``plan --track`` uses."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from comfort_planner.trajectory import CSV_COLUMNS
+from smc.cli import main
+from smc.controller import ReachingLaw
+from smc.reference import read_trajectory_csv
+from smc.synthetic import route_reference
+from smc.track import (
+    TRACK_CSV_COLUMNS,
+    ControllerKind,
+    TrackOptions,
+    table2_line,
+    track_trajectory,
+    write_track_csv,
+)
+
+METRIC_KEYS = {
+    "max_xe", "rms_xe", "max_ye", "rms_ye", "max_theta_e", "rms_theta_e",
+    "a_wx", "a_wy", "a_wz", "a_w",
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return route_reference(((8.0, 0.0), (5.0, -np.pi / 2), (5.0, 0.0)), cruise_speed=1.0)
+
+
+@pytest.fixture(scope="module")
+def planner_csv(ref, tmp_path_factory):
+    """The reference written in the planner's 12-column format."""
+    f = tmp_path_factory.mktemp("traj") / "traj.csv"
+    n = ref.t.size
+    cols = {
+        "t": ref.t, "s": np.zeros(n), "x": ref.x, "y": ref.y, "theta": ref.theta,
+        "kappa": np.zeros(n), "v": ref.v, "omega": ref.omega, "a_t": ref.v_dot,
+        "a_n": np.zeros(n), "jerk": np.zeros(n), "segment": np.zeros(n, dtype=int),
+    }  # fmt: skip
+    with open(f, "w", encoding="utf-8") as fh:
+        fh.write(",".join(CSV_COLUMNS) + "\n")
+        for i in range(n):
+            fh.write(",".join(f"{cols[c][i]:.17g}" for c in CSV_COLUMNS) + "\n")
+    return f
+
+
+def test_track_end_to_end(planner_csv, tmp_path, capsys):
+    out, rep, png = tmp_path / "track.csv", tmp_path / "track.json", tmp_path / "track.png"
+    rc = main([str(planner_csv), "--init-error=-1,-1,0", "-o", str(out), "--report", str(rep),
+               "--plot", str(png)])  # fmt: skip
+    assert rc == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("smtt (proportional): settles at") and "a_w" in line
+    report = json.loads(rep.read_text())
+    assert report["settle_time_s"] is not None and report["settle_time_s"] <= 10.0
+    assert METRIC_KEYS <= set(report["metrics"]) and METRIC_KEYS <= set(report["metrics_whole_run"])
+    assert report["metrics"]["max_ye"] <= 0.065
+    assert report["metrics_whole_run"]["max_xe"] == pytest.approx(1.0)
+    assert report["init_error"] == [-1.0, -1.0, 0.0]
+    assert report["controller"]["surface"] == "corrected"
+    header = out.read_text().splitlines()[0].split(",")
+    assert tuple(header) == TRACK_CSV_COLUMNS
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert table.shape[1] == len(TRACK_CSV_COLUMNS)
+    assert table[0, header.index("xe")] == pytest.approx(-1.0)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_paper_law_report_has_no_settling(planner_csv, tmp_path, capsys):
+    rep = tmp_path / "paper.json"
+    rc = main([str(planner_csv), "--init-error=0,-0.3,0", "--controller", "smtt-paper",
+               "--report", str(rep)])  # fmt: skip
+    assert rc == 0
+    assert "never settles" in capsys.readouterr().out
+    report = json.loads(rep.read_text())
+    assert report["settle_time_s"] is None and report["metrics"] is None
+    assert report["metrics_whole_run"]["max_ye"] > 1.0
+    assert report["controller"]["surface"] == "paper"
+
+
+@pytest.mark.parametrize("args", [["--controller", "kanayama"], ["--reaching", "power"]])
+def test_other_controllers(planner_csv, capsys, args):
+    assert main([str(planner_csv), "--init-error=-0.5,0.5,0.2", *args]) == 0
+    assert "settles at" in capsys.readouterr().out
+
+
+def test_minimal_csv_from_another_planner(ref, tmp_path, capsys):
+    f = tmp_path / "other.csv"
+    with open(f, "w") as fh:
+        fh.write("omega,v,theta,y,x,t\n")
+        for row in zip(ref.omega, ref.v, ref.theta, ref.y, ref.x, ref.t, strict=True):
+            fh.write(",".join(f"{v:.9g}" for v in row) + "\n")
+    assert main([str(f)]) == 0
+    assert "settles at 0.00 s" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "content, phrase",
+    [
+        ("t,x,y,theta,v\n0,0,0,0,0\n", ":1: missing column(s) omega"),
+        ("t,x,y,theta,v,omega\n0,0,0,0,0,0\n0.1,0,0,0,x,0\n", ":3: column v"),
+        ("t,x,y,theta,v,omega\n0,0,0,0,0,0\n0,0,0,0,0,0\n", ":3: time"),
+    ],
+)
+def test_bad_file_one_line_exit_2_no_outputs(tmp_path, capsys, content, phrase):
+    bad = tmp_path / "bad.csv"
+    bad.write_text(content)
+    out = tmp_path / "o.csv"
+    rc = main([str(bad), "-o", str(out), "--report", str(tmp_path / "r.json")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and str(bad) in err and phrase in err
+    assert "Traceback" not in err
+    assert not out.exists() and not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--init-error=1,2"],
+        ["--init-error=a,b,c"],
+        ["--init-error=0,0,nan"],
+        ["--controller", "pid"],
+        ["--reaching", "fast"],
+        ["--extra-time=-1"],
+        ["--seed", "x"],
+    ],
+)
+def test_bad_arguments_exit_2(planner_csv, capsys, args):
+    rc = main([str(planner_csv), *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and err.startswith("track:")
+
+
+def test_unwritable_output_leaves_nothing(planner_csv, tmp_path, capsys):
+    good = tmp_path / "t.csv"
+    rc = main([str(planner_csv), "-o", str(good), "--plot", str(tmp_path / "no" / "p.png")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "cannot write" in err and err.count("\n") == 1
+    assert not good.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_track_trajectory_api(ref, tmp_path, planner_csv):
+    opts = TrackOptions(
+        controller=ControllerKind.SMTT, reaching=ReachingLaw.PROPORTIONAL,
+        init_error=(-1.0, 1.0, 0.0), seed=3,
+    )  # fmt: skip
+    res = track_trajectory(read_trajectory_csv(planner_csv), opts)
+    rep = res.report()
+    assert rep["settle_time_s"] == res.settle_time_s and rep["seed"] == 3
+    assert set(rep["true_pose"]) == {"settle_time_s", "metrics"}
+    json.dumps(rep, allow_nan=False)  # plain, finite JSON
+    f = tmp_path / "api.csv"
+    write_track_csv(res, f)
+    tab = np.loadtxt(f, delimiter=",", skiprows=1)
+    assert tab.shape == (res.simulation.t.size, len(TRACK_CSV_COLUMNS))
+    assert "settles at" in table2_line(res)
+    with pytest.raises(ValueError):
+        TrackOptions(init_error=(0.0, 0.0))
+
+
+def test_track_reads_the_planners_own_csv(tmp_path, capsys):
+    """``plan``'s CSV writer → ``track``: the formats fit, and a_t is the planner's."""
+    import comfort_planner
+    import waypoints
+    from comfort_planner.cli import write_trajectory_csv
+
+    traj = comfort_planner.plan(waypoints.bundled("AL.csv"), comfort_planner.Limits())
+    f = tmp_path / "al.csv"
+    write_trajectory_csv(traj, f, 0.01)
+    ref = read_trajectory_csv(f)
+    assert np.array_equal(ref.v_dot, traj.sample(0.01).a_t)
+    rep = tmp_path / "al.json"
+    assert main([str(f), "--init-error=-1,-1,0", "--report", str(rep)]) == 0
+    assert "settles at" in capsys.readouterr().out
+    report = json.loads(rep.read_text())
+    assert report["settle_time_s"] <= 10.0 and report["metrics"]["max_xe"] <= 0.065
