@@ -14,6 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from smc.cli import UsageError as _TrackUsageError
+from smc.cli import add_tracking_options, tracking_options
+
 __all__ = ["main", "write_trajectory_csv"]
 
 EXIT_OK, EXIT_INPUT, EXIT_PLANNER, EXIT_COLLISION = 0, 2, 3, 4
@@ -66,6 +69,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.4,
         help="eq. 15 factor on x and y (1.4 as in the paper; ISO comfort uses 1.0)",
     )
+    t = p.add_argument_group("closed-loop verification (smc)")
+    t.add_argument(
+        "--track",
+        action="store_true",
+        help="verify the plan with the simulated SM-TT tracker; the report gains 'track'",
+    )
+    t.add_argument("--track-output", metavar="CSV", help="write the tracking time series here")
+    t.add_argument("--track-plot", metavar="PNG", help="write Figs. 9, 11, 12 of the tracking here")
+    add_tracking_options(t)
     return p
 
 
@@ -178,7 +190,13 @@ def run(args) -> int:
 
     if not args.dt > 0:
         raise UsageError(f"plan: --dt must be positive, got {args.dt}")
+    if (args.track_output or args.track_plot) and not args.track:
+        raise UsageError("plan: --track-output and --track-plot need --track")
     limits = _limits(args)
+    try:
+        track_opts = tracking_options(args, prog="plan") if args.track else None
+    except (_TrackUsageError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
     try:
         route = load_route(args.waypoints, degrees=args.degrees)
         path = smooth_path(route)
@@ -206,12 +224,23 @@ def run(args) -> int:
                 )
                 return EXIT_COLLISION
 
+    tracks = {}
+    if track_opts is not None:
+        from smc.reference import Reference
+        from smc.track import table2_line, track_trajectory
+
+        for name, traj in trajs.items():
+            tracks[name] = track_trajectory(Reference.from_trajectory(traj, args.dt), track_opts)
+            reports[name]["track"] = tracks[name].report()
+
     if args.method == "all":
         print(_comparison_table(reports))
         report = {"methods": reports}
     else:
         report = reports[args.method]
         print(_segment_table(report))
+    for name, result in tracks.items():
+        print(f"track {name}: {table2_line(result)}")
     if obstacles is not None:
         clear = reports[names[0]]["obstacles"]["segments"]
         print(
@@ -228,6 +257,14 @@ def run(args) -> int:
             outputs.add(args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n"))
         if args.plot:
             outputs.add(args.plot, lambda f: _save_plot(trajs, route, f))
+        if args.track_output:
+            from smc.track import write_track_csv
+
+            outputs.add(args.track_output, lambda f: write_track_csv(tracks[names[0]], f))
+        if args.track_plot:
+            from smc.plots import plot_tracking
+
+            outputs.add(args.track_plot, lambda f: plot_tracking(tracks[names[0]].simulation, f))
     except OSError as exc:
         outputs.discard()
         raise UsageError(f"plan: cannot write output: {exc}") from None

@@ -16,7 +16,7 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "add_tracking_options", "tracking_options"]
 
 EXIT_OK, EXIT_INPUT = 0, 2
 
@@ -45,14 +45,8 @@ def _triple(text: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``track`` argument parser."""
-    p = _Parser(
-        prog="track",
-        description="Track a trajectory CSV with the simulated wheelchair and report "
-        "the paper's Table-2 figures.",
-    )
-    p.add_argument("trajectory", help="CSV with at least t,x,y,theta,v,omega (SI units)")
+def add_tracking_options(p: argparse.ArgumentParser) -> None:
+    """The closed-loop options shared by ``track`` and ``plan --track``."""
     p.add_argument(
         "--init-error",
         type=_triple,
@@ -73,9 +67,6 @@ def build_parser() -> argparse.ArgumentParser:
         default="proportional",
         help="reaching law, eq. 8 / 9 / 10 (default proportional, eq. 9)",
     )
-    p.add_argument("-o", "--output", help="write the tracking time series CSV here")
-    p.add_argument("--report", help="write the JSON report here")
-    p.add_argument("--plot", help="write a PNG with errors and velocities (Figs. 9, 11, 12)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument(
         "--extra-time",
@@ -83,6 +74,38 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.0,
         help="keep simulating this long after the trajectory ends, s (0)",
     )
+
+
+def tracking_options(args: argparse.Namespace, prog: str = "track"):
+    """:class:`~smc.track.TrackOptions` from parsed :func:`add_tracking_options` flags."""
+    from .controller import ReachingLaw
+    from .track import ControllerKind, TrackOptions
+
+    if not (math.isfinite(args.extra_time) and args.extra_time >= 0.0):
+        raise UsageError(
+            f"{prog}: --extra-time must be a non-negative number, got {args.extra_time}"
+        )
+    return TrackOptions(
+        controller=ControllerKind(args.controller),
+        reaching=ReachingLaw(args.reaching),
+        init_error=args.init_error,
+        seed=args.seed,
+        extra_time=args.extra_time,
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``track`` argument parser."""
+    p = _Parser(
+        prog="track",
+        description="Track a trajectory CSV with the simulated wheelchair and report "
+        "the paper's Table-2 figures.",
+    )
+    p.add_argument("trajectory", help="CSV with at least t,x,y,theta,v,omega (SI units)")
+    add_tracking_options(p)
+    p.add_argument("-o", "--output", help="write the tracking time series CSV here")
+    p.add_argument("--report", help="write the JSON report here")
+    p.add_argument("--plot", help="write a PNG with errors and velocities (Figs. 9, 11, 12)")
     return p
 
 
@@ -90,22 +113,11 @@ def run(args: argparse.Namespace) -> int:
     """Run ``track`` on parsed arguments; returns the exit code."""
     from comfort_planner.io import AtomicOutputs
 
-    from .controller import ReachingLaw
     from .reference import read_trajectory_csv
-    from .track import ControllerKind, TrackOptions, table2_line, track_trajectory, write_track_csv
+    from .track import table2_line, track_trajectory, write_track_csv
 
-    if not (math.isfinite(args.extra_time) and args.extra_time >= 0.0):
-        raise UsageError(
-            f"track: --extra-time must be a non-negative number, got {args.extra_time}"
-        )
+    options = tracking_options(args)
     reference = read_trajectory_csv(args.trajectory)
-    options = TrackOptions(
-        controller=ControllerKind(args.controller),
-        reaching=ReachingLaw(args.reaching),
-        init_error=args.init_error,
-        seed=args.seed,
-        extra_time=args.extra_time,
-    )
     result = track_trajectory(reference, options)
     outs = AtomicOutputs()
 

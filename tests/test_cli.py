@@ -162,3 +162,36 @@ def test_malformed_obstacle_map_exit_2(tmp_path, capsys):
     bad.write_text("POLYGON ((0 0, 1 1\n")
     code, _, err = run([AL, "--obstacles", str(bad)], capsys)
     assert code == 2 and "map.wkt" in err and len(err.strip().splitlines()) == 1
+
+
+def test_plan_track_adds_track_report_and_files(tmp_path, capsys):
+    rep, tcsv = tmp_path / "r.json", tmp_path / "track.csv"
+    code, out, err = run(
+        [AL, "--track", "--init-error=-1,-1,0", "--track-output", str(tcsv), "--report", str(rep)],
+        capsys,
+    )
+    assert code == 0, err
+    track = json.loads(rep.read_text())["track"]
+    assert 0 < track["settle_time_s"] <= 10.0
+    for key in (
+        "max_xe",
+        "rms_xe",
+        "max_ye",
+        "rms_ye",
+        "max_theta_e",
+        "rms_theta_e",
+        "a_wx",
+        "a_wy",
+        "a_wz",
+        "a_w",
+    ):
+        assert key in track["metrics"] and key in track["metrics_whole_run"]
+    assert track["metrics"]["max_xe"] <= 0.065 and track["metrics"]["max_ye"] <= 0.065
+    header = tcsv.read_text().splitlines()[0].split(",")
+    assert {"t", "xe", "ye", "theta_e", "v_c", "omega_c", "v_r", "omega_r"} <= set(header)
+    assert "settles" in out
+
+
+def test_track_flags_need_track(capsys):
+    code, _, err = run([AL, "--track-output", "x.csv"], capsys)
+    assert code == 2 and "--track" in err
