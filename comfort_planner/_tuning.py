@@ -113,7 +113,9 @@ class ProfileCheck:
             "a_n_peak": self.a_n_peak,
             "wheel_speed_peak": self.wheel_peak,
             "max_accel_jump": self.accel_jump_peak,
-            "max_jerk": float("inf") if self.accel_jump_peak > 1e-9 else self.jerk_peak,
+            # JSON has no infinity: an acceleration jump (unbounded jerk) is null + a flag.
+            "jerk_bounded": self.accel_jump_peak <= 1e-9,
+            "max_jerk": None if self.accel_jump_peak > 1e-9 else self.jerk_peak,
             "max_jerk_within_intervals": self.jerk_peak,
             "max_lateral_jerk": self.jerk_n_peak,
         }

@@ -174,7 +174,7 @@ def _comparison_table(reports: dict) -> str:
 
 def _fmt_jerk(report: dict) -> str:
     jt = report["peaks"]["jerk_t"]
-    return "unbnd" if report["solver"].get("jerk_bounded") is False else f"{jt:.3f}"
+    return "inf" if report["solver"].get("jerk_bounded") is False else f"{jt:.3f}"
 
 
 def run(args) -> int:

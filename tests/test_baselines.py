@@ -209,7 +209,7 @@ def test_ruckig_jerk_bounded(planned):
 
 def test_toppra_reports_unbounded_jerk(planned):
     traj = planned("toppra", Limits())
-    assert traj.info["max_jerk"] == float("inf")
+    assert traj.info["max_jerk"] is None and traj.info["jerk_bounded"] is False
     jump = traj.info["max_accel_jump"]
     assert jump > 0.1
     # The samples see it too: the differenced jerk is about jump/dt, far above jerk_max.

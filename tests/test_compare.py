@@ -1,0 +1,43 @@
+"""CasADi against the comfort-tuned baselines on A–L, all through the same verification."""
+
+import pytest
+
+from comfort_planner import Limits, verify
+from comfort_planner._tuning import RatioSearch, TuningStrategy
+from comfort_planner.casadi_timing import CasadiTiming
+from comfort_planner.path import smooth_path
+from comfort_planner.ruckig_timing import RuckigTiming
+from comfort_planner.toppra_timing import ToppraTiming
+from waypoints import bundled, load_route
+
+#: What an acceleration jump (toppra's constant-acceleration output) necessarily breaks.
+JUMP_CHECKS = {"peak tangential jerk", "speed at start", "|a_t| at start", "|a_t| at end"}
+
+
+@pytest.fixture(scope="module")
+def results():
+    path = smooth_path(load_route(bundled("AL.csv")))
+    fast = {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": RatioSearch(fixed=2.5)}
+    methods = {
+        "casadi": CasadiTiming(ds=0.5),
+        "toppra": ToppraTiming(max_grid_step=0.2, **fast),
+        "ruckig": RuckigTiming(**fast),
+    }
+    return {name: m.parameterize(path, Limits()) for name, m in methods.items()}
+
+
+def test_every_method_passes_the_shared_verification(results):
+    for name, traj in results.items():
+        failed = {c.name for c in verify(traj).failures()}
+        allowed = JUMP_CHECKS if name == "toppra" else set()
+        assert failed <= allowed, (name, failed)
+    # toppra's acceleration jumps are real and the verification sees them.
+    assert "peak tangential jerk" in {c.name for c in verify(results["toppra"]).failures()}
+
+
+def test_casadi_is_fastest_at_equal_comfort(results):
+    t = {name: traj.duration for name, traj in results.items()}
+    assert t["casadi"] < t["toppra"] and t["casadi"] < t["ruckig"]
+    for traj in results.values():
+        aw = [c.value for c in verify(traj).checks if c.name.startswith("a_w ")]
+        assert max(aw) <= 0.31 * 1.02
