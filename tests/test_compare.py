@@ -11,7 +11,13 @@ from comfort_planner.toppra_timing import ToppraTiming
 from waypoints import bundled, load_route
 
 #: What an acceleration jump (toppra's constant-acceleration output) necessarily breaks.
-JUMP_CHECKS = {"peak tangential jerk", "speed at start", "|a_t| at start", "|a_t| at end"}
+JUMP_CHECKS = {
+    "peak tangential jerk",
+    "speed at start",
+    "speed at end",
+    "|a_t| at start",
+    "|a_t| at end",
+}
 
 
 @pytest.fixture(scope="module")

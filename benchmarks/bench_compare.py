@@ -1,0 +1,139 @@
+"""Side-by-side benchmark: CasADi against the comfort-tuned toppra and ruckig baselines.
+
+Every method times the same G3 path under the same limits (aw_max = 0.31 per segment,
+defaults otherwise), on A–L and on ``--routes`` generated routes (4–16 waypoints,
+straights and 90°/45° turns), and each output goes through the same independent
+verification (:func:`comfort_planner.verify`). Prints Markdown: one row per route and
+a summary of trip-time ratios to CasADi. Not a test.
+
+    python benchmarks/bench_compare.py [--routes 20] [--fast] [--json rows.json]
+
+``--fast`` uses per-segment tuning with a fixed lateral ratio for the baselines
+(seconds instead of tens of seconds per route) — a weaker baseline, so the default
+is the full search.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+
+from comfort_planner import Limits, verify
+from comfort_planner._tuning import RatioSearch, TuningStrategy
+from comfort_planner.casadi_timing import CasadiTiming
+from comfort_planner.path import smooth_path
+from comfort_planner.ruckig_timing import RuckigTiming
+from comfort_planner.toppra_timing import ToppraTiming
+from waypoints import bundled, load_route
+from waypoints.generate import random_route
+
+JUMP_CHECKS = {
+    "peak tangential jerk",
+    "speed at start",
+    "speed at end",
+    "|a_t| at start",
+    "|a_t| at end",
+}
+
+
+def methods(fast: bool) -> dict:
+    """The three methods, baselines at full or fast tuning."""
+    opts = (
+        {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": RatioSearch(fixed=2.5)}
+        if fast
+        else {}
+    )
+    return {
+        "casadi": CasadiTiming(),
+        "toppra": ToppraTiming(**opts),
+        "ruckig": RuckigTiming(**opts),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--routes", type=int, default=20)
+    ap.add_argument("--fast", action="store_true")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    print(
+        f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python "
+        f"{platform.python_version()}; baselines {'fast' if args.fast else 'full'} tuning"
+    )
+    limits = Limits()
+    routes = [("A–L", load_route(bundled("AL.csv")))]
+    rng = np.random.default_rng(2026)
+    for i in range(args.routes):
+        routes.append((f"gen{i:02d}", random_route(int(rng.integers(4, 17)), seed=1000 + i)))
+    ms = methods(args.fast)
+    rows = []
+    print(
+        "\n| route | wp | m | casadi s | toppra ratio | ruckig ratio | plan ms c/t/r | "
+        "limits c/t/r | lateral jerk c/t/r |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, route in routes:
+        path = smooth_path(route)
+        row = {"route": label, "waypoints": len(route), "length_m": path.length}
+        for name, m in ms.items():
+            t0 = time.perf_counter()
+            traj = m.parameterize(path, limits)
+            el = time.perf_counter() - t0
+            failed = {c.name for c in verify(traj).failures()}
+            smp = traj.sample(0.01)
+            row[name] = {
+                "duration_s": traj.duration,
+                "planning_time_s": el,
+                "failed": sorted(failed),
+                "limits_hold": not failed,
+                "holds_except_jump": failed <= JUMP_CHECKS,
+                "max_lateral_jerk": float(np.abs(smp.jerk_n).max()),
+            }
+        rows.append(row)
+        c = row["casadi"]
+
+        def mark(r):
+            return "yes" if r["limits_hold"] else ("jerk" if r["holds_except_jump"] else "NO")
+
+        print(
+            f"| {label} | {len(route)} | {path.length:.1f} | {c['duration_s']:.2f} | "
+            f"{row['toppra']['duration_s'] / c['duration_s']:.3f} | "
+            f"{row['ruckig']['duration_s'] / c['duration_s']:.3f} | "
+            + "/".join(f"{row[n]['planning_time_s'] * 1e3:.0f}" for n in ms)
+            + " | "
+            + "/".join(mark(row[n]) for n in ms)
+            + " | "
+            + "/".join(f"{row[n]['max_lateral_jerk']:.2f}" for n in ms)
+            + " |",
+            flush=True,
+        )
+    print("\n| method | trip-time ratio to CasADi: mean | min | max | CasADi shorter by (mean) |")
+    print("|---|---|---|---|---|")
+    for name in ("toppra", "ruckig"):
+        r = np.array([row[name]["duration_s"] / row["casadi"]["duration_s"] for row in rows])
+        print(
+            f"| {name} | {r.mean():.3f} | {r.min():.3f} | {r.max():.3f} | "
+            f"{100 * (1 - 1 / r.mean()):.1f} % |"
+        )
+    best = np.array(
+        [
+            min(row["toppra"]["duration_s"], row["ruckig"]["duration_s"])
+            / row["casadi"]["duration_s"]
+            for row in rows
+        ]
+    )
+    print(
+        f"| best baseline per route | {best.mean():.3f} | {best.min():.3f} | {best.max():.3f} | "
+        f"{100 * (1 - 1 / best.mean()):.1f} % |"
+    )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
