@@ -192,9 +192,13 @@ def run(args) -> int:
         raise UsageError(f"plan: --dt must be positive, got {args.dt}")
     if (args.track_output or args.track_plot) and not args.track:
         raise UsageError("plan: --track-output and --track-plot need --track")
+    if not args.track and (args.navigation != "odometry" or args.markers or args.trials != 1):
+        raise UsageError("plan: --navigation, --markers and --trials need --track")
     limits = _limits(args)
     try:
-        track_opts = tracking_options(args, prog="plan") if args.track else None
+        track_opts = (
+            tracking_options(args, prog="plan", route_path=args.waypoints) if args.track else None
+        )
     except (_TrackUsageError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     try:
@@ -224,14 +228,16 @@ def run(args) -> int:
                 )
                 return EXIT_COLLISION
 
-    tracks = {}
+    tracks, track_main = {}, None
     if track_opts is not None:
+        from smc.cli import first_run, run_tracking, tracking_report
         from smc.reference import Reference
-        from smc.track import table2_line, track_trajectory
 
         for name, traj in trajs.items():
-            tracks[name] = track_trajectory(Reference.from_trajectory(traj, args.dt), track_opts)
-            reports[name]["track"] = tracks[name].report()
+            ref = Reference.from_trajectory(traj, args.dt)
+            tracks[name] = run_tracking(ref, track_opts, args.trials)
+            reports[name]["track"] = tracking_report(tracks[name])
+        track_main = first_run(tracks[names[0]])
 
     if args.method == "all":
         print(_comparison_table(reports))
@@ -239,8 +245,12 @@ def run(args) -> int:
     else:
         report = reports[args.method]
         print(_segment_table(report))
-    for name, result in tracks.items():
-        print(f"track {name}: {table2_line(result)}")
+    if tracks:
+        from smc.cli import tracking_text
+
+        for name, result in tracks.items():
+            text = tracking_text(result)
+            print(f"track {name}:" + ("\n" if args.trials > 1 else " ") + text)
     if obstacles is not None:
         clear = reports[names[0]]["obstacles"]["segments"]
         print(
@@ -260,11 +270,11 @@ def run(args) -> int:
         if args.track_output:
             from smc.track import write_track_csv
 
-            outputs.add(args.track_output, lambda f: write_track_csv(tracks[names[0]], f))
+            outputs.add(args.track_output, lambda f: write_track_csv(track_main, f))
         if args.track_plot:
             from smc.plots import plot_tracking
 
-            outputs.add(args.track_plot, lambda f: plot_tracking(tracks[names[0]].simulation, f))
+            outputs.add(args.track_plot, lambda f: plot_tracking(track_main, f))
     except OSError as exc:
         outputs.discard()
         raise UsageError(f"plan: cannot write output: {exc}") from None

@@ -2,10 +2,18 @@
 
     track traj.csv --init-error=-1,-1,0 -o track.csv --report track.json --plot track.png
 
+    track traj.csv --navigation markers --markers path1_markers.csv --trials 3 --seed 0
+
 The CSV needs at least ``t,x,y,theta,v,omega`` (the planner's own format
 ``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment`` works as is). A Table-2-style line
-is printed. Exit codes: 0 success; 2 bad input (one line on stderr naming the file and
-row). Outputs are written only on success, all together, atomically.
+is printed; with ``--trials N`` a table with Table 3's columns per trial (seeds S, S+1,
+…) and their average, plus the true pose errors, and the JSON report becomes
+``{"trajectory": …, "trials": [report_i, …], "average": {…}}``. ``--navigation
+markers`` fuses magnetic-marker detections in an EKF (:mod:`smc.ekf`); the markers come
+from ``--markers FILE`` or ``<trajectory>_markers.csv`` next to the trajectory. The
+simulated chair has typical odometry errors unless ``--odometry-errors ideal``.
+Exit codes: 0 success; 2 bad input (one line on stderr naming the file and row).
+Outputs are written only on success, all together, atomically.
 """
 
 from __future__ import annotations
@@ -16,7 +24,16 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["main", "build_parser", "add_tracking_options", "tracking_options"]
+__all__ = [
+    "main",
+    "build_parser",
+    "add_tracking_options",
+    "tracking_options",
+    "run_tracking",
+    "first_run",
+    "tracking_report",
+    "tracking_text",
+]
 
 EXIT_OK, EXIT_INPUT = 0, 2
 
@@ -74,24 +91,161 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         default=0.0,
         help="keep simulating this long after the trajectory ends, s (0)",
     )
+    p.add_argument(
+        "--navigation",
+        choices=("odometry", "markers"),
+        default="odometry",
+        help="pose estimation: odometry only (Table 2, default) or the EKF fusing odometry "
+        "with magnetic markers (Table 3)",
+    )
+    p.add_argument(
+        "--markers",
+        metavar="FILE",
+        help="marker CSV name,x,y (m) for --navigation markers; default "
+        "<route>_markers.csv next to the route (or trajectory) file",
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=1,
+        metavar="N",
+        help="repeat N times with seeds S, S+1, ... (the paper made 3) and print a Table-3 "
+        "row per trial and the average (1)",
+    )
+    p.add_argument(
+        "--odometry-errors",
+        choices=("typical", "ideal"),
+        default="typical",
+        help="simulated chair: typical wheel-radius/track mismatch and slip (default) or an "
+        "ideal one (encoder quantisation only)",
+    )
+    p.add_argument(
+        "--false-rate",
+        type=float,
+        default=None,
+        metavar="PER_M",
+        help="false marker detections (magnetic distortions) per metre travelled (0.05)",
+    )
+    p.add_argument(
+        "--miss-rate",
+        type=float,
+        default=None,
+        metavar="P",
+        help="probability that the ruler misses a marker under it (0.02)",
+    )
 
 
-def tracking_options(args: argparse.Namespace, prog: str = "track"):
-    """:class:`~smc.track.TrackOptions` from parsed :func:`add_tracking_options` flags."""
+def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=None):
+    """:class:`~smc.track.TrackOptions` from parsed :func:`add_tracking_options` flags.
+
+    ``route_path`` is the route (``plan``) or trajectory (``track``) file: with
+    ``--navigation markers`` and no ``--markers``, the markers are read from
+    ``<route>_markers.csv`` next to it. The number of trials is ``args.trials``
+    (:func:`run_tracking`).
+    """
+    import dataclasses
+
+    from waypoints import WaypointError, load_markers, markers_path_for
+
     from .controller import ReachingLaw
+    from .msr import MagneticRuler
+    from .navigation import NavigationMode, with_navigation
+    from .plant import OdometryErrors, PlantParameters
     from .track import ControllerKind, TrackOptions
 
     if not (math.isfinite(args.extra_time) and args.extra_time >= 0.0):
         raise UsageError(
             f"{prog}: --extra-time must be a non-negative number, got {args.extra_time}"
         )
-    return TrackOptions(
+    if args.trials < 1:
+        raise UsageError(f"{prog}: --trials must be at least 1, got {args.trials}")
+    mode = NavigationMode(args.navigation)
+    if mode is not NavigationMode.MARKERS:
+        for flag, value in (("--markers", args.markers), ("--false-rate", args.false_rate),
+                            ("--miss-rate", args.miss_rate)):  # fmt: skip
+            if value is not None:
+                raise UsageError(f"{prog}: {flag} needs --navigation markers")
+    errors = OdometryErrors.typical() if args.odometry_errors == "typical" else OdometryErrors()
+    options = TrackOptions(
         controller=ControllerKind(args.controller),
         reaching=ReachingLaw(args.reaching),
         init_error=args.init_error,
         seed=args.seed,
         extra_time=args.extra_time,
+        plant=PlantParameters(errors=errors),
     )
+    if mode is NavigationMode.ODOMETRY:
+        return options
+    ruler = MagneticRuler()
+    try:
+        if args.false_rate is not None:
+            ruler = dataclasses.replace(ruler, false_rate=args.false_rate)
+        if args.miss_rate is not None:
+            ruler = dataclasses.replace(ruler, miss_rate=args.miss_rate)
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
+    if args.markers is not None:
+        path = Path(args.markers)
+    elif route_path is not None:
+        path = markers_path_for(route_path)
+    else:
+        raise UsageError(f"{prog}: --navigation markers needs --markers FILE")
+    if not path.is_file():
+        raise UsageError(
+            f"{prog}: --navigation markers: no marker file {path} (give --markers FILE)"
+        )
+    try:
+        markers = load_markers(path)
+    except WaypointError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
+    return with_navigation(options, mode, markers, ruler=ruler)
+
+
+def run_tracking(reference, options, trials: int = 1):
+    """One :class:`~smc.track.TrackResult` (``trials == 1``) or a
+    :class:`~smc.navigation.TrialsResult` with seeds ``options.seed + i``."""
+    from .navigation import run_trials
+    from .track import track_trajectory
+
+    if trials == 1:
+        return track_trajectory(reference, options)
+    return run_trials(reference, options, trials)
+
+
+def first_run(result):
+    """The :class:`~smc.track.TrackResult` of a run, or of the first trial."""
+    from .navigation import TrialsResult
+
+    return result.results[0] if isinstance(result, TrialsResult) else result
+
+
+def tracking_report(result) -> dict:
+    """Plain-JSON report: ``TrackResult.report()`` for one run, ``{"trials": [...],
+    "average": {...}}`` for trials."""
+    return result.report()
+
+
+def tracking_text(result) -> str:
+    """What the CLIs print: the Table-2 line (plus a navigation line with markers) for one
+    run, the Table-3 table for trials."""
+    from .navigation import TrialsResult
+    from .track import table2_line
+
+    if isinstance(result, TrialsResult):
+        mode = result.mode.value
+        return result.table(f"{len(result.results)} trials, {mode} navigation")
+    text = table2_line(result)
+    nav = result.navigation_summary()
+    if nav["mode"] == "markers":
+        d = nav["detections"]
+        est = result.estimation
+        text += (
+            f"\nnavigation markers: {d['accepted']} detections accepted, {d['rejected']} "
+            f"rejected ({d['false_rejected']} of {d['false_rejected'] + d['false_accepted']} "
+            f"false markers rejected), {d['missed_by_ruler']} missed by the ruler; "
+            f"max |true - estimated position| {est.max_position:.3f} m"
+        )
+    return text
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -114,11 +268,12 @@ def run(args: argparse.Namespace) -> int:
     from comfort_planner.io import AtomicOutputs
 
     from .reference import read_trajectory_csv
-    from .track import table2_line, track_trajectory, write_track_csv
+    from .track import write_track_csv
 
-    options = tracking_options(args)
+    options = tracking_options(args, route_path=args.trajectory)
     reference = read_trajectory_csv(args.trajectory)
-    result = track_trajectory(reference, options)
+    outcome = run_tracking(reference, options, args.trials)
+    result = first_run(outcome)
     outs = AtomicOutputs()
 
     def add(dest: str, writer) -> None:
@@ -131,7 +286,7 @@ def run(args: argparse.Namespace) -> int:
         if args.output:
             add(args.output, lambda p: write_track_csv(result, p))
         if args.report:
-            report = {"trajectory": str(args.trajectory), **result.report()}
+            report = {"trajectory": str(args.trajectory), **tracking_report(outcome)}
             add(
                 args.report,
                 lambda p: Path(p).write_text(json.dumps(report, indent=2) + "\n", "utf-8"),
@@ -139,12 +294,12 @@ def run(args: argparse.Namespace) -> int:
         if args.plot:
             from .plots import plot_tracking
 
-            add(args.plot, lambda p: plot_tracking(result.simulation, p))
+            add(args.plot, lambda p: plot_tracking(result, p))
     except BaseException:
         outs.discard()
         raise
     outs.commit()
-    print(table2_line(result))
+    print(tracking_text(outcome))
     return EXIT_OK
 
 

@@ -9,6 +9,9 @@
   factor k (as the planner's per-segment figures); the ``*_weighted`` values use the
   ISO 2631-1 weightings (Wd on x, y; Wk on z), filtered causally from the start of the
   run (which starts at rest) and then averaged over the window.
+* Estimation error (simulation only; a real chair cannot measure it): distance between
+  the true and the estimated position, heading difference, and the true-pose tracking
+  error ‖(xe, ye)‖ of the true pose (:func:`estimation_metrics`).
 * Settling time: the first instant after which ‖(xe, ye)‖ stays below a threshold
   (5 cm) to the end of the run; ``None`` (NaN in arrays) if the error is above it at the
   end.
@@ -23,11 +26,15 @@ import numpy as np
 
 from comfort_planner.iso2631 import Weighting, overall_aw, rms, weight_signal
 
+from .controller import wrap_angle
 from .simulation import SimulationResult
 
 __all__ = [
     "ErrorSource",
     "TrackingMetrics",
+    "EstimationMetrics",
+    "estimation_metrics",
+    "position_error",
     "settle_times",
     "tracking_metrics",
     "SETTLE_THRESHOLD_M",
@@ -194,6 +201,75 @@ def tracking_metrics(
         a_wy_weighted=rw[1],
         a_wz_weighted=rw[2],
         a_w_weighted=overall_aw(rw[0], rw[1], rw[2], k=k),
+        start_s=float(start),
+        end_s=end,
+    )
+
+
+def position_error(result: SimulationResult) -> np.ndarray:
+    """‖(x_true, y_true) − (x_est, y_est)‖ of every run at every controller instant,
+    m, shape (B, n)."""
+    return np.hypot(result.x_true - result.x_est, result.y_true - result.y_est)
+
+
+@dataclass(frozen=True)
+class EstimationMetrics:
+    """How wrong the pose estimate is, over a time window (SI units; simulation only).
+
+    Attributes
+    ----------
+    max_position, rms_position, final_position : float
+        Maximum, r.m.s. and final ‖true − estimated position‖, m.
+    max_heading : float
+        Maximum |θ_true − θ_est| (wrapped), rad.
+    max_true_tracking : float
+        Maximum true-pose tracking error ‖(xe, ye)‖ (true pose against the desired
+        one), m: what an observer on the floor would measure.
+    start_s, end_s : float
+        The window, s after the start of the run.
+    """
+
+    max_position: float
+    rms_position: float
+    final_position: float
+    max_heading: float
+    max_true_tracking: float
+    start_s: float
+    end_s: float
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the report's ``estimation_error`` object)."""
+        return {k: float(v) for k, v in asdict(self).items()}
+
+
+def estimation_metrics(
+    result: SimulationResult, *, run: int = 0, start: float = 0.0
+) -> EstimationMetrics:
+    """Estimation-error figures of one run from ``start`` s after the start to the end.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    run : int
+        Which run.
+    start : float
+        Window start, s after ``result.t[0]``.
+    """
+    t = result.t - result.t[0]
+    end = float(t[-1])
+    if not 0.0 <= start <= end:
+        raise ValueError(f"window start {start!r} s is outside the run [0, {end}] s")
+    sel = t >= start - 1e-9
+    pe = position_error(result)[run][sel]
+    he = np.abs(wrap_angle(result.theta_true[run] - result.theta_est[run]))[sel]
+    te = np.hypot(result.xe_true[run], result.ye_true[run])[sel]
+    return EstimationMetrics(
+        max_position=float(np.max(pe)),
+        rms_position=rms(pe),
+        final_position=float(pe[-1]),
+        max_heading=float(np.max(he)),
+        max_true_tracking=float(np.max(te)),
         start_s=float(start),
         end_s=end,
     )

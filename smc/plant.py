@@ -162,23 +162,61 @@ class EncoderParameters:
 class OdometryErrors:
     """Differences between the real chair and the nominal model odometry uses.
 
-    All default to 0 (a perfect model): odometry then errs only by encoder quantisation
-    and the constant-speed assumption over Ts.
+    All default to 0 (an ideal chair): odometry then errs only by encoder quantisation
+    (:class:`EncoderParameters`, 64000 counts per wheel revolution ≈ 17 µm of travel)
+    and the constant-speed assumption over Ts. :meth:`typical` gives plausible values
+    for a powered wheelchair; it is what :class:`smc.track.TrackOptions` and the CLIs
+    use by default.
 
     Parameters
     ----------
     wheel_radius_right, wheel_radius_left : float
-        Relative error of the true wheel radius: R_true = R (1 + δ).
+        Relative error of the true wheel radius: R_true = R (1 + δ). Constant over a
+        run (tyre pressure, load, wear).
     track_width : float
-        Relative error of the true track: L_true = L (1 + δ).
+        Relative error of the true track: L_true = L (1 + δ) (effective contact line of
+        wide tyres).
     slip_std : float
-        Standard deviation of the relative random slip of each wheel per Tc step.
+        Standard deviation of the relative random slip of each wheel per Tc step: the
+        ground travel of a wheel over one step is R_true·Δφ·(1 + ε), ε ~ N(0, σ²),
+        independent per wheel and step, drawn from the simulation's seeded generator.
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite, a relative error is not above −1 or ``slip_std``
+        is negative.
     """
 
     wheel_radius_right: float = 0.0
     wheel_radius_left: float = 0.0
     track_width: float = 0.0
     slip_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        rel = (self.wheel_radius_right, self.wheel_radius_left, self.track_width)
+        if not all(np.isfinite(v) and v > -1.0 for v in rel):
+            raise ValueError(f"relative geometry errors must be finite and > -1, got {rel}")
+        if not (np.isfinite(self.slip_std) and self.slip_std >= 0.0):
+            raise ValueError(f"slip_std must be finite and >= 0, got {self.slip_std!r}")
+
+    @classmethod
+    def typical(cls) -> OdometryErrors:
+        """Plausible errors of an uncalibrated powered wheelchair.
+
+        Right wheel radius +0.3 %, left +0.1 % (tyre pressure, load, wear: the mean
+        +0.2 % makes odometry under-count the distance by 2 mm per metre, the 0.2 %
+        difference turns the estimated heading by 0.002/L ≈ 3.3 mrad per metre driven),
+        track width +1 % (effective contact line of wide tyres: 1 % of every turn,
+        ≈ 0.9° per 90° turn) and a random slip of σ = 2 % per 5 ms wheel step
+        (≈ 0.14 % of the travel over one second). Dead reckoning on the 53 m A–L route
+        then ends ≈ 2 m from the true position, a few per cent of the distance — the
+        order of uncalibrated odometry of differential-drive vehicles (UMBmark-type
+        systematic errors of 0.1–0.5 % in wheel diameter and 1–4 % in track).
+        """
+        return cls(
+            wheel_radius_right=0.003, wheel_radius_left=0.001, track_width=0.01, slip_std=0.02
+        )
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,6 @@
-"""Figures of a tracking run, like the paper's Fig. 9 (errors) and Figs. 11–12 (velocities).
+"""Figures of a tracking run, like the paper's Fig. 9 (errors) and Figs. 11–12 (velocities),
+and of marker navigation: Fig. 10 (paths with the markers), Fig. 13 (longitudinal and
+lateral errors with the correction jumps at detections) and odometry drift against the EKF.
 
 Rendered with matplotlib's Agg canvas through :class:`matplotlib.figure.Figure` (no
 pyplot state, no display needed).
@@ -7,29 +9,71 @@ pyplot state, no display needed).
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .ekf import MarkerEKF
+from .metrics import position_error
 from .simulation import SimulationResult
+from .track import TrackResult
 
-__all__ = ["tracking_figure", "plot_tracking"]
+__all__ = [
+    "tracking_figure",
+    "plot_tracking",
+    "markers_paths_figure",
+    "marker_errors_figure",
+    "drift_figure",
+]
 
 
-def tracking_figure(result: SimulationResult, run: int = 0, title: str | None = None) -> Figure:
+def _ekf(result) -> MarkerEKF | None:
+    est = getattr(result, "estimator", None)
+    return est if isinstance(est, MarkerEKF) else None
+
+
+def _draw_markers(ax, ekf: MarkerEKF, run: int = 0, label: bool = True) -> None:
+    xy = np.array([[m.x, m.y] for m in ekf.markers])
+    ax.plot(xy[:, 0], xy[:, 1], "o", mfc="none", mec="C3", ms=9, mew=1.2,
+            label="markers" if label else None)  # fmt: skip
+    log = ekf.log
+    rej = (log.run == run) & ~log.accepted
+    if rej.any():
+        # where the rejected detection was, as the filter saw it: ruler centre + lateral
+        pose = log.pose_before[rej]
+        d = ekf.ruler.offset
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        x = pose[:, 0] + d * c - log.lateral[rej] * s
+        y = pose[:, 1] + d * s + log.lateral[rej] * c
+        ax.plot(x, y, "x", color="C3", ms=6, label="rejected detections" if label else None)
+
+
+def _detection_times(ekf: MarkerEKF, run: int, accepted: bool) -> np.ndarray:
+    log = ekf.log
+    return log.t[(log.run == run) & (log.accepted == accepted)]
+
+
+def tracking_figure(
+    result: SimulationResult | TrackResult, run: int = 0, title: str | None = None
+) -> Figure:
     """Four panels: path (desired / true / estimated), errors xe, ye, θe against time
     (Fig. 9), linear velocities v_d, v_c, v_r (Fig. 11) and angular ω_d, ω_c, ω_r (Fig. 12).
 
     Parameters
     ----------
-    result : SimulationResult
-        The batch.
+    result : SimulationResult or TrackResult
+        The batch; a :class:`~smc.track.TrackResult` of marker navigation also shows
+        the markers and the instants of accepted detections.
     run : int
         Which run to draw.
     title : str, optional
         Figure title.
     """
+    ekf = _ekf(result)
+    if isinstance(result, TrackResult):
+        result = result.simulation
     fig = Figure(figsize=(12, 8.5), layout="constrained")
     FigureCanvasAgg(fig)
     ax_xy, ax_e, ax_v, ax_w = fig.subplots(2, 2).ravel()
@@ -40,6 +84,8 @@ def tracking_figure(result: SimulationResult, run: int = 0, title: str | None = 
     ax_xy.plot(result.x_true[run], result.y_true[run], "C0-", lw=1.0, label="real")
     ax_xy.plot(result.x_est[run], result.y_est[run], "C1--", lw=0.8, label="estimated")
     ax_xy.plot(result.x_true[run, 0], result.y_true[run, 0], "C0o", ms=5)
+    if ekf is not None:
+        _draw_markers(ax_xy, ekf, run)
     ax_xy.set_aspect("equal", adjustable="datalim")
     ax_xy.set_xlabel("x [m]")
     ax_xy.set_ylabel("y [m]")
@@ -50,6 +96,9 @@ def tracking_figure(result: SimulationResult, run: int = 0, title: str | None = 
     ax_e.plot(t, result.ye[run], label="$y_e$ [m]")
     ax_e.plot(t, result.theta_e[run], label=r"$\theta_e$ [rad]")
     ax_e.axhline(0.0, color="k", lw=0.5)
+    if ekf is not None:
+        for td in _detection_times(ekf, run, True):
+            ax_e.axvline(td - result.t[0], color="C3", lw=0.5, ls=":")
     ax_e.set_xlabel("t [s]")
     ax_e.set_title("Tracking errors (cf. Fig. 9)")
     ax_e.legend(loc="best", fontsize=8)
@@ -80,7 +129,7 @@ def tracking_figure(result: SimulationResult, run: int = 0, title: str | None = 
 
 
 def plot_tracking(
-    result: SimulationResult,
+    result: SimulationResult | TrackResult,
     path: str | os.PathLike,
     run: int = 0,
     title: str | None = None,
@@ -89,3 +138,93 @@ def plot_tracking(
     temporary file name without the extension works)."""
     fig = tracking_figure(result, run=run, title=title)
     fig.savefig(path, format="png", dpi=110)
+
+
+def _titles(results, titles):
+    if titles is None:
+        return [None] * len(results)
+    if len(titles) != len(results):
+        raise ValueError("one title per result")
+    return list(titles)
+
+
+def markers_paths_figure(
+    results: Sequence[TrackResult], titles: Sequence[str] | None = None
+) -> Figure:
+    """Fig. 10: one panel per run with the desired, real (true) and estimated paths, the
+    markers (circles) and the rejected detections (crosses)."""
+    fig = Figure(figsize=(7.5, 3.6 * len(results)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(len(results), 1))
+    for ax, res, title in zip(axes, results, _titles(results, titles), strict=True):
+        sim = res.simulation
+        ax.plot(sim.x_d[0], sim.y_d[0], "k-", lw=1.2, label="desired")
+        ax.plot(sim.x_true[0], sim.y_true[0], "C0-", lw=1.0, label="real")
+        ax.plot(sim.x_est[0], sim.y_est[0], "C1--", lw=0.8, label="estimated")
+        ekf = _ekf(res)
+        if ekf is not None:
+            _draw_markers(ax, ekf)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="best", fontsize=7)
+        if title:
+            ax.set_title(title)
+    return fig
+
+
+def marker_errors_figure(
+    results: Sequence[TrackResult], titles: Sequence[str] | None = None, truth: bool = True
+) -> Figure:
+    """Fig. 13: longitudinal x_e and lateral y_e (the controller's, from the estimated
+    pose) against time, one panel per run; dotted lines mark accepted detections (the
+    correction jumps), dashed curves the true-pose errors if ``truth``."""
+    fig = Figure(figsize=(9, 3.2 * len(results)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(len(results), 1))
+    for ax, res, title in zip(axes, results, _titles(results, titles), strict=True):
+        sim = res.simulation
+        t = sim.t - sim.t[0]
+        ax.plot(t, sim.xe[0], "C0-", lw=1.0, label="$x_e$ (longitudinal)")
+        ax.plot(t, sim.ye[0], "C1-", lw=1.0, label="$y_e$ (lateral)")
+        if truth:
+            ax.plot(t, sim.xe_true[0], "C0--", lw=0.6, alpha=0.7, label="$x_e$ true")
+            ax.plot(t, sim.ye_true[0], "C1--", lw=0.6, alpha=0.7, label="$y_e$ true")
+        ekf = _ekf(res)
+        if ekf is not None:
+            for i, td in enumerate(_detection_times(ekf, 0, True)):
+                ax.axvline(td - sim.t[0], color="C3", lw=0.6, ls=":",
+                           label="marker detection" if i == 0 else None)  # fmt: skip
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("[m]")
+        ax.set_xlim(0.0, float(t[-1]))
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="best", fontsize=7, ncol=3)
+        if title:
+            ax.set_title(title)
+    return fig
+
+
+def drift_figure(results: Mapping[str, TrackResult], title: str | None = None) -> Figure:
+    """‖true − estimated position‖ against the distance driven, one curve per labelled
+    run (e.g. ``{"odometry": r1, "markers (EKF)": r2}``): dead-reckoning drift against
+    the bounded error of the marker EKF."""
+    fig = Figure(figsize=(8, 4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    for label, res in results.items():
+        sim = res.simulation
+        dist = np.concatenate(
+            [[0.0], np.cumsum(np.hypot(np.diff(sim.x_true[0]), np.diff(sim.y_true[0])))]
+        )
+        ax.plot(dist, np.maximum(position_error(sim)[0], 1e-4), lw=1.0, label=label)
+    ax.set_xlabel("distance driven [m]")
+    ax.set_ylabel("|true − estimated position| [m]")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        ax.set_title(title)
+    return fig

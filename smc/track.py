@@ -27,10 +27,18 @@ from .controller import (
     SMTTGains,
     SurfaceKind,
 )
-from .metrics import SETTLE_THRESHOLD_M, ErrorSource, TrackingMetrics, settle_times
+from .ekf import MarkerEKF
+from .metrics import (
+    SETTLE_THRESHOLD_M,
+    ErrorSource,
+    EstimationMetrics,
+    TrackingMetrics,
+    estimation_metrics,
+    settle_times,
+)
 from .metrics import tracking_metrics as _metrics
-from .odometry import Estimator
-from .plant import PlantParameters
+from .odometry import Estimator, Odometry
+from .plant import OdometryErrors, PlantParameters
 from .reference import Reference
 from .simulation import SimulationResult, simulate
 
@@ -74,11 +82,13 @@ class TrackOptions:
     period : float
         Controller period Ts, s.
     plant : PlantParameters
-        The simulated chair.
+        The simulated chair; default a chair with :meth:`OdometryErrors.typical`
+        wheel-radius and track mismatch and slip.
     smtt_gains, kanayama_gains
         Controller gains.
     estimator : callable or None
-        ``estimator(plant) -> Estimator``; None = odometry.
+        ``estimator(plant) -> Estimator``; None = odometry. Marker navigation:
+        :class:`smc.navigation.MarkerNavigation`.
     settle_threshold : float
         Settling bound on ‖(xe, ye)‖, m.
     extra_time : float
@@ -92,7 +102,9 @@ class TrackOptions:
     init_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     period: float = 0.05
-    plant: PlantParameters = field(default_factory=PlantParameters)
+    plant: PlantParameters = field(
+        default_factory=lambda: PlantParameters(errors=OdometryErrors.typical())
+    )
     smtt_gains: SMTTGains = field(default_factory=SMTTGains)
     kanayama_gains: KanayamaGains = field(default_factory=KanayamaGains)
     estimator: Callable[[PlantParameters], Estimator] | None = None
@@ -144,6 +156,11 @@ class TrackResult:
         Settling time of the true-pose error, s.
     metrics_true : TrackingMetrics or None
         True-pose figures after that settling.
+    estimation : EstimationMetrics or None
+        How wrong the pose estimate was over the whole run (true − estimated).
+    estimator : Estimator or None
+        The estimator after the run (a :class:`~smc.ekf.MarkerEKF` keeps its detection
+        log), None if not kept.
     """
 
     reference: Reference
@@ -154,6 +171,26 @@ class TrackResult:
     metrics_whole_run: TrackingMetrics
     settle_time_true_s: float | None
     metrics_true: TrackingMetrics | None
+    estimation: EstimationMetrics | None = None
+    estimator: Estimator | None = None
+
+    @property
+    def table_metrics(self) -> TrackingMetrics:
+        """The figures a results table shows: over the whole run when the run starts
+        without initial error (as the paper's Tables 2 and 3), else after settling (the
+        whole run if it never settles)."""
+        if not any(self.options.init_error) or self.metrics is None:
+            return self.metrics_whole_run
+        return self.metrics
+
+    def navigation_summary(self) -> dict:
+        """Plain-JSON summary of the pose estimation (mode, marker detections)."""
+        est = self.estimator
+        if isinstance(est, MarkerEKF):
+            return est.summary(0)
+        if est is None or isinstance(est, Odometry):
+            return {"mode": "odometry"}
+        return {"mode": type(est).__name__}
 
     def report(self) -> dict:
         """Plain-JSON report (the ``track`` JSON and the ``track`` object of ``plan``'s)."""
@@ -198,6 +235,14 @@ class TrackResult:
             "max_speed_mps": float(np.max(np.abs(sim.v_fast[0]))),
             "voltage_saturated_fraction": float(np.mean(np.abs(volt) >= vmax * (1 - 1e-9))),
             "k_factor": o.k_factor,
+            "odometry_errors": {
+                "wheel_radius_right": o.plant.errors.wheel_radius_right,
+                "wheel_radius_left": o.plant.errors.wheel_radius_left,
+                "track_width": o.plant.errors.track_width,
+                "slip_std": o.plant.errors.slip_std,
+            },
+            "navigation": self.navigation_summary(),
+            "estimation_error": None if self.estimation is None else self.estimation.as_dict(),
         }
 
 
@@ -243,6 +288,8 @@ def track_trajectory(reference: Reference, options: TrackOptions = TrackOptions(
         metrics_true=(
             None if ts_true is None else _metrics(sim, start=ts_true, source=ErrorSource.TRUE, k=k)
         ),  # fmt: skip
+        estimation=estimation_metrics(sim),
+        estimator=estimator,
     )
 
 
@@ -276,17 +323,18 @@ def write_track_csv(result: TrackResult, path: str | os.PathLike) -> None:
 
 
 def table2_line(result: TrackResult) -> str:
-    """A one-line Table-2 summary (after settling when the run settled)."""
+    """A one-line Table-2 summary of :attr:`TrackResult.table_metrics` (after settling
+    when the run starts with an error and settles, else the whole run)."""
     o = result.options
     name = o.controller.value
     if o.controller is not ControllerKind.KANAYAMA:
         name += f" ({o.reaching.value})"
-    m = result.metrics if result.metrics is not None else result.metrics_whole_run
+    m = result.table_metrics
     settle = (
         "never settles" if result.settle_time_s is None
         else f"settles at {result.settle_time_s:.2f} s"
     )  # fmt: skip
-    window = "after settling" if result.metrics is not None else "whole run"
+    window = "whole run" if m is result.metrics_whole_run else "after settling"
     return (
         f"{name}: {settle}; {window}: "
         f"Max xe {m.max_xe:.4f} RMS xe {m.rms_xe:.4f} m | "

@@ -1,0 +1,508 @@
+r"""Extended Kalman filter on (x, y, θ) fusing odometry with magnetic-marker detections.
+
+State and prediction
+--------------------
+The state is the axle-centre pose ``q = (x, y, θ)`` (m, m, rad) with covariance P, for
+each of B chairs. Every controller period the odometric wheel travels (d_R, d_L) move
+it along the arc ds = (d_R + d_L)/2, dθ = (d_R − d_L)/L (:func:`~smc.odometry.arc_step`):
+
+    q⁺ = f(q, u),   P⁺ = F P Fᵀ + W Σ_u Wᵀ + diag(0, 0, k_θ |dθ|)
+
+with F = ∂f/∂q (:func:`~smc.odometry.arc_step_jacobian`), W = ∂f/∂(ds, dθ)
+(:func:`arc_step_input_jacobian`) and Σ_u the covariance of (ds, dθ) from independent
+wheel-travel errors of variance k_w |d_w| each (a random walk per metre driven, which
+covers slip and the unknown radius mismatch); k_θ |dθ| covers the track-width error.
+
+Measurement
+-----------
+A ruler detection reports the lateral position z_λ of a marker along the bar and, on
+the ruler's sampling grid, how long ago it crossed the bar (``age``). The crossing
+happened a fraction b = (age + resolution/2)/Ts of the last period ago, so the pose at
+the crossing is the current state moved *back* along the last odometric arc,
+
+    q_c = f(q, (−b ds, −b dθ))        (exactly inverts the forward arc step).
+
+At that instant the marker was on the bar: its ruler-frame coordinates (see
+:mod:`smc.msr`) were ℓ = 0 and λ = z_λ. Both are used, z = (0, z_λ), with
+
+    h(q) = (ℓ(q_c), λ(q_c)),
+    ℓ = cos θ_c (mx − x_c) + sin θ_c (my − y_c) − d,
+    λ = −sin θ_c (mx − x_c) + cos θ_c (my − y_c),
+
+    ∂(ℓ, λ)/∂q_c = [[−cos θ_c, −sin θ_c,  λ      ],
+                    [ sin θ_c, −cos θ_c, −(ℓ + d)]],
+    H = ∂h/∂q = ∂(ℓ, λ)/∂q_c · ∂q_c/∂q        (∂q_c/∂q = arc_step_jacobian(θ, −b ds, −b dθ)).
+
+The longitudinal pseudo-measurement ℓ = 0 is what corrects the along-track error
+(the jumps of x_e in Fig. 13); its noise is the ruler's ``long_std`` plus the timing
+uncertainty: b is uniform over ``resolution``/Ts, whose effect ∂h/∂b is added to R
+(for both components). The lateral noise is ``noise_std² + pitch²/12``.
+
+Association and gating
+----------------------
+The map marker a detection belongs to is not reported. Every map marker m gives an
+innovation ν_m = z − h_m(q) with covariance S_m = H_m P H_mᵀ + R_m; the detection is
+associated with the marker of least Mahalanobis distance d²_m = ν_mᵀ S_m⁻¹ ν_m (the
+nearest in the predicted ruler frame, weighted by the uncertainty) and the update is
+applied only if d² ≤ χ²₂(p), the ``gate_probability`` quantile of the chi-square
+distribution with 2 degrees of freedom (``scipy.stats.chi2.ppf``; 13.8 for p = 0.999:
+a true marker is rejected with probability 0.1 % when the filter is consistent). A
+false marker lies far from every map marker along the track, so its ℓ-innovation is
+many standard deviations and it is rejected. The update uses the Joseph form
+P = (I − KH) P (I − KH)ᵀ + K R Kᵀ.
+
+:class:`MarkerEKF` implements the :class:`~smc.odometry.Estimator` protocol: its
+``observe`` simulates the ruler over the true pose (:class:`~smc.msr.MagneticRulerSensor`)
+and feeds the reading to :meth:`MarkerEKF.update`, which only sees what a real ruler
+reports. Every processed detection is logged (:attr:`MarkerEKF.log`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2
+
+from comfort_planner.limits import ROBCHAIR
+from waypoints import Marker
+
+from .msr import FALSE_MARKER, MagneticRuler, MagneticRulerSensor, RulerReading
+from .odometry import arc_step, arc_step_jacobian
+
+__all__ = [
+    "EKFParameters",
+    "MarkerEKF",
+    "DetectionLog",
+    "arc_step_input_jacobian",
+    "marker_measurement",
+]
+
+
+@dataclass(frozen=True)
+class EKFParameters:
+    """Noise model and gate of :class:`MarkerEKF`.
+
+    Parameters
+    ----------
+    wheel_noise : float
+        k_w, variance of each wheel's travel error per metre it travels, m²/m.
+    heading_noise : float
+        k_θ, extra heading variance per radian turned, rad²/rad (track-width error).
+    initial_std : tuple of float
+        Standard deviations of the initial (x, y, θ), m, m, rad.
+    gate_probability : float
+        Chi-square quantile of the innovation gate (2 degrees of freedom), in (0, 1).
+    """
+
+    wheel_noise: float = 2.0e-5
+    heading_noise: float = 1.0e-4
+    initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
+    gate_probability: float = 0.999
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
+            raise ValueError(f"wheel_noise must be finite and >= 0, got {self.wheel_noise!r}")
+        if not (math.isfinite(self.heading_noise) and self.heading_noise >= 0.0):
+            raise ValueError(f"heading_noise must be >= 0, got {self.heading_noise!r}")
+        std = tuple(float(v) for v in self.initial_std)
+        if len(std) != 3 or not all(math.isfinite(v) and v > 0.0 for v in std):
+            raise ValueError(f"initial_std must be three positive numbers, got {std!r}")
+        object.__setattr__(self, "initial_std", std)
+        if not 0.0 < self.gate_probability < 1.0:
+            raise ValueError(f"gate_probability must be in (0, 1), got {self.gate_probability}")
+
+    @property
+    def gate(self) -> float:
+        """Gate on the squared Mahalanobis distance, χ²₂(gate_probability)."""
+        return float(chi2.ppf(self.gate_probability, df=2))
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form."""
+        return {
+            "wheel_noise_m2_per_m": self.wheel_noise,
+            "heading_noise_rad2_per_rad": self.heading_noise,
+            "initial_std": list(self.initial_std),
+            "gate_probability": self.gate_probability,
+            "gate_chi2": self.gate,
+        }
+
+
+def _sinc_half_and_derivative(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # g(u) = sin(u)/u and g'(u) = (u cos u − sin u)/u²; numpy has no derivative of sinc,
+    # and the closed form cancels catastrophically near 0, where the series is used
+    g = np.sinc(u / np.pi)
+    small = np.abs(u) < 1e-3
+    us = np.where(small, 1.0, u)
+    dg = np.where(small, -u / 3.0 + u**3 / 30.0, (us * np.cos(us) - np.sin(us)) / us**2)
+    return g, dg
+
+
+def arc_step_input_jacobian(theta: np.ndarray, ds: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+    """∂(end pose)/∂(ds, dθ) of :func:`~smc.odometry.arc_step`, shape ``(B, 3, 2)``.
+
+    With chord = ds·g(dθ/2), g(u) = sin u/u and mid = θ + dθ/2:
+    ∂x'/∂ds = g cos(mid), ∂y'/∂ds = g sin(mid), ∂x'/∂dθ = (ds g'/2) cos(mid) −
+    (chord/2) sin(mid), ∂y'/∂dθ = (ds g'/2) sin(mid) + (chord/2) cos(mid), ∂θ'/∂dθ = 1.
+    """
+    theta, ds, dtheta = np.broadcast_arrays(
+        np.asarray(theta, float), np.asarray(ds, float), np.asarray(dtheta, float)
+    )
+    g, dg = _sinc_half_and_derivative(0.5 * dtheta)
+    mid = theta + 0.5 * dtheta
+    c, s = np.cos(mid), np.sin(mid)
+    chord = ds * g
+    jac = np.zeros(theta.shape + (3, 2))
+    jac[..., 0, 0] = g * c
+    jac[..., 1, 0] = g * s
+    jac[..., 0, 1] = 0.5 * ds * dg * c - 0.5 * chord * s
+    jac[..., 1, 1] = 0.5 * ds * dg * s + 0.5 * chord * c
+    jac[..., 2, 1] = 1.0
+    return jac
+
+
+def marker_measurement(
+    pose: np.ndarray,
+    marker_xy: np.ndarray,
+    offset: float,
+    back_ds: np.ndarray | float = 0.0,
+    back_dtheta: np.ndarray | float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted ruler measurement of markers and its Jacobian (see the module notes).
+
+    Parameters
+    ----------
+    pose : numpy.ndarray, shape (B, 3)
+        Current state ``(x, y, θ)``, m, m, rad.
+    marker_xy : numpy.ndarray, shape (M, 2)
+        Map markers, m.
+    offset : float
+        d, ruler offset ahead of the axle, m.
+    back_ds, back_dtheta : array_like, shape (B,) or scalar
+        The arc from the current pose back to the crossing, m and rad (≤ 0 for
+        forward motion: ``−b·ds``, ``−b·dθ``).
+
+    Returns
+    -------
+    h : numpy.ndarray, shape (B, M, 2)
+        ``(ℓ, λ)`` of every marker in the ruler frame at the crossing pose, m.
+    H : numpy.ndarray, shape (B, M, 2, 3)
+        ∂h/∂pose.
+    """
+    h, hc, jb = _measure(np.asarray(pose, dtype=float), marker_xy, offset, back_ds, back_dtheta)
+    return h, hc @ jb[:, None]
+
+
+def _measure(pose, marker_xy, offset, back_ds, back_dtheta):
+    # h, ∂h/∂q_c (B, M, 2, 3) and ∂q_c/∂q (B, 3, 3)
+    b = pose.shape[0]
+    bds = np.broadcast_to(np.asarray(back_ds, dtype=float), (b,))
+    bth = np.broadcast_to(np.asarray(back_dtheta, dtype=float), (b,))
+    xc, yc, thc = arc_step(pose[:, 0], pose[:, 1], pose[:, 2], bds, bth)
+    jb = arc_step_jacobian(pose[:, 2], bds, bth)
+    c, s = np.cos(thc)[:, None], np.sin(thc)[:, None]
+    dx = marker_xy[None, :, 0] - xc[:, None]
+    dy = marker_xy[None, :, 1] - yc[:, None]
+    ell = c * dx + s * dy - offset
+    lam = -s * dx + c * dy
+    m = marker_xy.shape[0]
+    hc = np.zeros((b, m, 2, 3))
+    hc[..., 0, 0] = -c
+    hc[..., 0, 1] = -s
+    hc[..., 0, 2] = lam
+    hc[..., 1, 0] = s
+    hc[..., 1, 1] = -c
+    hc[..., 1, 2] = -(ell + offset)
+    return np.stack([ell, lam], axis=-1), hc, jb
+
+
+@dataclass(frozen=True, eq=False)
+class DetectionLog:
+    """Every detection the filter processed (read-only arrays of one length N).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Report time, s.
+    run : numpy.ndarray of int
+        Chair of the batch.
+    lateral : numpy.ndarray
+        Reported lateral position along the bar, m.
+    marker : numpy.ndarray of int
+        Map marker it was associated with.
+    d2 : numpy.ndarray
+        Squared Mahalanobis distance of the innovation.
+    accepted : numpy.ndarray of bool
+        Passed the gate (the state was updated).
+    truth : numpy.ndarray of int
+        Ground truth from the simulation: index of the marker that caused it, or
+        :data:`~smc.msr.FALSE_MARKER` (bookkeeping only, never used by the filter).
+    innovation : numpy.ndarray, (N, 2)
+        ν = z − h, (ℓ, λ), m.
+    pose_before, pose_after : numpy.ndarray, (N, 3)
+        State before and after the detection, m, m, rad.
+    """
+
+    t: np.ndarray
+    run: np.ndarray
+    lateral: np.ndarray
+    marker: np.ndarray
+    d2: np.ndarray
+    accepted: np.ndarray
+    truth: np.ndarray
+    innovation: np.ndarray
+    pose_before: np.ndarray
+    pose_after: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def is_false(self) -> np.ndarray:
+        """The detection was a false marker (ground truth)."""
+        return self.truth == FALSE_MARKER
+
+    def counts(self, run: int | None = None) -> dict:
+        """Accepted / rejected detections split by ground truth (one chair or all)."""
+        sel = np.ones(len(self), dtype=bool) if run is None else self.run == run
+        acc, fal = self.accepted[sel], self.is_false[sel]
+        return {
+            "true_accepted": int(np.sum(acc & ~fal)),
+            "true_rejected": int(np.sum(~acc & ~fal)),
+            "false_accepted": int(np.sum(acc & fal)),
+            "false_rejected": int(np.sum(~acc & fal)),
+            "wrong_marker": int(np.sum(acc & ~fal & (self.marker[sel] != self.truth[sel]))),
+        }
+
+
+class MarkerEKF:
+    """EKF pose estimator fusing odometry and magnetic-ruler detections (batched).
+
+    Parameters
+    ----------
+    markers : sequence of Marker
+        The map: marker positions the filter knows, m.
+    ruler : MagneticRuler, optional
+        Ruler specification (offset, noise) — the filter's sensor model; default
+        ``MagneticRuler()``.
+    params : EKFParameters, optional
+        Noise model and gate; default ``EKFParameters()``.
+    track_m : float
+        Nominal wheel track L used by odometry, m.
+    world : sequence of Marker, optional
+        Markers actually on the floor for the simulated ruler; default the map.
+    rng : numpy.random.Generator, optional
+        Generator of the simulated ruler. Default: a child spawned
+        (``Generator.spawn``) from the simulation's generator at the first
+        :meth:`observe` after :meth:`reset` — deterministic for the run's seed and
+        without consuming draws of the plant's stream, so the wheel slip is the same
+        whatever the ruler does.
+    """
+
+    def __init__(
+        self,
+        markers: Sequence[Marker],
+        ruler: MagneticRuler | None = None,
+        params: EKFParameters | None = None,
+        *,
+        track_m: float = ROBCHAIR.track_m,
+        world: Sequence[Marker] | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        if not track_m > 0.0:
+            raise ValueError(f"track_m must be positive, got {track_m!r}")
+        self.markers = tuple(markers)
+        if not self.markers:
+            raise ValueError("the marker map is empty")
+        self.ruler = MagneticRuler() if ruler is None else ruler
+        self.params = EKFParameters() if params is None else params
+        self.track_m = float(track_m)
+        self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
+        self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
+        self._gate = self.params.gate
+        self._rng_given = rng
+        self.reset(np.zeros((1, 3)))
+
+    # ---------------------------------------------------------------- protocol
+    def reset(self, pose0: np.ndarray) -> None:
+        """Start from ``pose0`` (B, 3) with covariance diag(initial_std²)."""
+        pose0 = np.asarray(pose0, dtype=float)
+        if pose0.ndim != 2 or pose0.shape[1] != 3:
+            raise ValueError(f"pose0 must have shape (B, 3), got {pose0.shape}")
+        b = pose0.shape[0]
+        self._x = pose0.copy()
+        self._P = np.broadcast_to(np.diag(np.square(self.params.initial_std)), (b, 3, 3)).copy()
+        self._ds = np.zeros(b)
+        self._dth = np.zeros(b)
+        self._t_prev: float | None = None
+        self._rng = self._rng_given
+        self.sensor.reset(pose0)
+        self._events: list[tuple] = []
+
+    def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
+        """Propagate state and covariance by the wheel travels (B,), m."""
+        d_right = np.asarray(d_right, dtype=float)
+        d_left = np.asarray(d_left, dtype=float)
+        ds = 0.5 * (d_right + d_left)
+        dth = (d_right - d_left) / self.track_m
+        th = self._x[:, 2]
+        f = arc_step_jacobian(th, ds, dth)
+        w = arc_step_input_jacobian(th, ds, dth)
+        kw = self.params.wheel_noise
+        var_r, var_l = kw * np.abs(d_right), kw * np.abs(d_left)
+        inv_l = 1.0 / self.track_m
+        su = np.empty(ds.shape + (2, 2))
+        su[:, 0, 0] = 0.25 * (var_r + var_l)
+        su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
+        su[:, 1, 1] = inv_l**2 * (var_r + var_l)
+        P = f @ self._P @ np.swapaxes(f, 1, 2) + w @ su @ np.swapaxes(w, 1, 2)
+        P[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        x, y, t = arc_step(self._x[:, 0], self._x[:, 1], th, ds, dth)
+        self._x = np.stack([x, y, t], axis=1)
+        self._P = 0.5 * (P + np.swapaxes(P, 1, 2))
+        self._ds, self._dth = ds, dth
+
+    def observe(self, t: float, true_pose: np.ndarray, rng: np.random.Generator) -> None:
+        """Simulate the ruler over ``true_pose`` at time ``t`` and fuse its detections."""
+        if self._rng is None:
+            self._rng = rng.spawn(1)[0]
+        self.update(self.sensor.sense(t, true_pose, self._rng))
+
+    @property
+    def pose(self) -> np.ndarray:
+        """Estimated poses (B, 3), m, m, rad (a copy)."""
+        return self._x.copy()
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Pose covariance (B, 3, 3), m², m·rad, rad² (a copy)."""
+        return self._P.copy()
+
+    # ---------------------------------------------------------------- update
+    def update(self, reading: RulerReading) -> None:
+        """Fuse one ruler reading (every detection slot in turn) into the state.
+
+        Only ``lateral``, ``age``, ``age_resolution`` and ``valid`` are used;
+        ``truth`` is copied to :attr:`log`.
+        """
+        t = float(reading.t)
+        dt = None if self._t_prev is None else t - self._t_prev
+        self._t_prev = t
+        if reading.valid.shape[1] == 0 or not reading.valid.any():
+            return
+        if dt is None or not dt > 0.0:
+            return  # no odometric step to place the crossing on
+        res = min(float(reading.age_resolution), dt)
+        valid_all = reading.valid
+        lateral_all = np.where(valid_all, reading.lateral, 0.0)
+        age_all = np.where(valid_all, reading.age, 0.0)
+        n_slots = valid_all.shape[1]
+        rows = np.arange(valid_all.shape[0])
+        if n_slots > 1:
+            # several detections in one period: take them in order of their distance to
+            # the prior (best first), and let each map marker explain at most one of them
+            first = np.stack(
+                [np.min(self._innovations(lateral_all[:, j], age_all[:, j], res, dt)[4], axis=1)
+                 for j in range(n_slots)],
+                axis=1,
+            )  # fmt: skip
+            order = np.argsort(np.where(valid_all, first, np.inf), axis=1, kind="stable")
+        else:
+            order = np.zeros((valid_all.shape[0], 1), dtype=int)
+        used = np.zeros((valid_all.shape[0], self._xy.shape[0]), dtype=bool)
+        eye = np.eye(3)
+        for rank in range(n_slots):
+            j = order[:, rank]
+            valid = valid_all[rows, j]
+            if not valid.any():
+                continue
+            H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
+            d2 = np.where(used, np.inf, d2)
+            best = np.argmin(d2, axis=1)
+            d2b = d2[rows, best]
+            accept = valid & (d2b <= self._gate)
+            used[rows[accept], best[accept]] = True
+            Hb, Sb, nub, Rb = H[rows, best], S[rows, best], nu[rows, best], R[rows, best]
+            K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)  # P Hᵀ S⁻¹, (B, 3, 2)
+            x_new = self._x + (K @ nub[..., None])[..., 0]
+            ikh = eye - K @ Hb
+            P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+            P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+            before = self._x.copy()
+            self._x = np.where(accept[:, None], x_new, self._x)
+            self._P = np.where(accept[:, None, None], P_new, self._P)
+            for b in np.flatnonzero(valid):
+                self._events.append(
+                    (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
+                     bool(accept[b]), int(reading.truth[b, j[b]]), nub[b].copy(), before[b],
+                     self._x[b].copy())
+                )  # fmt: skip
+
+    def _innovations(self, lateral: np.ndarray, age: np.ndarray, res: float, dt: float):
+        """H, R, ν, S, d² of one detection per chair against every map marker."""
+        r = self.ruler
+        bfrac = np.clip((age + 0.5 * res) / dt, 0.0, 1.0)
+        bds, bth = -bfrac * self._ds, -bfrac * self._dth
+        h, hc, jb = _measure(self._x, self._xy, r.offset, bds, bth)
+        H = hc @ jb[:, None]
+        # crossing-time uncertainty: b uniform over res/dt, its effect ∂h/∂b = H_c ∂q_c/∂b
+        wb = arc_step_input_jacobian(self._x[:, 2], bds, bth)
+        dq_db = wb @ np.stack([-self._ds, -self._dth], axis=1)[:, :, None]  # (B, 3, 1)
+        dh_db = (hc @ dq_db[:, None])[..., 0]  # (B, M, 2)
+        sigma_b2 = (res / dt) ** 2 / 12.0
+        R = np.diag([r.long_std**2, r.lateral_variance]) + sigma_b2 * (
+            dh_db[..., :, None] * dh_db[..., None, :]
+        )
+        z = np.stack([np.zeros_like(lateral), lateral], axis=1)
+        nu = z[:, None, :] - h  # (B, M, 2)
+        S = H @ self._P[:, None] @ np.swapaxes(H, -1, -2) + R
+        d2 = np.einsum("bmi,bmi->bm", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+        return H, R, nu, S, d2
+
+    # ---------------------------------------------------------------- bookkeeping
+    @property
+    def log(self) -> DetectionLog:
+        """All detections processed since :meth:`reset`."""
+        ev = self._events
+
+        def col(i, dtype=float, shape=()):
+            a = np.array([e[i] for e in ev], dtype=dtype).reshape((len(ev),) + shape)
+            a.setflags(write=False)
+            return a
+
+        return DetectionLog(
+            t=col(0),
+            run=col(1, int),
+            lateral=col(2),
+            marker=col(3, int),
+            d2=col(4),
+            accepted=col(5, bool),
+            truth=col(6, int),
+            innovation=col(7, float, (2,)),
+            pose_before=col(8, float, (3,)),
+            pose_after=col(9, float, (3,)),
+        )
+
+    def summary(self, run: int = 0) -> dict:
+        """Plain-JSON navigation summary of one chair: detections by outcome, sensor
+        misses, final position standard deviation."""
+        log = self.log
+        counts = log.counts(run)
+        p = self._P[run]
+        return {
+            "mode": "markers",
+            "markers": len(self.markers),
+            "ruler": self.ruler.as_dict(),
+            "ekf": self.params.as_dict(),
+            "detections": {
+                **counts,
+                "accepted": counts["true_accepted"] + counts["false_accepted"],
+                "rejected": counts["true_rejected"] + counts["false_rejected"],
+                "missed_by_ruler": int(self.sensor.missed[run]),
+                "out_of_range": int(self.sensor.out_of_range[run]),
+            },
+            "final_position_std_m": float(math.sqrt(max(p[0, 0] + p[1, 1], 0.0))),
+            "final_heading_std_rad": float(math.sqrt(max(p[2, 2], 0.0))),
+        }
