@@ -160,7 +160,7 @@ def _build_solver(counts: tuple[int, ...], max_iter: int, tol: float):
         "ipopt.sb": "yes",
         "ipopt.max_iter": max_iter,
         "ipopt.tol": tol,
-        "ipopt.mu_strategy": "adaptive",
+        "ipopt.mu_strategy": "monotone",  # fewer linear solves per iteration than adaptive
     }
     solver = ca.nlpsol("comfort_time", "ipopt", nlp, opts)
     return solver, n
