@@ -47,3 +47,30 @@ def test_casadi_is_fastest_at_equal_comfort(results):
     for traj in results.values():
         aw = [c.value for c in verify(traj).checks if c.name.startswith("a_w ")]
         assert max(aw) <= 0.31 * 1.02
+
+
+def test_no_method_touches_the_network(monkeypatch):
+    """Every registered method plans A–L with every Python network entry point refused."""
+    import socket
+
+    from comfort_planner.timing import METHODS, get_method
+
+    attempts = []
+
+    def refuse(*args, **kwargs):
+        attempts.append(args)
+        raise OSError("network disabled in this test")
+
+    for name in ("connect", "connect_ex", "sendto", "sendall", "send"):
+        monkeypatch.setattr(socket.socket, name, refuse)
+    monkeypatch.setattr(socket, "create_connection", refuse)
+    monkeypatch.setattr(socket, "getaddrinfo", refuse)
+    path = smooth_path(load_route(bundled("AL.csv")))
+    get_method("casadi")  # loads the built-in methods into the registry
+    assert set(METHODS) >= {"casadi", "toppra", "ruckig"}
+    fast = {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": RatioSearch(fixed=2.5)}
+    options = {"casadi": {"ds": 0.5}, "toppra": {"max_grid_step": 0.3, **fast}, "ruckig": fast}
+    for name, cls in METHODS.items():
+        traj = cls(**options.get(name, {})).parameterize(path, Limits())
+        assert traj.duration > 0
+    assert attempts == []
