@@ -44,6 +44,7 @@ __all__ = [
     "plan_report",
     "Verification",
     "verify",
+    "path_from_polyline",
 ]
 
 
@@ -52,6 +53,16 @@ def smooth_path(route, options=None):
     from . import path as _path
 
     return _path.smooth_path(route) if options is None else _path.smooth_path(route, options)
+
+
+def path_from_polyline(xy, **options):
+    """A G3 path through a polyline built elsewhere.
+
+    See :func:`comfort_planner.polyline.path_from_polyline` for the options.
+    """
+    from . import polyline as _polyline
+
+    return _polyline.path_from_polyline(xy, **options)
 
 
 def time_parameterize(
