@@ -31,8 +31,8 @@ Constraints, as *bounds* where they are bounds:
   interval that turns from accelerating to braking peaks;
 * ``|a_i| ≤ a_max``; ``v_0 = v_N = a_0 = a_N = 0`` (rest, zero acceleration);
 * ``|a_{i+1} − a_i| ≤ j_max h_i`` — tangential jerk, linear;
-* ``|2 v_i a_i κ + v_i³ κ'| ≤ j_max`` — lateral jerk ``d(v²κ)/dt`` — at every node for
-  the four corners of the range of (κ, κ') over the two adjacent intervals (the
+* ``|2 v_i a_i κ + v_i³ κ'| ≤ j_max`` — lateral jerk ``d(v²κ)/dt`` — at every node on a
+  curve (straights have none) for the four corners of the range of (κ, κ') over the two adjacent intervals (the
   expression is linear in κ and κ', so its extremes over that box are at corners);
 * the per-segment a_w inequality above.
 
@@ -111,13 +111,14 @@ class Grid:
 
 
 @lru_cache(maxsize=16)
-def _build_solver(counts: tuple[int, ...], max_iter: int, tol: float):
+def _build_solver(counts: tuple[int, ...], curved: tuple[int, ...], max_iter: int, tol: float):
     """The NLP for one grid layout; route data enter as parameters.
 
     Parameters of the NLP: Δs (N), κ at the nodes (N+1) and at the interval midpoints
-    (N) for a_n, the four corners
-    (κ, κ') of the curvature envelope around every node (4 × (N+1)) for the lateral
-    jerk, (aw_max/k)² and j_max.
+    (N) for a_n, the four corners (κ, κ') of the curvature envelope around every node
+    in ``curved`` (4 × 2 per node) for the lateral jerk, (aw_max/k)² and j_max. Nodes
+    where the envelope is identically zero (straights) get no lateral-jerk rows: there
+    the lateral jerk is exactly 0.
     """
     n = int(sum(counts))
     v = ca.SX.sym("v", n + 1)
@@ -126,7 +127,8 @@ def _build_solver(counts: tuple[int, ...], max_iter: int, tol: float):
     ds = ca.SX.sym("ds", n)
     kap = ca.SX.sym("kappa", n + 1)
     kap_mid = ca.SX.sym("kappa_mid", n)  # at the arc-length midpoint of each interval
-    corners = [(ca.SX.sym(f"k{c}", n + 1), ca.SX.sym(f"dk{c}", n + 1)) for c in range(4)]
+    m = len(curved)
+    corners = [(ca.SX.sym(f"k{c}", m), ca.SX.sym(f"dk{c}", m)) for c in range(4)]
     aw2 = ca.SX.sym("aw2")  # (aw_max / k)²
     jmax = ca.SX.sym("jmax")
 
@@ -137,7 +139,9 @@ def _build_solver(counts: tuple[int, ...], max_iter: int, tol: float):
     jerk_hi = jmax * h - (a1 - a0)  # ≥ 0
     # Lateral jerk 2 v a κ + v³ κ' is linear in (κ, κ'): bounding it at the four corners
     # of the envelope of (κ, κ') around the node bounds it for every path point there.
-    jerk_n = [2 * v * a * k + v**3 * dk for k, dk in corners]
+    idx = list(curved)
+    vc, ac = v[idx], a[idx]
+    jerk_n = [2 * vc * ac * k + vc**3 * dk for k, dk in corners]
     v_mid = v0 + h * (3 * a0 + a1) / 8  # speed half-way through each interval
     an = v**2 * kap
     at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
@@ -225,9 +229,9 @@ class CasadiTiming:
         """
         t_start = time.perf_counter()
         grid = Grid.for_path(path, self.ds, self.min_per_segment)
-        solver, n = _build_solver(grid.counts, self.max_iter, self.tol)
         kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
         env = _Envelope.around_nodes(path, grid.s)
+        solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol)
         margin, x0, iterations = self.margin, None, 0
         for rounds in range(1, self.max_rounds + 1):  # noqa: B007 (reported in info)
             tight = _shrunk(limits, margin)
@@ -291,7 +295,7 @@ def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits):
     lba[0] = uba[0] = lba[-1] = uba[-1] = 0.0
     lbh, ubh = np.full(n, 1e-4), np.full(n, np.inf)
     n_seg = len(grid.counts)
-    zero_n, jn = np.zeros(n), np.full(4 * (n + 1), tight.jerk_max)
+    zero_n, jn = np.zeros(n), np.full(4 * len(env.curved), tight.jerk_max)
     cap_mid = tight.speed_cap(env.abs_kappa_interval)
     lbg = np.concatenate([zero_n, zero_n, zero_n, zero_n, -jn, zero_n, np.zeros(n_seg)])
     ubg = np.concatenate(
@@ -398,10 +402,17 @@ class _Envelope:
         """Per node, max |κ| over the adjacent intervals."""
         return np.maximum(np.abs(self.k_lo), np.abs(self.k_hi))
 
+    @property
+    def curved(self) -> tuple[int, ...]:
+        """Nodes whose envelope of κ or κ' is not identically zero."""
+        box = np.stack([self.k_lo, self.k_hi, self.dk_lo, self.dk_hi])
+        return tuple(int(i) for i in np.flatnonzero(np.any(box != 0.0, axis=0)))
+
     def corners(self) -> list[np.ndarray]:
-        """(κ, κ') at the four corners of each node's box, as the NLP expects them."""
+        """(κ, κ') at the four corners of each curved node's box, as the NLP expects them."""
+        c = list(self.curved)
         return [
-            np.concatenate([k, dk])
+            np.concatenate([k[c], dk[c]])
             for k in (self.k_lo, self.k_hi)
             for dk in (self.dk_lo, self.dk_hi)
         ]
