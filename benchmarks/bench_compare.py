@@ -28,16 +28,9 @@ from comfort_planner.casadi_timing import CasadiTiming
 from comfort_planner.path import smooth_path
 from comfort_planner.ruckig_timing import RuckigTiming
 from comfort_planner.toppra_timing import ToppraTiming
+from comfort_planner.verify import ACCELERATION_JUMP_CHECKS
 from waypoints import bundled, load_route
 from waypoints.generate import random_route
-
-JUMP_CHECKS = {
-    "peak tangential jerk",
-    "speed at start",
-    "speed at end",
-    "|a_t| at start",
-    "|a_t| at end",
-}
 
 
 def methods(fast: bool) -> dict:
@@ -90,7 +83,7 @@ def main() -> None:
                 "planning_time_s": el,
                 "failed": sorted(failed),
                 "limits_hold": not failed,
-                "holds_except_jump": failed <= JUMP_CHECKS,
+                "holds_except_jump": failed <= ACCELERATION_JUMP_CHECKS,
                 "max_lateral_jerk": float(np.abs(smp.jerk_n).max()),
             }
         rows.append(row)

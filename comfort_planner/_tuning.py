@@ -9,7 +9,9 @@ ISO 2631 ``a_w ≤ aw_max``. This module holds
   path, by Gauss–Legendre quadrature / dense evaluation of the exact profile;
 * :func:`interval_kappa_bound` — an upper bound of |κ| on arc-length intervals, used to
   turn pointwise speed caps into caps that hold on a whole interval;
-* :func:`tune_scales` — the bisection searches (one common scale or one per segment).
+* :func:`tune_scales` — the bisection searches (one common scale or one per segment);
+* :class:`TunedBaseline` and :func:`tuning_info` — the tuning options, the search call
+  and the ``Trajectory.info`` entries both baselines share.
 
 All quantities are SI: metres, seconds, radians.
 """
@@ -26,6 +28,7 @@ from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
 from .timing import PlanningError
+from .trajectory import Trajectory
 
 __all__ = [
     "TuningStrategy",
@@ -37,6 +40,8 @@ __all__ = [
     "tune_scales",
     "tune_bounds",
     "RatioSearch",
+    "TunedBaseline",
+    "tuning_info",
 ]
 
 # Relative slack when comparing a computed value with a hard limit (float round-off).
@@ -590,3 +595,128 @@ def tune_bounds(
         iterations=iterations,
     )
     return total, history
+
+
+def tuning_info(
+    outcome: TuningOutcome,
+    ratio_history: list[tuple[float, float]],
+    strategy: TuningStrategy,
+    limits: Limits,
+    bound_extra: dict,
+) -> dict:
+    """The ``Trajectory.info`` entries of a tuned baseline that do not depend on the method.
+
+    Parameters
+    ----------
+    outcome : TuningOutcome
+        The result of :func:`tune_bounds`; ``outcome.best`` is the returned trajectory.
+    ratio_history : list of (float, float)
+        ``(ρ, trip time in s)`` for every ratio tried, as returned by :func:`tune_bounds`.
+    strategy : TuningStrategy
+        The strategy the method was asked to run.
+    limits : Limits
+        The limits planned with (a_max in m/s² scales the tuned bounds).
+    bound_extra : dict
+        Method-specific bounds added to every segment's ``tuned_bounds`` entry after
+        ``A_t`` and ``A_n`` (m/s²), e.g. ``{"v_max": limits.v_max}``.
+
+    Returns
+    -------
+    dict
+        Plain JSON: strategy, winner, evaluations, per-search iterations and trip times
+        (s), per-segment scales, the lateral ratio ρ and its history, the tuned bounds,
+        the waypoint times (s), the winning candidate's ``extra``, the
+        :meth:`ProfileCheck.as_info` figures and ``lateral_jerk_exceeds_jerk_max``.
+    """
+    best = outcome.best
+    scales = [float(x) for x in best.scales]
+    rho = best.lateral_ratio
+    return {
+        "strategy": strategy.value,
+        "winner": outcome.winner,
+        "evaluations": outcome.evaluations,
+        "iterations_by_strategy": outcome.iterations,
+        "duration_by_strategy": outcome.durations,
+        "scales": scales,
+        "lateral_ratio": rho,
+        "ratio_history": [[r, d] for r, d in ratio_history],
+        "tuned_bounds": [
+            {"A_t": c * limits.a_max, "A_n": min(1.0, rho * c) * limits.a_max, **bound_extra}
+            for c in scales
+        ],
+        "segment_times": [float(x) for x in best.check.segment_times],
+        **best.extra,
+        **best.check.as_info(),
+        "lateral_jerk_exceeds_jerk_max": bool(best.check.jerk_n_peak > limits.jerk_max),
+    }
+
+
+class TunedBaseline:
+    """What the tuned baselines (toppra, ruckig) share: options, search and result.
+
+    A subclass validates its own options, calls this constructor with the tuning ones,
+    searches with :meth:`_tune` and returns :meth:`_trajectory`.
+
+    Parameters
+    ----------
+    strategy, tolerance, max_evaluations, lateral_ratio
+        The tuning options, as documented by each subclass (``lateral_ratio=None`` is
+        the default :class:`RatioSearch`).
+
+    Raises
+    ------
+    TypeError
+        If ``strategy`` is not a :class:`TuningStrategy` or ``lateral_ratio`` not a
+        :class:`RatioSearch`.
+    ValueError
+        If ``tolerance`` is not in (0, 0.5) or ``max_evaluations`` is below 2.
+    """
+
+    name: str
+
+    def __init__(
+        self,
+        strategy: TuningStrategy,
+        tolerance: float,
+        max_evaluations: int,
+        lateral_ratio: RatioSearch | None,
+    ) -> None:
+        if not isinstance(strategy, TuningStrategy):
+            raise TypeError(f"strategy must be a TuningStrategy, got {strategy!r}")
+        if not 0.0 < tolerance < 0.5:
+            raise ValueError(f"tolerance must be in (0, 0.5), got {tolerance!r}")
+        if max_evaluations < 2:
+            raise ValueError(f"max_evaluations must be >= 2, got {max_evaluations!r}")
+        if lateral_ratio is not None and not isinstance(lateral_ratio, RatioSearch):
+            raise TypeError(f"lateral_ratio must be a RatioSearch, got {lateral_ratio!r}")
+        self.strategy = strategy
+        self.tolerance = float(tolerance)
+        self.max_evaluations = int(max_evaluations)
+        self.lateral_ratio = RatioSearch() if lateral_ratio is None else lateral_ratio
+
+    def _tune(
+        self, evaluate: Callable[[np.ndarray, float], Candidate], n_segments: int, aw_max: float
+    ) -> tuple[TuningOutcome, list[tuple[float, float]]]:
+        """:func:`tune_bounds` with this method's options (``aw_max`` in m/s²)."""
+        return tune_bounds(
+            evaluate,
+            n_segments,
+            aw_max,
+            self.strategy,
+            self.tolerance,
+            self.max_evaluations,
+            self.lateral_ratio,
+        )
+
+    def _trajectory(
+        self, path: PathLike, limits: Limits, best: Candidate, elapsed: float, info: dict
+    ) -> Trajectory:
+        """The :class:`Trajectory` of candidate ``best``, planned in ``elapsed`` seconds."""
+        return Trajectory(
+            path=path,
+            profile=best.profile,
+            limits=limits,
+            method=self.name,
+            planning_time_s=elapsed,
+            info=info,
+        )

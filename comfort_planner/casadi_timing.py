@@ -32,8 +32,9 @@ Constraints, as *bounds* where they are bounds:
 * ``|a_i| ≤ a_max``; ``v_0 = v_N = a_0 = a_N = 0`` (rest, zero acceleration);
 * ``|a_{i+1} − a_i| ≤ j_max h_i`` — tangential jerk, linear;
 * ``|2 v_i a_i κ + v_i³ κ'| ≤ j_max`` — lateral jerk ``d(v²κ)/dt`` — at every node on a
-  curve (straights have none) for the four corners of the range of (κ, κ') over the two adjacent intervals (the
-  expression is linear in κ and κ', so its extremes over that box are at corners);
+  curve (straights have none) for the four corners of the range of (κ, κ') over the
+  two adjacent intervals (the expression is linear in κ and κ', so its extremes over
+  that box are at corners);
 * the per-segment a_w inequality above.
 
 Objective: total time ``Σ h_i``. IPOPT (exact Hessian, ``expand=True``) from a

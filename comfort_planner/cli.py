@@ -14,27 +14,20 @@ from pathlib import Path
 
 import numpy as np
 
-from smc.cli import UsageError as _TrackUsageError
 from smc.cli import add_tracking_options, tracking_options
+
+from ._cli import Parser, UsageError, run_main
 
 __all__ = ["main", "write_trajectory_csv"]
 
-EXIT_OK, EXIT_INPUT, EXIT_PLANNER, EXIT_COLLISION = 0, 2, 3, 4
+# Bad command line or input exits with ._cli.EXIT_INPUT (2), an interrupt with 130.
+EXIT_OK, EXIT_PLANNER, EXIT_COLLISION = 0, 3, 4
 METHOD_CHOICES = ("casadi", "toppra", "ruckig", "all")
-
-
-class UsageError(Exception):
-    """Bad command line or input file: one line, exit 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, not usage + traceback
-        raise UsageError(f"{self.prog}: {message}")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``plan`` argument parser."""
-    p = _Parser(
+    p = Parser(
         prog="plan",
         description="Plan a comfort-optimal (ISO 2631-1) trajectory through waypoints.",
     )
@@ -199,7 +192,7 @@ def run(args) -> int:
         track_opts = (
             tracking_options(args, prog="plan", route_path=args.waypoints) if args.track else None
         )
-    except (_TrackUsageError, ValueError) as exc:
+    except ValueError as exc:  # a UsageError from tracking_options passes as it is
         raise UsageError(str(exc)) from None
     try:
         route = load_route(args.waypoints, degrees=args.degrees)
@@ -304,15 +297,7 @@ def _save_plot(trajs: dict, route, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``plan`` console script."""
-    try:
-        args = build_parser().parse_args(argv)
-        return run(args)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("plan: interrupted", file=sys.stderr)
-        return 130
+    return run_main("plan", build_parser, run, argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,12 +9,13 @@ toolkit's own; a path built by another planner only has to satisfy :class:`PathL
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["PathSample", "PathLike"]
+__all__ = ["PathSample", "PathLike", "evaluate_in_chunks", "segment_index"]
 
 
 @dataclass(frozen=True)
@@ -65,3 +66,76 @@ class PathLike(Protocol):
     def evaluate(self, s: np.ndarray) -> PathSample:
         """Geometry at arc lengths ``s`` (m), clipped to ``[0, length]``."""
         ...
+
+
+def segment_index(s: Any, segment_bounds: np.ndarray, length: float) -> np.ndarray:
+    """Index of the segment containing each arc length ``s`` (m), clipped to the path.
+
+    Parameters
+    ----------
+    s : array_like
+        Arc lengths, m, any shape; clipped to ``[0, length]``.
+    segment_bounds : numpy.ndarray
+        Increasing arc lengths (m) of the segment ends, shape ``(n_segments + 1,)``.
+    length : float
+        Path length, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        Integer indices in ``[0, n_segments - 1]`` shaped like ``s``. A segment end
+        belongs to the segment it starts; ``s = length`` to the last one.
+    """
+    s_arr = np.clip(np.asarray(s, dtype=float), 0.0, length)
+    idx = np.searchsorted(segment_bounds, s_arr, side="right") - 1
+    return np.clip(idx, 0, len(segment_bounds) - 2)
+
+
+def evaluate_in_chunks(
+    s: Any, length: float, evaluate_flat: Callable[[np.ndarray], np.ndarray], chunk: int
+) -> PathSample:
+    """Geometry at arc lengths ``s`` from a flat evaluator, a bounded batch at a time.
+
+    The common body of a path's ``evaluate``: ``s`` is clipped to ``[0, length]``,
+    flattened and handed to ``evaluate_flat`` in slices of at most ``chunk`` values (so
+    the evaluator's temporaries stay small for any size of ``s``), and the rows are
+    returned as read-only copies shaped like ``s``.
+
+    Parameters
+    ----------
+    s : array_like
+        Arc lengths, m, any shape.
+    length : float
+        Path length, m.
+    evaluate_flat : callable
+        Maps a 1-D array of ``n`` arc lengths (m, within ``[0, length]``) to an array of
+        shape ``(5, n)``: x, y (m), heading θ (rad), κ (1/m) and dκ/ds (1/m²).
+    chunk : int
+        Largest number of arc lengths passed to ``evaluate_flat`` at once.
+
+    Returns
+    -------
+    PathSample
+        Arrays shaped like ``s`` (``s`` itself clipped to ``[0, length]``).
+
+    Raises
+    ------
+    ValueError
+        If ``s`` contains NaN.
+    """
+    s_arr = np.asarray(s, dtype=float)
+    if np.isnan(s_arr).any():
+        raise ValueError("evaluate: s contains NaN")
+    shape = s_arr.shape
+    flat = np.clip(s_arr.ravel(), 0.0, length)
+    out = np.empty((5, flat.size))
+    for lo in range(0, flat.size, chunk):
+        out[:, lo : lo + chunk] = evaluate_flat(flat[lo : lo + chunk])
+    s_out, x, y, th, k, dk = (_frozen_copy(v.reshape(shape)) for v in (flat, *out))
+    return PathSample(s=s_out, x=x, y=y, theta=th, kappa=k, dkappa=dk)
+
+
+def _frozen_copy(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a

@@ -72,7 +72,7 @@ import shapely
 from numpy.polynomial.legendre import leggauss
 from scipy.interpolate import CubicHermiteSpline, PPoly
 
-from .geometry import PathSample
+from .geometry import PathSample, evaluate_in_chunks, segment_index
 
 __all__ = [
     "PathError",
@@ -1151,9 +1151,7 @@ class SmoothPath:
 
         A waypoint belongs to the segment it starts; ``s = length`` to the last one.
         """
-        s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        idx = np.searchsorted(self.segment_bounds, s_arr, side="right") - 1
-        return np.clip(idx, 0, len(self.segment_names) - 1)
+        return segment_index(s, self.segment_bounds, self.length)
 
     def evaluate(self, s: Any) -> PathSample:
         """Geometry at arc lengths ``s`` (m, any shape), clipped to ``[0, length]``.
@@ -1169,16 +1167,7 @@ class SmoothPath:
         ValueError
             If ``s`` contains NaN.
         """
-        s_arr = np.asarray(s, dtype=float)
-        if np.isnan(s_arr).any():
-            raise ValueError("evaluate: s contains NaN")
-        shape = s_arr.shape
-        flat = np.clip(s_arr.ravel(), 0.0, self.length)
-        out = np.empty((5, flat.size))
-        for lo in range(0, flat.size, self._CHUNK):
-            out[:, lo : lo + self._CHUNK] = self._evaluate_flat(flat[lo : lo + self._CHUNK])
-        x, y, th, k, dk = (_readonly(v.reshape(shape)) for v in out)
-        return PathSample(s=_readonly(flat.reshape(shape)), x=x, y=y, theta=th, kappa=k, dkappa=dk)
+        return evaluate_in_chunks(s, self.length, self._evaluate_flat, self._CHUNK)
 
     def _evaluate_flat(self, s: np.ndarray) -> np.ndarray:
         t = self._tables

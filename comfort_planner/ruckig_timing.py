@@ -33,10 +33,11 @@ from scipy.optimize import brentq
 from ._tuning import (
     Candidate,
     RatioSearch,
+    TunedBaseline,
     TuningStrategy,
     check_profile,
     interval_kappa_bound,
-    tune_bounds,
+    tuning_info,
 )
 from .geometry import PathLike
 from .limits import Limits
@@ -114,7 +115,7 @@ def _merge_short(starts: list[int], edges: np.ndarray, cap: np.ndarray, min_len:
 
 
 @register("ruckig")
-class RuckigTiming:
+class RuckigTiming(TunedBaseline):
     """ruckig (community, offline) along the arc length, piece by piece, tuned bounds.
 
     Parameters
@@ -148,24 +149,13 @@ class RuckigTiming:
         min_piece_length: float = 0.2,
         resolution: float = 0.01,
     ) -> None:
-        if not isinstance(strategy, TuningStrategy):
-            raise TypeError(f"strategy must be a TuningStrategy, got {strategy!r}")
-        if not 0.0 < tolerance < 0.5:
-            raise ValueError(f"tolerance must be in (0, 0.5), got {tolerance!r}")
-        if max_evaluations < 2:
-            raise ValueError(f"max_evaluations must be >= 2, got {max_evaluations!r}")
+        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio)
         if not 0.0 < cap_ratio < 1.0:
             raise ValueError(f"cap_ratio must be in (0, 1), got {cap_ratio!r}")
         if not min_piece_length >= 0.0:
             raise ValueError(f"min_piece_length must be >= 0, got {min_piece_length!r}")
         if not resolution > 0.0:
             raise ValueError(f"resolution must be positive, got {resolution!r}")
-        self.strategy = strategy
-        self.tolerance = float(tolerance)
-        self.max_evaluations = int(max_evaluations)
-        self.lateral_ratio = RatioSearch() if lateral_ratio is None else lateral_ratio
-        if not isinstance(self.lateral_ratio, RatioSearch):
-            raise TypeError(f"lateral_ratio must be a RatioSearch, got {lateral_ratio!r}")
         self.cap_ratio = float(cap_ratio)
         self.min_piece_length = float(min_piece_length)
         self.resolution = float(resolution)
@@ -289,52 +279,16 @@ class RuckigTiming:
                 extra={"pieces": int(caps.size), "junction_speed_min_interior": _min_inner(w)},
             )
 
-        outcome, ratio_history = tune_bounds(
-            evaluate,
-            n_seg,
-            limits.aw_max,
-            self.strategy,
-            self.tolerance,
-            self.max_evaluations,
-            self.lateral_ratio,
-        )
+        outcome, ratio_history = self._tune(evaluate, n_seg, limits.aw_max)
         best = outcome.best
         elapsed = time.perf_counter() - t_start
-        scales = [float(x) for x in best.scales]
-        rho = best.lateral_ratio
         info = {
             "library": f"ruckig {ruckig.__version__}",
-            "strategy": self.strategy.value,
-            "winner": outcome.winner,
-            "evaluations": outcome.evaluations,
             "ruckig_calls": stats["ruckig_calls"],
-            "iterations_by_strategy": outcome.iterations,
-            "duration_by_strategy": outcome.durations,
-            "scales": scales,
-            "lateral_ratio": rho,
-            "ratio_history": [[r, d] for r, d in ratio_history],
-            "tuned_bounds": [
-                {
-                    "A_t": s * limits.a_max,
-                    "A_n": min(1.0, rho * s) * limits.a_max,
-                    "jerk": limits.jerk_max,
-                }
-                for s in scales
-            ],
             "cap_ratio": self.cap_ratio,
-            "segment_times": [float(x) for x in best.check.segment_times],
-            **best.extra,
-            **best.check.as_info(),
-            "lateral_jerk_exceeds_jerk_max": bool(best.check.jerk_n_peak > limits.jerk_max),
+            **tuning_info(outcome, ratio_history, self.strategy, limits, {"jerk": limits.jerk_max}),
         }
-        return Trajectory(
-            path=path,
-            profile=best.profile,
-            limits=limits,
-            method=self.name,
-            planning_time_s=elapsed,
-            info=info,
-        )
+        return self._trajectory(path, limits, best, elapsed, info)
 
 
 def _min_inner(w: np.ndarray) -> float:

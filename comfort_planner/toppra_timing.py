@@ -36,10 +36,11 @@ import numpy as np
 from ._tuning import (
     Candidate,
     RatioSearch,
+    TunedBaseline,
     TuningStrategy,
     check_profile,
     interval_kappa_bound,
-    tune_bounds,
+    tuning_info,
 )
 from .geometry import PathLike
 from .limits import Limits
@@ -83,7 +84,7 @@ def _arc_length_constraint(grid: np.ndarray, accel: np.ndarray, x_upper: np.ndar
 
 
 @register("toppra")
-class ToppraTiming:
+class ToppraTiming(TunedBaseline):
     """toppra (TOPP-RA, seidel solver) on the arc length, with tuned bounds.
 
     Parameters
@@ -122,22 +123,11 @@ class ToppraTiming:
             raise ValueError(f"grid_intervals must be >= 8, got {grid_intervals!r}")
         if not max_grid_step > 0.0:
             raise ValueError(f"max_grid_step must be positive, got {max_grid_step!r}")
-        if not isinstance(strategy, TuningStrategy):
-            raise TypeError(f"strategy must be a TuningStrategy, got {strategy!r}")
-        if not 0.0 < tolerance < 0.5:
-            raise ValueError(f"tolerance must be in (0, 0.5), got {tolerance!r}")
-        if max_evaluations < 2:
-            raise ValueError(f"max_evaluations must be >= 2, got {max_evaluations!r}")
+        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio)
         if kappa_samples < 1:
             raise ValueError(f"kappa_samples must be >= 1, got {kappa_samples!r}")
         self.grid_intervals = int(grid_intervals)
         self.max_grid_step = float(max_grid_step)
-        self.strategy = strategy
-        self.tolerance = float(tolerance)
-        self.max_evaluations = int(max_evaluations)
-        self.lateral_ratio = RatioSearch() if lateral_ratio is None else lateral_ratio
-        if not isinstance(self.lateral_ratio, RatioSearch):
-            raise TypeError(f"lateral_ratio must be a RatioSearch, got {lateral_ratio!r}")
         self.kappa_samples = int(kappa_samples)
 
     def _grid(self, path: PathLike) -> np.ndarray:
@@ -248,54 +238,18 @@ class ToppraTiming:
         level = logger.level
         logger.setLevel(logging.ERROR)
         try:
-            outcome, ratio_history = tune_bounds(
-                evaluate,
-                n_seg,
-                limits.aw_max,
-                self.strategy,
-                self.tolerance,
-                self.max_evaluations,
-                self.lateral_ratio,
-            )
+            outcome, ratio_history = self._tune(evaluate, n_seg, limits.aw_max)
         finally:
             logger.setLevel(level)
         best = outcome.best
         elapsed = time.perf_counter() - t_start
-        scales = [float(x) for x in best.scales]
-        rho = best.lateral_ratio
         info = {
             "library": f"toppra {_version('toppra')}",
             "solver": "TOPPRA, seidel, ParametrizeConstAccel",
             "grid_intervals": int(delta.size),
-            "strategy": self.strategy.value,
-            "winner": outcome.winner,
-            "evaluations": outcome.evaluations,
             "toppra_runs": stats["toppra_runs"],
-            "iterations_by_strategy": outcome.iterations,
-            "duration_by_strategy": outcome.durations,
-            "scales": scales,
-            "lateral_ratio": rho,
-            "ratio_history": [[r, d] for r, d in ratio_history],
-            "tuned_bounds": [
-                {
-                    "A_t": s * limits.a_max,
-                    "A_n": min(1.0, rho * s) * limits.a_max,
-                    "v_max": limits.v_max,
-                }
-                for s in scales
-            ],
-            "segment_times": [float(x) for x in best.check.segment_times],
             "start_accel": float(best.profile.a[0]),
             "end_accel": float(best.profile.a[-1]),
-            **best.extra,
-            **best.check.as_info(),
-            "lateral_jerk_exceeds_jerk_max": bool(best.check.jerk_n_peak > limits.jerk_max),
+            **tuning_info(outcome, ratio_history, self.strategy, limits, {"v_max": limits.v_max}),
         }
-        return Trajectory(
-            path=path,
-            profile=best.profile,
-            limits=limits,
-            method=self.name,
-            planning_time_s=elapsed,
-            info=info,
-        )
+        return self._trajectory(path, limits, best, elapsed, info)

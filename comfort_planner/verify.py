@@ -13,13 +13,35 @@ about ``jump / dt`` here: the honest reading of "unbounded jerk" at that resolut
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .limits import Limits
 
-__all__ = ["Check", "Verification", "Kinematics", "recompute", "verify_samples", "verify"]
+__all__ = [
+    "Check",
+    "Verification",
+    "Kinematics",
+    "recompute",
+    "verify_samples",
+    "verify",
+    "ACCELERATION_JUMP_CHECKS",
+]
+
+#: Check name: largest |da_t/dt| recomputed from the samples, against ``jerk_max``.
+PEAK_TANGENTIAL_JERK = "peak tangential jerk"
+#: Check names: speed at the first and the last sample, against 0 (at rest).
+SPEED_AT_START, SPEED_AT_END = "speed at start", "speed at end"
+#: Check names: |a_t| at the first and the last sample, against 0.
+A_T_AT_START, A_T_AT_END = "|a_t| at start", "|a_t| at end"
+#: The checks an acceleration jump necessarily breaks (toppra's constant-acceleration
+#: output: a jump shows as a jerk of about ``jump / dt``, and the jumps from and to rest
+#: leave the end speeds and accelerations off zero at the sampling resolution).
+ACCELERATION_JUMP_CHECKS: frozenset[str] = frozenset(
+    {PEAK_TANGENTIAL_JERK, SPEED_AT_START, SPEED_AT_END, A_T_AT_START, A_T_AT_END}
+)
 
 
 @dataclass(frozen=True)
@@ -125,14 +147,14 @@ def recompute(t, x, y, v_eps: float = 1e-3) -> Kinematics:
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
-    # Tangential quantities come from the travelled distance (sum of chords), so that
-    # each nested difference is a divided difference of s(t): a positive-kernel average
-    # of the true derivative, which can never exceed the true peak. First-order edges
-    # keep that property at the ends of the record.
+    # Tangential quantities are divided differences of the travelled distance (sum of
+    # chords): the k-th divided difference times k! is a positive-kernel average of the
+    # k-th derivative over its k + 1 samples, for any spacing, so it can never exceed
+    # the true peak. Each is placed at the centre of its samples and interpolated back.
     dist = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-    v = np.gradient(dist, t, edge_order=1)
-    a_t = np.gradient(v, t, edge_order=1)
-    jerk_t = np.gradient(a_t, t, edge_order=1)
+    v = _divided_difference(t, dist, 1)
+    a_t = _divided_difference(t, dist, 2)
+    jerk_t = _divided_difference(t, dist, 3)
     dx = np.gradient(x, t, edge_order=1)
     dy = np.gradient(y, t, edge_order=1)
     ddx = np.gradient(dx, t, edge_order=1)
@@ -155,6 +177,15 @@ def recompute(t, x, y, v_eps: float = 1e-3) -> Kinematics:
         jerk_t=jerk_t,
         jerk_n=np.gradient(a_n, t, edge_order=1),
     )
+
+
+def _divided_difference(t: np.ndarray, f: np.ndarray, order: int) -> np.ndarray:
+    """``order! · f[t_i, …, t_{i+order}]`` at the centre of each window, resampled to ``t``."""
+    d = f.astype(float)
+    for k in range(1, order + 1):
+        d = np.diff(d) / (t[k:] - t[:-k])
+    centre = 0.5 * (t[:-order] + t[order:])
+    return np.interp(t, centre, d * math.factorial(order))
 
 
 def _segment_aw(t, a_t, a_n, k):
@@ -219,14 +250,14 @@ def verify_samples(
     add("peak |a_t|", np.abs(kin.a_t).max(), limits.a_max)
     add("peak |a_n|", np.abs(kin.a_n).max(), limits.a_max)
     if check_jerk:
-        add("peak tangential jerk", np.abs(kin.jerk_t).max(), limits.jerk_max)
+        add(PEAK_TANGENTIAL_JERK, np.abs(kin.jerk_t).max(), limits.jerk_max)
         add("peak lateral jerk", np.abs(kin.jerk_n).max(), limits.jerk_max)
     w_r, w_l = veh.wheel_speeds(kin.v, kin.omega)
     add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)).max(), veh.wheel_speed_max)
-    add("speed at start", kin.v[0], 0.0, atol=1e-3)
-    add("speed at end", kin.v[-1], 0.0, atol=1e-3)
-    add("|a_t| at start", abs(kin.a_t[0]), 0.0, atol=2e-2)
-    add("|a_t| at end", abs(kin.a_t[-1]), 0.0, atol=2e-2)
+    add(SPEED_AT_START, kin.v[0], 0.0, atol=1e-3)
+    add(SPEED_AT_END, kin.v[-1], 0.0, atol=1e-3)
+    add(A_T_AT_START, abs(kin.a_t[0]), 0.0, atol=2e-2)
+    add(A_T_AT_END, abs(kin.a_t[-1]), 0.0, atol=2e-2)
     if theta is not None:
         th = np.unwrap(np.asarray(theta, dtype=float))
         moving = ~np.isnan(kin.heading)

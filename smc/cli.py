@@ -24,6 +24,8 @@ import math
 import sys
 from pathlib import Path
 
+from comfort_planner._cli import EXIT_INPUT, Parser, UsageError, run_main
+
 __all__ = [
     "main",
     "build_parser",
@@ -35,16 +37,7 @@ __all__ = [
     "tracking_text",
 ]
 
-EXIT_OK, EXIT_INPUT = 0, 2
-
-
-class UsageError(Exception):
-    """Bad command line: one line, exit 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line instead of usage + message
-        raise UsageError(f"{self.prog}: {message}")
+EXIT_OK = 0  # bad input: EXIT_INPUT (2), from comfort_planner._cli
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -250,7 +243,7 @@ def tracking_text(result) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``track`` argument parser."""
-    p = _Parser(
+    p = Parser(
         prog="track",
         description="Track a trajectory CSV with the simulated wheelchair and report "
         "the paper's Table-2 figures.",
@@ -308,11 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     from .reference import TrajectoryFileError
 
     try:
-        args = build_parser().parse_args(argv)
-        return run(args)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_INPUT
+        return run_main("track", build_parser, run, argv)
     except TrajectoryFileError as exc:
         print(f"track: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -325,9 +314,6 @@ def main(argv: list[str] | None = None) -> int:
             f"track: {str(exc).splitlines()[0] if str(exc) else 'invalid input'}", file=sys.stderr
         )
         return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("track: interrupted", file=sys.stderr)
-        return 130
 
 
 if __name__ == "__main__":

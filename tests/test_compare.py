@@ -8,16 +8,8 @@ from comfort_planner.casadi_timing import CasadiTiming
 from comfort_planner.path import smooth_path
 from comfort_planner.ruckig_timing import RuckigTiming
 from comfort_planner.toppra_timing import ToppraTiming
+from comfort_planner.verify import ACCELERATION_JUMP_CHECKS
 from waypoints import bundled, load_route
-
-#: What an acceleration jump (toppra's constant-acceleration output) necessarily breaks.
-JUMP_CHECKS = {
-    "peak tangential jerk",
-    "speed at start",
-    "speed at end",
-    "|a_t| at start",
-    "|a_t| at end",
-}
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +27,7 @@ def results():
 def test_every_method_passes_the_shared_verification(results):
     for name, traj in results.items():
         failed = {c.name for c in verify(traj).failures()}
-        allowed = JUMP_CHECKS if name == "toppra" else set()
+        allowed = ACCELERATION_JUMP_CHECKS if name == "toppra" else set()
         assert failed <= allowed, (name, failed)
     # toppra's acceleration jumps are real and the verification sees them.
     assert "peak tangential jerk" in {c.name for c in verify(results["toppra"]).failures()}

@@ -1,0 +1,52 @@
+"""What the ``plan`` and ``track`` console scripts share: one-line usage errors.
+
+Both report a bad command line or input as one line on stderr (``"<prog>: <message>"``)
+and exit 2, and an interrupt as ``"<prog>: interrupted"`` with exit 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "UsageError", "Parser", "run_main"]
+
+#: Exit code of a bad command line or input file.
+EXIT_INPUT = 2
+#: Exit code after Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    """Bad command line or input file: ``str`` is the one line printed, exit 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that raises :class:`UsageError` instead of printing usage."""
+
+    def error(self, message: str):  # one line, not usage + message + SystemExit
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def run_main(
+    prog: str,
+    build_parser: Callable[[], argparse.ArgumentParser],
+    run: Callable[[argparse.Namespace], int],
+    argv: list[str] | None,
+) -> int:
+    """Parse ``argv`` with ``build_parser()``, call ``run`` and return its exit code.
+
+    A :class:`UsageError` is printed (one line, stderr) and gives :data:`EXIT_INPUT`;
+    ``KeyboardInterrupt`` prints ``"<prog>: interrupted"`` and gives
+    :data:`EXIT_INTERRUPTED`. Any other exception propagates to the caller.
+    """
+    try:
+        args = build_parser().parse_args(argv)
+        return run(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
