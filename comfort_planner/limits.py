@@ -113,8 +113,10 @@ class Limits:
 
         k = np.abs(np.asarray(kappa, dtype=float))
         lateral = np.sqrt(self.a_max / np.maximum(k, 1e-12))
-        wheel = self.vehicle.wheel_radius_m * self.vehicle.wheel_speed_max / (
-            1.0 + 0.5 * self.vehicle.track_m * k
+        wheel = (
+            self.vehicle.wheel_radius_m
+            * self.vehicle.wheel_speed_max
+            / (1.0 + 0.5 * self.vehicle.track_m * k)
         )
         return np.minimum(np.minimum(self.v_max, lateral), wheel)
 
