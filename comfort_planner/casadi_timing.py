@@ -198,7 +198,7 @@ class CasadiTiming:
         self,
         ds: float = 0.25,
         min_per_segment: int = 4,
-        margin: float = 0.003,
+        margin: float = 0.004,
         max_iter: int = 3000,
         tol: float = 1e-8,
         max_rounds: int = 4,
