@@ -259,7 +259,9 @@ def run(args) -> int:
         if args.report:
             outputs.add(args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n"))
         if args.plot:
-            outputs.add(args.plot, lambda f: _save_plot(trajs, route, f))
+            # With --track and no --track-plot, the tracking figure goes below the plan's.
+            stacked = tracks[names[0]] if tracks and not args.track_plot else None
+            outputs.add(args.plot, lambda f: _save_plot(trajs, route, f, stacked))
         if args.track_output:
             from smc.track import write_track_csv
 
@@ -278,7 +280,8 @@ def run(args) -> int:
     return EXIT_OK
 
 
-def _save_plot(trajs: dict, route, path: Path) -> None:
+def _save_plot(trajs: dict, route, path: Path, track=None) -> None:
+    """The plan figure; with ``track`` (a TrackResult) the tracking figure is stacked below."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -291,8 +294,23 @@ def _save_plot(trajs: dict, route, path: Path) -> None:
         if len(trajs) > 1
         else plan_figure(next(iter(trajs.values())), route)
     )
-    fig.savefig(path, format="png", dpi=110)
-    plt.close(fig)
+    if track is None:
+        fig.savefig(path, format="png", dpi=110)
+        plt.close(fig)
+        return
+    from smc.plots import tracking_figure
+
+    parts = []
+    for f in (fig, tracking_figure(track.simulation)):
+        f.set_dpi(110)
+        f.canvas.draw()
+        parts.append(np.asarray(f.canvas.buffer_rgba()))
+        plt.close(f)
+    width = max(p.shape[1] for p in parts)
+    padded = [
+        np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0)), constant_values=255) for p in parts
+    ]
+    plt.imsave(path, np.vstack(padded), format="png")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -195,3 +195,13 @@ def test_plan_track_adds_track_report_and_files(tmp_path, capsys):
 def test_track_flags_need_track(capsys):
     code, _, err = run([AL, "--track-output", "x.csv"], capsys)
     assert code == 2 and "--track" in err
+
+
+def test_plan_track_plot_stacks_the_tracking_figure(tmp_path, capsys):
+    import matplotlib.image as mpimg
+
+    alone, stacked = tmp_path / "plan.png", tmp_path / "track.png"
+    assert run([AL, "--plot", str(alone)], capsys)[0] == 0
+    assert run([AL, "--track", "--plot", str(stacked)], capsys)[0] == 0
+    h_alone, h_stacked = mpimg.imread(alone).shape[0], mpimg.imread(stacked).shape[0]
+    assert h_stacked > 1.8 * h_alone
