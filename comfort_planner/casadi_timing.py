@@ -30,6 +30,7 @@ Constraints, as *bounds* where they are bounds:
 * the same speed cap half-way through each interval, where the speed of an
   interval that turns from accelerating to braking peaks;
 * ``|a_i| ≤ a_max``; ``v_0 = v_N = a_0 = a_N = 0`` (rest, zero acceleration);
+  ``v ≥ 0.05 m/s`` at interior waypoints (no stop there);
 * ``|a_{i+1} − a_i| ≤ j_max h_i`` — tangential jerk, linear;
 * ``|2 v_i a_i κ + v_i³ κ'| ≤ j_max`` — lateral jerk ``d(v²κ)/dt`` — at every node on a
   curve (straights have none) for the four corners of the range of (κ, κ') over the
@@ -67,6 +68,9 @@ from .trajectory import Trajectory
 __all__ = ["CasadiTiming", "Grid"]
 
 _OK_STATUS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+#: Lowest speed allowed at an interior waypoint, m/s: the chair never stops there.
+INTERIOR_SPEED_FLOOR = 0.05
 
 
 @dataclass(frozen=True)
@@ -291,6 +295,9 @@ def _shrunk(limits: Limits, margin: float) -> Limits:
 def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits):
     """One IPOPT solve; returns (x, status, iterations) or raises PlanningError."""
     lbv, ubv = np.zeros(n + 1), cap.copy()
+    # No stop at interior waypoints: a small speed floor there (bounds as bounds).
+    interior = np.cumsum(grid.counts)[:-1]
+    lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
     ubv[0] = ubv[-1] = 0.0
     lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
     lba[0] = uba[0] = lba[-1] = uba[-1] = 0.0

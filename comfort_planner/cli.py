@@ -17,12 +17,12 @@ import numpy as np
 from smc.cli import add_tracking_options, tracking_options
 
 from ._cli import Parser, UsageError, run_main
+from .timing import method_names
 
 __all__ = ["main", "write_trajectory_csv"]
 
 # Bad command line or input exits with ._cli.EXIT_INPUT (2), an interrupt with 130.
 EXIT_OK, EXIT_PLANNER, EXIT_COLLISION = 0, 3, 4
-METHOD_CHOICES = ("casadi", "toppra", "ruckig", "all")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="write a PNG with the path, profiles and per-segment a_w")
     p.add_argument(
         "--method",
-        choices=METHOD_CHOICES,
+        choices=(*method_names(), "all"),
         default="casadi",
         help="timing method, or 'all' to compare them (default casadi)",
     )
@@ -112,8 +112,8 @@ def _method(name: str, args):
     if name == "casadi":
         from .casadi_timing import CasadiTiming
 
-        if not args.ds > 0:
-            raise UsageError(f"plan: --ds must be positive, got {args.ds}")
+        if not 1e-3 <= args.ds <= 10.0:
+            raise UsageError(f"plan: --ds must be between 1e-3 and 10 m, got {args.ds}")
         if args.max_iter < 1:
             raise UsageError(f"plan: --max-iter must be at least 1, got {args.max_iter}")
         return CasadiTiming(ds=args.ds, max_iter=args.max_iter)
@@ -181,8 +181,8 @@ def run(args) -> int:
     from .timing import PlanningError
     from .verify import verify
 
-    if not args.dt > 0:
-        raise UsageError(f"plan: --dt must be positive, got {args.dt}")
+    if not 1e-4 <= args.dt <= 1.0:
+        raise UsageError(f"plan: --dt must be between 1e-4 and 1 s, got {args.dt}")
     if (args.track_output or args.track_plot) and not args.track:
         raise UsageError("plan: --track-output and --track-plot need --track")
     if not args.track and (args.navigation != "odometry" or args.markers or args.trials != 1):
@@ -198,9 +198,11 @@ def run(args) -> int:
         route = load_route(args.waypoints, degrees=args.degrees)
         path = smooth_path(route)
         obstacles = load_obstacles(args.obstacles) if args.obstacles else None
-    except (WaypointError, PathError, ObstacleFileError) as exc:
+    except (WaypointError, ObstacleFileError) as exc:
         raise UsageError(f"plan: {exc}") from None
-    names = ["casadi", "toppra", "ruckig"] if args.method == "all" else [args.method]
+    except PathError as exc:
+        raise UsageError(f"plan: {args.waypoints}: {exc}") from None
+    names = list(method_names()) if args.method == "all" else [args.method]
     trajs, reports = {}, {}
     for name in names:
         method = _method(name, args)
@@ -210,7 +212,9 @@ def run(args) -> int:
             print(f"plan: {args.waypoints}: {name} failed: {exc}", file=sys.stderr)
             return EXIT_PLANNER
         trajs[name] = traj
-        reports[name] = plan_report(traj, verify(traj, dt=args.dt), dt=args.dt)
+        # Verified at a fixed 10 ms, whatever the output period: the finite-difference
+        # tolerances are set for that resolution.
+        reports[name] = plan_report(traj, verify(traj), dt=args.dt)
         if obstacles is not None:
             swept = sweep(traj.sample(args.dt), obstacles, segment_names=path.segment_names)
             reports[name]["obstacles"] = swept.as_dict()
@@ -270,13 +274,14 @@ def run(args) -> int:
             from smc.plots import plot_tracking
 
             outputs.add(args.track_plot, lambda f: plot_tracking(track_main, f))
+        outputs.commit()
     except OSError as exc:
         outputs.discard()
-        raise UsageError(f"plan: cannot write output: {exc}") from None
+        where = exc.filename or "output"
+        raise UsageError(f"plan: cannot write {where}: {exc.strerror or exc}") from None
     except BaseException:
         outputs.discard()
         raise
-    outputs.commit()
     return EXIT_OK
 
 

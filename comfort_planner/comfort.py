@@ -146,7 +146,9 @@ def weighted_aw(traj: Trajectory, fs_hz: float = 100.0) -> dict:
     Sampled at ``fs_hz``; the weighting filter starts from rest, which the trajectory
     does too, so there is no start transient to discard.
     """
-    smp = traj.sample(1.0 / fs_hz)
+    # Uniform samples only: the filter assumes a fixed rate (no appended final instant).
+    n = int(np.floor(traj.duration * fs_hz)) + 1
+    smp = traj.at(np.arange(n) / fs_hz)
     fig = iso2631.weighted_figures(smp.a_t, smp.a_n, None, fs_hz, k=traj.limits.k_factor)
     return fig.as_dict()
 

@@ -42,18 +42,34 @@ class AtomicOutputs:
             If the destination folder does not exist or is not writable.
         """
         dest = Path(destination)
+        if dest.is_dir():
+            raise IsADirectoryError(21, "is a directory", str(dest))
         folder = dest.parent if str(dest.parent) else Path(".")
         fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=folder)
         os.close(fd)
         tmp_path = Path(tmp)
+        # mkstemp creates 0600; give the file the mode a plain open() would have.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp_path, 0o666 & ~umask)
         self._pending.append((tmp_path, dest))
         writer(tmp_path)
 
     def commit(self) -> None:
-        """Move every temporary file to its destination."""
-        for tmp, dest in self._pending:
-            os.replace(tmp, dest)
-        self._pending.clear()
+        """Move every temporary file to its destination.
+
+        Every destination was checked when it was added (its folder exists and takes a
+        new file, it is not a folder), so the renames, all within their own folders,
+        do not fail in practice. If one does anyway, the files not yet moved are removed
+        and the error is raised.
+        """
+        try:
+            while self._pending:
+                tmp, dest = self._pending[0]
+                os.replace(tmp, dest)
+                self._pending.pop(0)
+        finally:
+            self.discard()
 
     def discard(self) -> None:
         """Remove every temporary file written so far."""

@@ -15,7 +15,14 @@ from .geometry import PathLike
 from .limits import Limits
 from .trajectory import Trajectory
 
-__all__ = ["TimeParameterizer", "PlanningError", "METHODS", "register", "get_method"]
+__all__ = [
+    "TimeParameterizer",
+    "PlanningError",
+    "METHODS",
+    "register",
+    "get_method",
+    "method_names",
+]
 
 
 class PlanningError(RuntimeError):
@@ -81,6 +88,22 @@ def get_method(name: str) -> TimeParameterizer:
 
 
 def _load_builtin_methods() -> None:
-    # Imported here, not at module import, so `import comfort_planner` stays light and
-    # the method modules may import this one.
-    from . import casadi_timing, ruckig_timing, toppra_timing  # noqa: F401
+    """Import every ``comfort_planner/*_timing.py`` module so it registers its method.
+
+    Imported on first use, not at package import, so ``import comfort_planner`` stays
+    light and the method modules may import this one. A new method is one new
+    ``<name>_timing.py`` module with a ``@register("<name>")`` class.
+    """
+    import importlib
+    import pkgutil
+
+    package = __name__.rpartition(".")[0]
+    for info in pkgutil.iter_modules(importlib.import_module(package).__path__):
+        if info.name.endswith("_timing"):
+            importlib.import_module(f"{package}.{info.name}")
+
+
+def method_names() -> tuple[str, ...]:
+    """Names of every available method, CasADi first."""
+    _load_builtin_methods()
+    return tuple(sorted(METHODS, key=lambda n: (n != "casadi", n)))

@@ -152,6 +152,8 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         )
     if args.trials < 1:
         raise UsageError(f"{prog}: --trials must be at least 1, got {args.trials}")
+    if args.seed < 0:
+        raise UsageError(f"{prog}: --seed must be a non-negative integer, got {args.seed}")
     mode = NavigationMode(args.navigation)
     if mode is not NavigationMode.MARKERS:
         for flag, value in (("--markers", args.markers), ("--false-rate", args.false_rate),
@@ -288,10 +290,14 @@ def run(args: argparse.Namespace) -> int:
             from .plots import plot_tracking
 
             add(args.plot, lambda p: plot_tracking(result, p))
+        outs.commit()
+    except OSError as exc:
+        outs.discard()
+        where = exc.filename or "output"
+        raise UsageError(f"track: cannot write {where}: {exc.strerror or exc}") from None
     except BaseException:
         outs.discard()
         raise
-    outs.commit()
     print(tracking_text(outcome))
     return EXIT_OK
 

@@ -230,8 +230,9 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
     from an ``a_t`` column when present (the planner writes the exact tangential
     acceleration there), otherwise from a spline derivative of ``v``. ``omega_dot`` is
     taken from an ``omega_dot`` column when present, otherwise from a spline
-    derivative of ``omega`` (cubic spline, see :func:`_derivative`). ``theta`` may be wrapped; it is
-    unwrapped.
+    derivative of ``omega`` (cubic spline, see :func:`_derivative`). ``theta`` may be
+    wrapped; it is unwrapped. A UTF-8 BOM, CRLF line ends, blank lines and ``#`` comment
+    lines are accepted.
 
     Raises
     ------
@@ -242,7 +243,7 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
     """
     p = Path(path)
     try:
-        with p.open(newline="", encoding="utf-8") as f:
+        with p.open(newline="", encoding="utf-8-sig") as f:
             rows = list(csv.reader(f))
     except FileNotFoundError:
         raise TrajectoryFileError(p, "no such file") from None
@@ -256,7 +257,11 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
         raise TrajectoryFileError(p, f"malformed CSV: {exc}") from None
 
     # skip blank lines but keep the file line numbers for messages
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(c.strip() for c in r)]
+    numbered = [
+        (i + 1, r)
+        for i, r in enumerate(rows)
+        if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")
+    ]
     if not numbered:
         raise TrajectoryFileError(p, "empty file, expected a header with t,x,y,theta,v,omega")
     header_line, header = numbered[0]
@@ -293,7 +298,9 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
     if bad.size:
         i = int(bad[0]) + 1
         raise TrajectoryFileError(
-            p, f"time {arr['t'][i]!r} does not increase (previous {arr['t'][i - 1]!r})", lines[i]
+            p,
+            f"time {float(arr['t'][i])!r} does not increase (previous {float(arr['t'][i - 1])!r})",
+            lines[i],
         )
     t = arr["t"]
     v_dot = arr["a_t"] if "a_t" in arr else _derivative(t, arr["v"])

@@ -61,7 +61,7 @@ def test_grid_has_every_waypoint_as_node(al_path):
     assert sum(g.counts) == g.s.size - 1
 
 
-def test_infeasible_limits_raise_planning_error(al_path):
+def test_solver_failure_raises_planning_error(al_path):
     # Five IPOPT iterations cannot converge from the heuristic start: status is reported.
     with pytest.raises(PlanningError) as err:
         CasadiTiming(max_iter=5).parameterize(al_path, Limits())

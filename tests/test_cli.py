@@ -205,3 +205,44 @@ def test_plan_track_plot_stacks_the_tracking_figure(tmp_path, capsys):
     assert run([AL, "--track", "--plot", str(stacked)], capsys)[0] == 0
     h_alone, h_stacked = mpimg.imread(alone).shape[0], mpimg.imread(stacked).shape[0]
     assert h_stacked > 1.8 * h_alone
+
+
+def test_output_that_is_a_directory_exit_2_and_nothing_left(tmp_path, capsys):
+    (tmp_path / "adir").mkdir()
+    good = tmp_path / "good.csv"
+    code, _, err = run([AL, "-o", str(good), "--report", str(tmp_path / "adir")], capsys)
+    assert code == 2 and "adir" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"]
+
+
+def test_outputs_get_the_usual_file_mode(tmp_path, capsys):
+    import os
+    import stat
+
+    out = tmp_path / "t.json"
+    assert run([AL, "--report", str(out)], capsys)[0] == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~umask
+
+
+def test_verification_does_not_depend_on_output_period(tmp_path, capsys):
+    rep = tmp_path / "r.json"
+    code, _, err = run([AL, "--dt", "0.2", "--report", str(rep)], capsys)
+    assert code == 0, err
+    assert json.loads(rep.read_text())["verification"]["ok"]
+
+
+@pytest.mark.parametrize(
+    "argv", [["--dt", "inf"], ["--dt", "1e-9"], ["--ds", "inf"], ["--track", "--seed", "-1"]]
+)
+def test_out_of_range_options_exit_2(argv, capsys):
+    code, _, err = run([AL, *argv], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+def test_path_error_names_the_file(tmp_path, capsys):
+    src = tmp_path / "cusp.csv"
+    src.write_text("name,x,y,theta\nA,0,0,0\nB,5,0,3.141592653589793\n")
+    code, _, err = run([str(src)], capsys)
+    assert code == 2 and "cusp.csv" in err and "segment AB" in err

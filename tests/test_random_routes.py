@@ -21,5 +21,9 @@ def test_random_route_meets_every_limit(n, seed, aw_max, v_max, jerk_max):
     result = verify(traj, dt=0.01)
     assert result.ok, result.failures()
     assert max(s.a_w for s in segment_comfort(traj)) <= aw_max
-    # Minimum time: the trip cannot be shortened by 5 % and still be at v <= v_max.
-    assert traj.duration >= traj.length / v_max
+    # Minimum time: some limit is active somewhere (else the chair could go faster):
+    # a segment at the comfort bound, or a jerk or speed bound reached.
+    aw_use = max(s.a_w for s in segment_comfort(traj)) / aw_max
+    jerk_use = max(abs(c.value) for c in result.checks if "jerk" in c.name) / jerk_max
+    speed_use = result.get("peak speed").value / v_max
+    assert max(aw_use, jerk_use, speed_use) > 0.97

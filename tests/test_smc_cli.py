@@ -179,3 +179,15 @@ def test_track_reads_the_planners_own_csv(tmp_path, capsys):
     assert "settles at" in capsys.readouterr().out
     report = json.loads(rep.read_text())
     assert report["settle_time_s"] <= 10.0 and report["metrics"]["max_xe"] <= 0.065
+
+
+def test_track_reads_bom_crlf_and_comments(tmp_path):
+    from comfort_planner.cli import main as plan_main
+    from waypoints import bundled
+
+    traj = tmp_path / "t.csv"
+    assert plan_main([str(bundled("path1.csv")), "-o", str(traj)]) == 0
+    lines = traj.read_text().splitlines()
+    odd = tmp_path / "odd.csv"
+    odd.write_bytes(("\ufeff# from another planner\r\n" + "\r\n".join(lines) + "\r\n").encode())
+    assert main([str(odd)]) == 0
