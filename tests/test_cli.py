@@ -43,6 +43,9 @@ def test_outputs_are_complete_and_consistent(tmp_path, capsys):
     for key in ("method", "duration_s", "length_m", "planning_time_s", "limits", "segments"):
         assert key in report
     assert [s["name"] for s in report["segments"]][0] == "AB"
+    # The frequency-weighted view is reported, and Wd weighting lowers this slow motion's a_w.
+    fw = report["frequency_weighted"]
+    assert 0.0 < fw["a_w"] < report["worst_segment_a_w"]
     assert set(report["segments"][0]) >= {
         "name",
         "length_m",

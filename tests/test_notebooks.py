@@ -74,6 +74,9 @@ def test_notebook_runs_and_writes_its_figures(path: Path, kernel: str):
         client.execute()
     except nbclient.exceptions.CellExecutionError as exc:
         pytest.fail(f"{path.name}: a cell raised:\n{exc}", pytrace=False)
+    # "Runnable top to bottom in well under two minutes" (kernel start included).
+    elapsed = time.time() - started
+    assert elapsed < 90.0, f"{path.name} took {elapsed:.0f} s"
     errors = [
         out
         for cell in nb.cells
