@@ -66,3 +66,20 @@ def test_no_method_touches_the_network(monkeypatch):
         traj = cls(**options.get(name, {})).parameterize(path, Limits())
         assert traj.duration > 0
     assert attempts == []
+
+
+def test_every_timing_module_is_a_cli_method():
+    """A method is one ``<name>_timing.py`` module: discovery finds each, the CLI offers it."""
+    from pathlib import Path
+
+    import comfort_planner
+    from comfort_planner.cli import build_parser
+    from comfort_planner.timing import method_names
+
+    modules = {
+        p.stem.removesuffix("_timing")
+        for p in Path(comfort_planner.__file__).parent.glob("*_timing.py")
+    }
+    assert set(method_names()) == modules == {"casadi", "toppra", "ruckig"}
+    choices = next(a.choices for a in build_parser()._actions if a.dest == "method")
+    assert set(choices) == modules | {"all"}
