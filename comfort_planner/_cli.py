@@ -1,16 +1,20 @@
-"""What the ``plan`` and ``track`` console scripts share: one-line usage errors.
+"""What the ``plan`` and ``track`` console scripts share: one-line usage errors, outputs.
 
 Both report a bad command line or input as one line on stderr (``"<prog>: <message>"``)
-and exit 2, and an interrupt as ``"<prog>: interrupted"`` with exit 130.
+and exit 2, and an interrupt as ``"<prog>: interrupted"`` with exit 130. Both write
+their output files with :func:`write_outputs`: all of them or none.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from pathlib import Path
 
-__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "UsageError", "Parser", "run_main"]
+from .io import AtomicOutputs
+
+__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "UsageError", "Parser", "run_main", "write_outputs"]
 
 #: Exit code of a bad command line or input file.
 EXIT_INPUT = 2
@@ -50,3 +54,34 @@ def run_main(
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def write_outputs(prog: str, outputs: Iterable[tuple[str, Callable[[Path], None]]]) -> None:
+    """Write every ``(destination, writer)`` pair, all together or not at all.
+
+    Each writer is called with a temporary path next to its destination
+    (:class:`~comfort_planner.io.AtomicOutputs`); the files are moved into place only
+    after every writer has succeeded.
+
+    Raises
+    ------
+    UsageError
+        ``"<prog>: cannot write <destination>: <reason>"`` if a destination cannot be
+        written (missing folder, a folder in its place, no permission). Nothing is left
+        behind.
+    """
+    outs = AtomicOutputs()
+    try:
+        for dest, writer in outputs:
+            try:
+                outs.add(dest, writer)
+            except OSError as exc:
+                raise UsageError(f"{prog}: cannot write {dest}: {exc.strerror or exc}") from None
+        try:
+            outs.commit()
+        except OSError as exc:
+            where = exc.filename or "output"
+            raise UsageError(f"{prog}: cannot write {where}: {exc.strerror or exc}") from None
+    except BaseException:
+        outs.discard()
+        raise

@@ -16,7 +16,7 @@ import numpy as np
 
 from smc.cli import add_tracking_options, tracking_options
 
-from ._cli import Parser, UsageError, run_main
+from ._cli import Parser, UsageError, run_main, write_outputs
 from .timing import method_names
 
 __all__ = ["main", "write_trajectory_csv"]
@@ -176,7 +176,6 @@ def run(args) -> int:
 
     from .comfort import plan_report
     from .footprint import ObstacleFileError, load_obstacles, sweep
-    from .io import AtomicOutputs
     from .path import PathError, smooth_path
     from .timing import PlanningError
     from .verify import verify
@@ -255,33 +254,25 @@ def run(args) -> int:
             + ", ".join(f"{c['name']} {c['min_clearance_m']:.2f}" for c in clear)
         )
 
-    outputs = AtomicOutputs()
-    try:
-        main_traj = trajs[names[0]]
-        if args.output:
-            outputs.add(args.output, lambda f: write_trajectory_csv(main_traj, f, args.dt))
-        if args.report:
-            outputs.add(args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n"))
-        if args.plot:
-            # With --track and no --track-plot, the tracking figure goes below the plan's.
-            stacked = tracks[names[0]] if tracks and not args.track_plot else None
-            outputs.add(args.plot, lambda f: _save_plot(trajs, route, f, stacked))
-        if args.track_output:
-            from smc.track import write_track_csv
+    main_traj = trajs[names[0]]
+    outputs = []
+    if args.output:
+        outputs.append((args.output, lambda f: write_trajectory_csv(main_traj, f, args.dt)))
+    if args.report:
+        outputs.append((args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n")))
+    if args.plot:
+        # With --track and no --track-plot, the tracking figure goes below the plan's.
+        stacked = tracks[names[0]] if tracks and not args.track_plot else None
+        outputs.append((args.plot, lambda f: _save_plot(trajs, route, f, stacked)))
+    if args.track_output:
+        from smc.track import write_track_csv
 
-            outputs.add(args.track_output, lambda f: write_track_csv(track_main, f))
-        if args.track_plot:
-            from smc.plots import plot_tracking
+        outputs.append((args.track_output, lambda f: write_track_csv(track_main, f)))
+    if args.track_plot:
+        from smc.plots import plot_tracking
 
-            outputs.add(args.track_plot, lambda f: plot_tracking(track_main, f))
-        outputs.commit()
-    except OSError as exc:
-        outputs.discard()
-        where = exc.filename or "output"
-        raise UsageError(f"plan: cannot write {where}: {exc.strerror or exc}") from None
-    except BaseException:
-        outputs.discard()
-        raise
+        outputs.append((args.track_plot, lambda f: plot_tracking(track_main, f)))
+    write_outputs("plan", outputs)
     return EXIT_OK
 
 

@@ -24,7 +24,7 @@ import math
 import sys
 from pathlib import Path
 
-from comfort_planner._cli import EXIT_INPUT, Parser, UsageError, run_main
+from comfort_planner._cli import EXIT_INPUT, Parser, UsageError, run_main, write_outputs
 
 __all__ = [
     "main",
@@ -260,7 +260,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``track`` on parsed arguments; returns the exit code."""
-    from comfort_planner.io import AtomicOutputs
 
     from .reference import read_trajectory_csv
     from .track import write_track_csv
@@ -269,35 +268,22 @@ def run(args: argparse.Namespace) -> int:
     reference = read_trajectory_csv(args.trajectory)
     outcome = run_tracking(reference, options, args.trials)
     result = first_run(outcome)
-    outs = AtomicOutputs()
-
-    def add(dest: str, writer) -> None:
-        try:
-            outs.add(dest, writer)
-        except OSError as exc:
-            raise UsageError(f"track: cannot write {dest}: {exc.strerror or exc}") from None
-
-    try:
-        if args.output:
-            add(args.output, lambda p: write_track_csv(result, p))
-        if args.report:
-            report = {"trajectory": str(args.trajectory), **tracking_report(outcome)}
-            add(
+    outputs = []
+    if args.output:
+        outputs.append((args.output, lambda p: write_track_csv(result, p)))
+    if args.report:
+        report = {"trajectory": str(args.trajectory), **tracking_report(outcome)}
+        outputs.append(
+            (
                 args.report,
                 lambda p: Path(p).write_text(json.dumps(report, indent=2) + "\n", "utf-8"),
             )
-        if args.plot:
-            from .plots import plot_tracking
+        )
+    if args.plot:
+        from .plots import plot_tracking
 
-            add(args.plot, lambda p: plot_tracking(result, p))
-        outs.commit()
-    except OSError as exc:
-        outs.discard()
-        where = exc.filename or "output"
-        raise UsageError(f"track: cannot write {where}: {exc.strerror or exc}") from None
-    except BaseException:
-        outs.discard()
-        raise
+        outputs.append((args.plot, lambda p: plot_tracking(result, p)))
+    write_outputs("track", outputs)
     print(tracking_text(outcome))
     return EXIT_OK
 
