@@ -260,7 +260,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``track`` on parsed arguments; returns the exit code."""
-
     from .reference import read_trajectory_csv
     from .track import write_track_csv
 
