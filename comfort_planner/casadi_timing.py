@@ -29,7 +29,9 @@ Constraints, as *bounds* where they are bounds:
   of the adjacent intervals — speed, lateral acceleration and wheel speed, one bound;
 * the same speed cap half-way through each interval, where the speed of an
   interval that turns from accelerating to braking peaks;
-* ``|a_i| ≤ a_max``; ``v_0 = v_N = a_0 = a_N = 0`` (rest, zero acceleration);
+* ``|a_i| ≤ a_max``; ``(v_0, a_0)`` and ``(v_N, a_N)`` fixed to the start and end
+  :class:`~comfort_planner.boundary.PathState` (rest by default; a free end only
+  bounded), as bounds on those node variables;
   ``v ≥ 0.05 m/s`` at interior waypoints (no stop there);
 * ``|a_{i+1} − a_i| ≤ j_max h_i`` — tangential jerk, linear;
 * ``|2 v_i a_i κ + v_i³ κ'| ≤ j_max`` — lateral jerk ``d(v²κ)/dt`` — at every node on a
@@ -59,6 +61,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from .boundary import REST, EndBounds, PathState, require_feasible
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -218,8 +221,18 @@ class CasadiTiming:
         self.tol = float(tol)
         self.max_rounds = int(max_rounds)
 
-    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+    def parameterize(
+        self,
+        path: PathLike,
+        limits: Limits,
+        start: PathState = REST,
+        end: PathState | None = REST,
+    ) -> Trajectory:
         """Time the motion along ``path``; see the module docstring for the NLP.
+
+        ``start`` and ``end`` (:class:`~comfort_planner.boundary.PathState`, default
+        rest) fix v and a at the first and last node exactly, as bounds; ``end=None``
+        leaves them free (within the speed cap and ±a_max).
 
         The NLP bounds hold at the grid nodes. After each solve the exact trajectory is
         checked densely against the *nominal* limits; if any is exceeded (between nodes,
@@ -230,9 +243,11 @@ class CasadiTiming:
         ------
         PlanningError
             If IPOPT does not report success (the status is in ``error.status``), or
-            if the limits are still exceeded after the last round.
+            if the limits are still exceeded after the last round, or (status
+            ``"infeasible_boundary"``) if ``start``/``end`` cannot be met.
         """
         t_start = time.perf_counter()
+        require_feasible(path, limits, start, end)  # boundary states (boundary.py)
         grid = Grid.for_path(path, self.ds, self.min_per_segment)
         kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
         env = _Envelope.around_nodes(path, grid.s)
@@ -241,9 +256,13 @@ class CasadiTiming:
         for rounds in range(1, self.max_rounds + 1):  # noqa: B007 (reported in info)
             tight = _shrunk(limits, margin)
             cap = tight.speed_cap(env.abs_kappa)
+            ends = (  # boundary states as bounds on node 0 and node N (boundary.py)
+                EndBounds.for_state(start, cap[0], tight.a_max),
+                EndBounds.for_state(end, cap[-1], tight.a_max),
+            )
             if x0 is None:
-                x0 = _initial_guess(grid.s, cap, tight)
-            xs, status, iters = _solve(solver, n, grid, kappa, env, tight, cap, x0, limits)
+                x0 = _initial_guess(grid.s, cap, tight, ends)
+            xs, status, iters = _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends)
             iterations += iters
             traj = _trajectory(path, grid, xs, n, limits, self.name)
             excess = _excess(traj, limits)
@@ -268,6 +287,8 @@ class CasadiTiming:
             "ds_m": self.ds,
             "margin": margin,
             "jerk_bounded": True,
+            "start": start.as_dict(),
+            "end": None if end is None else end.as_dict(),
         }
         return Trajectory(
             path=path,
@@ -276,6 +297,8 @@ class CasadiTiming:
             method=self.name,
             planning_time_s=time.perf_counter() - t_start,
             info=info,
+            start=start,
+            end=end,
         )
 
 
@@ -292,15 +315,15 @@ def _shrunk(limits: Limits, margin: float) -> Limits:
     )
 
 
-def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits):
+def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends):
     """One IPOPT solve; returns (x, status, iterations) or raises PlanningError."""
     lbv, ubv = np.zeros(n + 1), cap.copy()
     # No stop at interior waypoints: a small speed floor there (bounds as bounds).
     interior = np.cumsum(grid.counts)[:-1]
     lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
-    ubv[0] = ubv[-1] = 0.0
     lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
-    lba[0] = uba[0] = lba[-1] = uba[-1] = 0.0
+    ends[0].apply(lbv, ubv, lba, uba, 0)  # start state (boundary.py)
+    ends[1].apply(lbv, ubv, lba, uba, n)  # end state, or free
     lbh, ubh = np.full(n, 1e-4), np.full(n, np.inf)
     n_seg = len(grid.counts)
     zero_n, jn = np.zeros(n), np.full(4 * len(env.curved), tight.jerk_max)
@@ -330,6 +353,13 @@ def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits):
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     if status not in _OK_STATUS:
+        if status == "Infeasible_Problem_Detected" and not (ends[0].v_hi == 0 == ends[1].v_hi):
+            raise PlanningError(
+                f"IPOPT found the boundary states infeasible under the limits (start v = "
+                f"{ends[0].v_lo:g} m/s, a = {ends[0].a_lo:g} m/s²); the a_w, jerk or speed "
+                "bounds leave no motion between them",
+                status="infeasible_boundary",
+            )
         raise PlanningError(
             f"IPOPT did not converge ({status}) after {stats.get('iter_count', '?')} "
             f"iterations on a {n}-interval grid; try a coarser --ds or looser limits",
@@ -426,7 +456,7 @@ class _Envelope:
         ]
 
 
-def _initial_guess(s: np.ndarray, cap: np.ndarray, limits: Limits) -> np.ndarray:
+def _initial_guess(s: np.ndarray, cap: np.ndarray, limits: Limits, ends) -> np.ndarray:
     """A gentle, roughly feasible start: forward–backward pass at a low acceleration.
 
     The acceleration used is a quarter of ``aw_max/k`` so the a_w rows start feasible;
@@ -435,7 +465,7 @@ def _initial_guess(s: np.ndarray, cap: np.ndarray, limits: Limits) -> np.ndarray
     a_lim = 0.25 * limits.aw_max / limits.k_factor
     ds = np.diff(s)
     v2 = np.minimum(cap, 0.9 * limits.v_max) ** 2
-    v2[0] = v2[-1] = 0.0
+    v2[0], v2[-1] = min(v2[0], ends[0].guess_v ** 2), min(v2[-1], ends[1].guess_v ** 2)
     for i in range(1, v2.size):
         v2[i] = min(v2[i], v2[i - 1] + 2 * a_lim * ds[i - 1])
     for i in range(v2.size - 2, -1, -1):
@@ -446,4 +476,5 @@ def _initial_guess(s: np.ndarray, cap: np.ndarray, limits: Limits) -> np.ndarray
     h = np.maximum(ds / np.maximum(vm, 1e-3), (6.0 * ds / limits.jerk_max) ** (1.0 / 3.0) * 0.5)
     a = np.zeros_like(v)
     a[1:-1] = (v[2:] - v[:-2]) / (h[1:] + h[:-1])
+    a[0], a[-1] = ends[0].a_lo, 0.5 * (ends[1].a_lo + ends[1].a_hi)
     return np.concatenate([v, a, h])

@@ -99,7 +99,7 @@ def segment_comfort(traj: Trajectory) -> tuple[SegmentComfort, ...]:
     """ISO 2631 a_w of every waypoint segment of ``traj`` (Fig. 6)."""
     bounds = np.asarray(traj.path.segment_bounds, dtype=float)
     times = traj.profile.time_at(bounds)
-    times[0], times[-1] = 0.0, traj.duration
+    times[0], times[-1] = traj.profile.start_time, traj.profile.end_time
     out = []
     k = traj.limits.k_factor
     for name, s0, s1, t0, t1 in zip(
@@ -148,7 +148,7 @@ def weighted_aw(traj: Trajectory, fs_hz: float = 100.0) -> dict:
     """
     # Uniform samples only: the filter assumes a fixed rate (no appended final instant).
     n = int(np.floor(traj.duration * fs_hz)) + 1
-    smp = traj.at(np.arange(n) / fs_hz)
+    smp = traj.at(traj.profile.start_time + np.arange(n) / fs_hz)
     fig = iso2631.weighted_figures(smp.a_t, smp.a_n, None, fs_hz, k=traj.limits.k_factor)
     return fig.as_dict()
 

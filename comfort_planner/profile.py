@@ -44,7 +44,8 @@ class TimeProfile:
     Parameters
     ----------
     t : array_like, shape (n + 1,)
-        Knot times, s, strictly increasing, ``t[0] == 0``.
+        Knot times, s, strictly increasing. ``t[0]`` is the start time: 0 for a plan,
+        the re-planning instant for a re-planned continuation (the clock goes on).
     s, v, a : array_like, shape (n,)
         Arc length (m), speed (m/s) and acceleration (m/s²) at the start of each
         interval (right limits).
@@ -64,8 +65,8 @@ class TimeProfile:
         n = self.jerk.size
         if self.t.shape != (n + 1,) or any(getattr(self, k).shape != (n,) for k in "sva"):
             raise ValueError("TimeProfile needs n + 1 knot times and n values of s, v, a, jerk")
-        if n == 0 or not np.all(np.diff(self.t) > 0.0) or self.t[0] != 0.0:
-            raise ValueError("knot times must start at 0 and increase strictly")
+        if n == 0 or not np.all(np.diff(self.t) > 0.0) or self.t[0] < 0.0:
+            raise ValueError("knot times must start at t >= 0 and increase strictly")
         if not all(np.all(np.isfinite(getattr(self, k))) for k in ("t", "s", "v", "a", "jerk")):
             raise ValueError("TimeProfile values must be finite")
 
@@ -80,7 +81,17 @@ class TimeProfile:
 
     @property
     def duration(self) -> float:
-        """Total time, s."""
+        """Total time ``t[-1] − t[0]``, s."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def start_time(self) -> float:
+        """Clock at the first instant, s (0 unless re-planned)."""
+        return float(self.t[0])
+
+    @property
+    def end_time(self) -> float:
+        """Clock at the final instant, s."""
         return float(self.t[-1])
 
     @property
@@ -94,9 +105,64 @@ class TimeProfile:
             float(a0 + j * h),
         )
 
+    def shifted(self, dt: float = 0.0, ds: float = 0.0) -> TimeProfile:
+        """The same motion ``dt`` seconds later and ``ds`` metres further along."""
+        return TimeProfile(self.t + dt, self.s + ds, self.v, self.a, self.jerk)
+
+    def until(self, t_end: float) -> TimeProfile:
+        """The part of the motion before ``t_end`` (s), exact (the last piece is cut)."""
+        t_end = float(t_end)
+        if not self.t[0] < t_end <= self.t[-1]:
+            raise ValueError(f"cut time {t_end!r} is outside ({self.t[0]}, {self.t[-1]}]")
+        k = int(np.searchsorted(self.t, t_end, side="left"))  # knots t[:k] are before t_end
+        t = np.append(self.t[:k], t_end)
+        return TimeProfile(t, self.s[:k], self.v[:k], self.a[:k], self.jerk[:k])
+
+    @classmethod
+    def dwell(cls, t0: float, s: float, duration: float) -> TimeProfile:
+        """Rest at arc length ``s`` (m) from ``t0`` for ``duration`` seconds (> 0)."""
+        return cls(np.array([t0, t0 + duration]), [s], [0.0], [0.0], [0.0])
+
+    @classmethod
+    def concatenate(cls, parts, atol: float = 1e-6) -> TimeProfile:
+        """Join profiles end to start into one.
+
+        Each part must start when and where the previous one ends, with the same speed
+        and acceleration (to ``atol``; a jump of the jerk is allowed).
+
+        Raises
+        ------
+        ValueError
+            If two consecutive parts do not join continuously.
+        """
+        parts = list(parts)
+        if not parts:
+            raise ValueError("nothing to concatenate")
+        for prev, nxt in zip(parts[:-1], parts[1:], strict=True):
+            s1, v1, a1 = prev.end_state
+            gap = [
+                abs(nxt.t[0] - prev.t[-1]),
+                abs(nxt.s[0] - s1),
+                abs(nxt.v[0] - v1),
+                abs(nxt.a[0] - a1),
+            ]
+            if max(gap) > atol:
+                raise ValueError(
+                    "profiles do not join: |Δt|, |Δs|, |Δv|, |Δa| = "
+                    + ", ".join(f"{g:.3g}" for g in gap)
+                )
+        # Rebuild the knot times so each part starts exactly where the previous ended.
+        clock, times = parts[0].t[0], []
+        for p in parts:
+            times.append(p.t[:-1] - p.t[0] + clock)
+            clock += p.duration
+        t = np.append(np.concatenate(times), clock)
+        cat = [np.concatenate([getattr(p, k) for p in parts]) for k in ("s", "v", "a", "jerk")]
+        return cls(t, *cat)
+
     def evaluate(self, t) -> ProfileSample:
-        """Exact state at times ``t`` (s), clipped to ``[0, duration]``."""
-        tt = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        """Exact state at times ``t`` (s), clipped to ``[start_time, end_time]``."""
+        tt = np.clip(np.asarray(t, dtype=float), self.t[0], self.t[-1])
         k = np.clip(np.searchsorted(self.t, tt, side="right") - 1, 0, self.jerk.size - 1)
         tau = tt - self.t[k]
         j = self.jerk[k]

@@ -1,6 +1,7 @@
 """The one interface every time-parameterisation method implements.
 
-A method is an object with a ``name`` and a ``parameterize(path, limits)`` that returns
+A method is an object with a ``name`` and a ``parameterize(path, limits, start=REST,
+end=REST)`` (boundary states, :mod:`comfort_planner.boundary`) that returns
 a :class:`~comfort_planner.trajectory.Trajectory` or raises :class:`PlanningError`.
 Methods are registered by name in :data:`METHODS` so the CLI and the comparison can
 find them; adding a method means one new module that defines a class and registers it.
@@ -11,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
+from .boundary import REST, PathState
 from .geometry import PathLike
 from .limits import Limits
 from .trajectory import Trajectory
@@ -47,8 +49,18 @@ class TimeParameterizer(Protocol):
 
     name: str
 
-    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+    def parameterize(
+        self,
+        path: PathLike,
+        limits: Limits,
+        start: PathState = REST,
+        end: PathState | None = REST,
+    ) -> Trajectory:
         """Time the motion along ``path`` within ``limits``.
+
+        ``start``/``end`` are the speed and acceleration at the two ends (rest by
+        default; ``end=None``: free). A method that cannot honour part of them says so
+        in ``Trajectory.info["ignored"]``.
 
         Raises
         ------

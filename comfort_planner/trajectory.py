@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .boundary import REST, PathState
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -85,6 +86,13 @@ class Trajectory:
     info : dict
         Method-specific diagnostics (solver status, iterations, grid size, tuned
         bounds, ...). Plain JSON values only.
+    start : PathState
+        Speed and acceleration the motion starts with (default rest).
+    end : PathState or None
+        Speed and acceleration it ends with; ``None``: left free (a planning horizon).
+    stops : tuple of float
+        Arc lengths (m) strictly inside the path where the motion comes to rest by design
+        (requested stops, curvature jumps), each possibly followed by a dwell.
     """
 
     path: PathLike
@@ -93,11 +101,24 @@ class Trajectory:
     method: str
     planning_time_s: float = 0.0
     info: dict = field(default_factory=dict)
+    start: PathState = REST
+    end: PathState | None = REST
+    stops: tuple[float, ...] = ()
 
     @property
     def duration(self) -> float:
         """Trip time, s."""
         return self.profile.duration
+
+    @property
+    def start_time(self) -> float:
+        """Clock at the first instant, s (0 unless this is a re-planned continuation)."""
+        return self.profile.start_time
+
+    @property
+    def end_time(self) -> float:
+        """Clock at the final instant, s."""
+        return self.profile.end_time
 
     @property
     def length(self) -> float:
@@ -134,7 +155,7 @@ class Trajectory:
         )
 
     def sample(self, dt: float = 0.01) -> TrajectorySamples:
-        """Sample every ``dt`` seconds plus the final instant."""
+        """Sample every ``dt`` seconds from the start time, plus the final instant."""
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         n = int(np.floor(self.duration / dt + 1e-9))
@@ -143,4 +164,4 @@ class Trajectory:
             t = np.append(t, self.duration)
         else:
             t[-1] = self.duration
-        return self.at(t)
+        return self.at(t + self.start_time)

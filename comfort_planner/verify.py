@@ -210,6 +210,9 @@ def verify_samples(
     segment_names=None,
     rtol: float = 0.02,
     check_jerk: bool = True,
+    start=None,
+    end=(0.0, 0.0),
+    stop_waypoints=(),
 ) -> Verification:
     """Check every limit from samples.
 
@@ -231,6 +234,14 @@ def verify_samples(
     check_jerk : bool
         Include the jerk bounds (a method that cannot bound jerk still gets them
         reported; this only exists for callers that want the other checks alone).
+    start, end : (float, float) or None
+        Expected (speed m/s, acceleration m/s²) at the first and last sample; ``start``
+        defaults to rest, ``end=None`` skips the end checks (a free end). The tolerance
+        grows by the first-order bias of a divided difference at the sample spacing.
+    stop_waypoints : iterable of int
+        Waypoints (index; segment k starts at waypoint k) where the motion stops by
+        design: the speed there must be 0 and they are left out of the interior
+        minimum-speed check.
 
     Returns
     -------
@@ -254,10 +265,18 @@ def verify_samples(
         add("peak lateral jerk", np.abs(kin.jerk_n).max(), limits.jerk_max)
     w_r, w_l = veh.wheel_speeds(kin.v, kin.omega)
     add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)).max(), veh.wheel_speed_max)
-    add(SPEED_AT_START, kin.v[0], 0.0, atol=1e-3)
-    add(SPEED_AT_END, kin.v[-1], 0.0, atol=1e-3)
-    add(A_T_AT_START, abs(kin.a_t[0]), 0.0, atol=2e-2)
-    add(A_T_AT_END, abs(kin.a_t[-1]), 0.0, atol=2e-2)
+    # Boundary states (boundary.py): a divided difference is offset from the end value
+    # by about a·dt/2 (speed) and j·dt (acceleration).
+    dt0 = float(t[1] - t[0]) if t.size > 1 else 0.0
+    v_tol = 1e-3 + limits.a_max * dt0 / 2 + limits.jerk_max * dt0**2
+    a_tol = 2e-2 + limits.jerk_max * dt0
+    v0, a0 = (0.0, 0.0) if start is None else start
+    add(SPEED_AT_START, abs(kin.v[0] - v0), 0.0, atol=1e-3 if v0 == a0 == 0 else v_tol)
+    add(A_T_AT_START, abs(kin.a_t[0] - a0), 0.0, atol=2e-2 if v0 == a0 == 0 else a_tol)
+    if end is not None:
+        v1, a1 = end
+        add(SPEED_AT_END, abs(kin.v[-1] - v1), 0.0, atol=1e-3 if v1 == a1 == 0 else v_tol)
+        add(A_T_AT_END, abs(kin.a_t[-1] - a1), 0.0, atol=2e-2 if v1 == a1 == 0 else a_tol)
     if theta is not None:
         th = np.unwrap(np.asarray(theta, dtype=float))
         moving = ~np.isnan(kin.heading)
@@ -280,6 +299,12 @@ def verify_samples(
             limits.aw_max,
         )
     interior = seg[1:] != seg[:-1]
+    stops = {int(k) for k in stop_waypoints}
+    if stops:
+        at_stop = interior & np.isin(seg[1:], list(stops))
+        if at_stop.any():
+            add("speed at stops", float(kin.v[1:][at_stop].max()), 0.0, atol=1e-3)
+        interior &= ~at_stop
     if interior.any():
         v_min = float(kin.v[1:][interior].min())
         checks.append(Check("min speed at interior waypoints", v_min, 1e-3, v_min >= 1e-3))
@@ -289,6 +314,14 @@ def verify_samples(
 def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
     """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`."""
     smp = trajectory.sample(dt)
+    bounds = np.asarray(trajectory.path.segment_bounds, dtype=float)
+    stop_wp = [
+        int(k)
+        for k in range(1, bounds.size - 1)
+        if np.any(np.abs(np.asarray(getattr(trajectory, "stops", ()), float) - bounds[k]) < 1e-9)
+    ]
+    start = getattr(trajectory, "start", None)
+    end = getattr(trajectory, "end", None) if hasattr(trajectory, "end") else (0.0, 0.0)
     return verify_samples(
         smp.t,
         smp.x,
@@ -298,4 +331,7 @@ def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
         theta=smp.theta,
         segment_names=trajectory.path.segment_names,
         rtol=rtol,
+        start=None if start is None else (start.v, start.a),
+        end=None if end is None else (end if isinstance(end, tuple) else (end.v, end.a)),
+        stop_waypoints=stop_wp,
     )

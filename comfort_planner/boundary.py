@@ -1,0 +1,267 @@
+"""Boundary states of a timed motion: the speed and acceleration at both ends, and stops.
+
+A timing method moves along a path from a *start* :class:`PathState` to an *end*
+:class:`PathState` (both at rest by default, :data:`REST`); ``end=None`` leaves the end
+speed and acceleration free (a planning horizon that stops short of the goal). A
+:class:`Stop` asks for rest (v = 0, a = 0) at an interior waypoint, followed by an
+optional dwell.
+
+This module only holds the data and the checks that need no solver: whether a boundary
+state can be met at all under the limits (speed cap at that curvature, acceleration,
+lateral jerk, room to change speed under the acceleration and jerk bounds). The checks
+return reasons; the callers raise :class:`~comfort_planner.timing.PlanningError` with
+them. Units are SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import PathLike
+from .limits import Limits
+
+__all__ = ["PathState", "REST", "Stop", "EndBounds", "brake_distance", "boundary_problems"]
+
+#: Relative slack on the checks (the solver tightens every limit by a small margin).
+_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class PathState:
+    """Speed and tangential acceleration at one end of a motion along a path.
+
+    Parameters
+    ----------
+    v : float
+        Speed along the path, m/s, ≥ 0 (the chair drives forward only).
+    a : float
+        Tangential acceleration dv/dt, m/s².
+    """
+
+    v: float = 0.0
+    a: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("v", "a"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+                raise ValueError(f"PathState.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"PathState.{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.v < 0.0:
+            raise ValueError(f"PathState.v must be >= 0 (forward only), got {self.v!r}")
+
+    @property
+    def at_rest(self) -> bool:
+        """True if v = a = 0."""
+        return self.v == 0.0 and self.a == 0.0
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form used in reports."""
+        return {"v": self.v, "a": self.a}
+
+
+#: At rest: v = 0 m/s, a = 0 m/s².
+REST = PathState()
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Rest at a waypoint, then wait.
+
+    Parameters
+    ----------
+    waypoint : int
+        Index of the waypoint (0 = first; ``len(segment_names)`` = last).
+    dwell_s : float
+        Time spent at rest there, s, ≥ 0 (t advances, s stays).
+    """
+
+    waypoint: int
+    dwell_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.waypoint, bool) or not isinstance(self.waypoint, (int, np.integer)):
+            raise ValueError(f"Stop.waypoint must be an int, got {self.waypoint!r}")
+        object.__setattr__(self, "waypoint", int(self.waypoint))
+        d = self.dwell_s
+        if isinstance(d, bool) or not isinstance(d, (int, float, np.floating)):
+            raise ValueError(f"Stop.dwell_s must be a number, got {d!r}")
+        if not (math.isfinite(d) and d >= 0.0):
+            raise ValueError(f"Stop.dwell_s must be finite and >= 0, got {d!r}")
+        object.__setattr__(self, "dwell_s", float(d))
+
+
+def brake_distance(v0: float, a0: float, v1: float, a_max: float, jerk_max: float) -> float:
+    """Shortest distance (m) to slow from ``(v0, a0)`` to ``(v1, 0)`` under |a|, |j| bounds.
+
+    The fastest speed reduction: jerk −J until the deceleration reaches its peak p ≤ A,
+    hold it, jerk +J back to a = 0 exactly at ``v1``. By time reversal (v stays, a
+    changes sign) the same function gives the room needed to *reach* a speed.
+
+    Parameters
+    ----------
+    v0, a0 : float
+        Initial speed (m/s) and acceleration (m/s²).
+    v1 : float
+        Target speed, m/s.
+    a_max, jerk_max : float
+        Acceleration (m/s²) and jerk (m/s³) bounds.
+
+    Returns
+    -------
+    float
+        The distance, m; 0 if the speed need not come down to ``v1`` (at or above the
+        lowest speed the motion passes anyway); ``inf`` if the speed would go negative
+        (``a0 < 0`` with ``a0²/(2J) > v0``) even with the deceleration released at once.
+    """
+    big_a, big_j = float(a_max), float(jerk_max)
+    # The lowest speed the motion must pass through: releasing a0 < 0 at full jerk
+    # still costs a0²/(2J) of speed.
+    v_floor = v0 - (a0**2 / (2 * big_j) if a0 < 0.0 else 0.0)
+    if v_floor < -1e-12:
+        return math.inf
+    if v1 >= v_floor:
+        return 0.0
+    need = v0 - v1
+    p = big_a
+    t2 = (need + (a0**2 - 2 * p**2) / (2 * big_j)) / p
+    if t2 < 0.0:
+        p = math.sqrt(max(big_j * need + a0**2 / 2, 0.0))
+        t2 = 0.0
+    t1, t3 = (a0 + p) / big_j, p / big_j
+    s = v0 * t1 + a0 * t1**2 / 2 - big_j * t1**3 / 6
+    v = v0 + a0 * t1 - big_j * t1**2 / 2
+    s += v * t2 - p * t2**2 / 2
+    v -= p * t2
+    s += v * t3 - p * t3**2 / 2 + big_j * t3**3 / 6
+    return float(max(s, 0.0))
+
+
+def _state_problems(
+    which: str, state: PathState, g, limits: Limits, i: int, at_end: bool
+) -> list[str]:
+    """Why ``state`` cannot hold at sample ``i`` of the geometry ``g`` (empty if it can)."""
+    out = []
+    kappa, dkappa = float(g.kappa[i]), float(g.dkappa[i])
+    cap = float(limits.speed_cap(abs(kappa)))
+    if state.v > cap * (1 + _SLACK):
+        out.append(
+            f"{which} speed {state.v:g} m/s is above the cap {cap:.4g} m/s at "
+            f"s = {float(g.s[i]):g} m "
+            f"(v_max, lateral a_max at curvature {kappa:.4g} 1/m, wheel speed)"
+        )
+    if abs(state.a) > limits.a_max * (1 + _SLACK):
+        out.append(f"{which} acceleration {state.a:g} m/s² exceeds a_max {limits.a_max:g} m/s²")
+    jn = 2 * state.v * state.a * kappa + state.v**3 * dkappa
+    if abs(jn) > limits.jerk_max * (1 + _SLACK):
+        out.append(
+            f"{which} state has a lateral jerk of {abs(jn):.4g} m/s³ above jerk_max "
+            f"{limits.jerk_max:g} m/s³ (curvature {kappa:.4g} 1/m, κ' {dkappa:.4g} 1/m²)"
+        )
+    # At rest, the acceleration must point the way the speed can go (v stays >= 0).
+    if state.v == 0.0 and ((state.a < 0.0 and not at_end) or (state.a > 0.0 and at_end)):
+        out.append(
+            f"{which} acceleration {state.a:g} m/s² at rest would need a negative speed "
+            f"{'after' if not at_end else 'before'} it"
+        )
+    return out
+
+
+def boundary_problems(
+    path: PathLike, limits: Limits, start: PathState, end: PathState | None
+) -> list[str]:
+    """Reasons why ``start``/``end`` cannot be met on ``path`` under ``limits``.
+
+    Checks that need no solver: each state under the speed cap at its curvature, |a| ≤
+    a_max, lateral jerk 2vaκ + v³κ' ≤ jerk_max there, no acceleration at rest that would
+    need a negative speed, and enough path length to change speed between the two under
+    the acceleration and jerk bounds (:func:`brake_distance`; the a_w bound is left to
+    the solver, which reports infeasibility itself).
+
+    Returns
+    -------
+    list of str
+        One-line reasons; empty if none was found.
+    """
+    length = float(path.length)
+    g = path.evaluate(np.array([0.0, length]))
+    out = _state_problems("start", start, g, limits, 0, at_end=False)
+    if end is not None:
+        out += _state_problems("end", end, g, limits, 1, at_end=True)
+    if out:
+        return out
+    target = 0.0 if end is None else end.v
+    need = brake_distance(start.v, start.a, target, limits.a_max, limits.jerk_max)
+    if math.isinf(need):
+        return [
+            f"start acceleration {start.a:g} m/s² at {start.v:g} m/s: the speed reaches 0 "
+            f"before the deceleration can be released under jerk_max {limits.jerk_max:g} m/s³"
+        ]
+    if end is None:
+        return out  # a free end only needs the speed to stay >= 0
+    if need > length * (1 + _SLACK):
+        what = "brake" if target < start.v or start.a < 0 else "settle"
+        out.append(
+            f"not enough room to {what} from {start.v:g} m/s to {target:g} m/s: needs "
+            f"{need:.3g} m under a_max {limits.a_max:g} m/s² and jerk_max "
+            f"{limits.jerk_max:g} m/s³, the path is {length:.3g} m"
+        )
+        return out
+    reach = brake_distance(end.v, -end.a, start.v, limits.a_max, limits.jerk_max)
+    if math.isinf(reach):
+        out.append(
+            f"end acceleration {end.a:g} m/s² at {end.v:g} m/s would need a negative speed "
+            f"just before the end under jerk_max {limits.jerk_max:g} m/s³"
+        )
+    elif reach > length * (1 + _SLACK):
+        out.append(
+            f"not enough room to reach the end speed {end.v:g} m/s from {start.v:g} m/s: needs "
+            f"{reach:.3g} m under a_max {limits.a_max:g} m/s² and jerk_max "
+            f"{limits.jerk_max:g} m/s³, the path is {length:.3g} m"
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class EndBounds:
+    """Bounds on (v, a) at one end node of a discretised motion (m/s, m/s²)."""
+
+    v_lo: float
+    v_hi: float
+    a_lo: float
+    a_hi: float
+
+    @classmethod
+    def for_state(cls, state: PathState | None, v_cap: float, a_max: float) -> EndBounds:
+        """Fixed to ``state``; or, for ``None`` (free), ``0 ≤ v ≤ v_cap``, ``|a| ≤ a_max``."""
+        if state is None:
+            return cls(0.0, float(v_cap), -float(a_max), float(a_max))
+        return cls(state.v, state.v, state.a, state.a)
+
+    def apply(self, lbv, ubv, lba, uba, i: int) -> None:
+        """Write these bounds into node ``i`` of the bound vectors (in place)."""
+        lbv[i], ubv[i], lba[i], uba[i] = self.v_lo, self.v_hi, self.a_lo, self.a_hi
+
+    @property
+    def guess_v(self) -> float:
+        """A speed to start the solver from, m/s."""
+        return 0.5 * (self.v_lo + self.v_hi) if self.v_hi > self.v_lo else self.v_lo
+
+
+def require_feasible(
+    path: PathLike, limits: Limits, start: PathState, end: PathState | None
+) -> None:
+    """Raise :class:`~comfort_planner.timing.PlanningError` naming the first reason of
+    :func:`boundary_problems` (status ``"infeasible_boundary"``), if there is one."""
+    if not isinstance(start, PathState) or not (end is None or isinstance(end, PathState)):
+        raise TypeError("start must be a PathState and end a PathState or None")
+    problems = boundary_problems(path, limits, start, end)
+    if problems:
+        from .timing import PlanningError
+
+        raise PlanningError("; ".join(problems), status="infeasible_boundary")
