@@ -39,6 +39,7 @@ from ._tuning import (
     interval_kappa_bound,
     tuning_info,
 )
+from .boundary import REST, PathState, require_feasible
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -160,17 +161,29 @@ class RuckigTiming(TunedBaseline):
         self.min_piece_length = float(min_piece_length)
         self.resolution = float(resolution)
 
-    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+    def parameterize(
+        self,
+        path: PathLike,
+        limits: Limits,
+        start: PathState = REST,
+        end: PathState | None = REST,
+    ) -> Trajectory:
         """Time ``path`` within ``limits``; see the module docstring for the method.
+
+        ``start`` is honoured exactly (the first piece starts from its v and a);
+        ``end`` too, except that a free end (``None``) becomes the largest reachable
+        junction speed with a = 0 (ruckig needs a target state; ``info["ignored"]``).
 
         Raises
         ------
         PlanningError
-            If a ruckig call fails or no tuned bounds meet a_w ≤ aw_max everywhere.
+            If a ruckig call fails or no tuned bounds meet a_w ≤ aw_max everywhere, or
+            (status ``"infeasible_boundary"``) if ``start``/``end`` cannot be met.
         """
         import ruckig
 
         t_start = time.perf_counter()
+        require_feasible(path, limits, start, end)  # boundary states (boundary.py)
         bounds = np.asarray(path.segment_bounds, dtype=float)
         n_seg = bounds.size - 1
         vehicle = limits.vehicle
@@ -211,7 +224,9 @@ class RuckigTiming(TunedBaseline):
         def junction_speeds(edges, caps, accs) -> np.ndarray:
             n = caps.size
             w = np.empty(n + 1)
-            w[0] = w[-1] = 0.0
+            # Boundary states (boundary.py): the start speed is fixed; a free end is
+            # the largest speed the passes allow.
+            w[0], w[-1] = start.v, caps[-1] if end is None else end.v
             w[1:-1] = np.minimum(caps[:-1], caps[1:])
             dist = np.diff(edges) * (1.0 - _REACH_MARGIN)
             jm = limits.jerk_max
@@ -219,6 +234,8 @@ class RuckigTiming(TunedBaseline):
                 w[i] = min(w[i], reachable_speed(w[i + 1], dist[i], caps[i], accs[i], jm))
             for i in range(n):
                 w[i + 1] = min(w[i + 1], reachable_speed(w[i], dist[i], caps[i], accs[i], jm))
+            if w[0] < start.v * (1 - 1e-9) or (end is not None and w[-1] < end.v * (1 - 1e-9)):
+                raise PlanningError("ruckig: the boundary speeds are out of reach", "boundary")
             return w
 
         def evaluate(scales: np.ndarray, rho: float) -> Candidate:
@@ -230,10 +247,11 @@ class RuckigTiming(TunedBaseline):
                 inp = ruckig.InputParameter(1)
                 inp.current_position = [float(edges[i])]
                 inp.current_velocity = [float(w[i])]
-                inp.current_acceleration = [0.0]
+                inp.current_acceleration = [start.a if i == 0 else 0.0]
                 inp.target_position = [float(edges[i + 1])]
                 inp.target_velocity = [float(w[i + 1])]
-                inp.target_acceleration = [0.0]
+                last = i == caps.size - 1
+                inp.target_acceleration = [end.a if last and end is not None else 0.0]
                 inp.max_velocity = [float(caps[i])]
                 inp.min_velocity = [0.0]
                 inp.max_acceleration = [float(accs[i])]
@@ -286,9 +304,20 @@ class RuckigTiming(TunedBaseline):
             "library": f"ruckig {ruckig.__version__}",
             "ruckig_calls": stats["ruckig_calls"],
             "cap_ratio": self.cap_ratio,
+            "start": start.as_dict(),
+            "end": None if end is None else end.as_dict(),
+            "ignored": [] if end is not None else ["end=None: ends at the reachable speed, a = 0"],
             **tuning_info(outcome, ratio_history, self.strategy, limits, {"jerk": limits.jerk_max}),
         }
-        return self._trajectory(path, limits, best, elapsed, info)
+        traj = self._trajectory(path, limits, best, elapsed, info)
+        return _with_ends(traj, start, end)
+
+
+def _with_ends(traj: Trajectory, start: PathState, end: PathState | None) -> Trajectory:
+    """``traj`` recording its boundary states (boundary.py)."""
+    import dataclasses
+
+    return dataclasses.replace(traj, start=start, end=end)
 
 
 def _min_inner(w: np.ndarray) -> float:

@@ -26,6 +26,7 @@ acceleration jumps from 0 at the start and to 0 at the end: toppra cannot ramp i
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from importlib.metadata import version as _version
@@ -42,6 +43,7 @@ from ._tuning import (
     interval_kappa_bound,
     tuning_info,
 )
+from .boundary import REST, PathState, require_feasible
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -143,18 +145,32 @@ class ToppraTiming(TunedBaseline):
         grid[0] = 0.0
         return grid
 
-    def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
+    def parameterize(
+        self,
+        path: PathLike,
+        limits: Limits,
+        start: PathState = REST,
+        end: PathState | None = REST,
+    ) -> Trajectory:
         """Time ``path`` within ``limits``; see the module docstring for the method.
+
+        toppra takes the start and end *speeds* (``sd_start``, ``sd_end``); it cannot
+        set an acceleration (its output is constant-acceleration per interval), so
+        ``start.a`` and ``end.a`` are ignored, and a free end (``None``) becomes the
+        speed the tuned acceleration reaches under the caps (a forward pass) — both
+        listed in ``info["ignored"]``.
 
         Raises
         ------
         PlanningError
-            If toppra fails or no tuned bounds meet a_w ≤ aw_max in every segment.
+            If toppra fails or no tuned bounds meet a_w ≤ aw_max in every segment, or
+            (status ``"infeasible_boundary"``) if ``start``/``end`` cannot be met.
         """
         import toppra
         from toppra.parametrizer import ParametrizeConstAccel
 
         t_start = time.perf_counter()
+        require_feasible(path, limits, start, end)  # boundary states (boundary.py)
         length = float(path.length)
         bounds = np.asarray(path.segment_bounds, dtype=float)
         n_seg = bounds.size - 1
@@ -183,12 +199,13 @@ class ToppraTiming(TunedBaseline):
                 parametrizer="ParametrizeConstAccel",
             )
             stats["toppra_runs"] += 1
-            _, sd, _ = algo.compute_parameterization(0.0, 0.0)
+            sd_end = end.v if end is not None else _reachable_end(start.v, accel, x_upper, delta)
+            _, sd, _ = algo.compute_parameterization(start.v, sd_end)
             code = algo.problem_data.return_code
             if sd is None or code != toppra.algorithm.ParameterizationReturnCode.Ok:
                 raise PlanningError(f"toppra failed: {code}", status="toppra_failed")
             sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
-            sd[0] = sd[-1] = 0.0
+            sd[0], sd[-1] = start.v, sd_end
             # toppra's constant-acceleration parametrisation, written as knots:
             # u_i = (x_{i+1} − x_i)/(2Δ_i), Δt_i = 2Δ_i/(ṡ_i + ṡ_{i+1}).
             x = sd**2
@@ -250,6 +267,32 @@ class ToppraTiming(TunedBaseline):
             "toppra_runs": stats["toppra_runs"],
             "start_accel": float(best.profile.a[0]),
             "end_accel": float(best.profile.a[-1]),
+            "start": start.as_dict(),
+            "end": None if end is None else end.as_dict(),
+            "ignored": _ignored(start, end),
             **tuning_info(outcome, ratio_history, self.strategy, limits, {"v_max": limits.v_max}),
         }
-        return self._trajectory(path, limits, best, elapsed, info)
+        return dataclasses.replace(
+            self._trajectory(path, limits, best, elapsed, info), start=start, end=end
+        )
+
+
+def _reachable_end(v0: float, accel: np.ndarray, x_upper: np.ndarray, delta: np.ndarray) -> float:
+    """A free end's speed for toppra (m/s): the forward pass of the reachable ṡ² from
+    ``v0`` under the grid's acceleration bound and ṡ² cap (boundary.py)."""
+    x = min(v0**2, float(x_upper[0]))
+    for i in range(delta.size):
+        x = min(float(x_upper[i + 1]), x + 2.0 * float(accel[i]) * float(delta[i]))
+    return float(np.sqrt(x)) * (1.0 - 1e-6)
+
+
+def _ignored(start: PathState, end: PathState | None) -> list[str]:
+    """What of the boundary states toppra cannot honour (boundary.py)."""
+    out = [
+        f"{w}.a (toppra sets no acceleration)"
+        for w, st in (("start", start), ("end", end))
+        if st is not None and st.a != 0.0
+    ]
+    if end is None:
+        out.append("end=None: toppra needs an end speed; the forward-reachable one is used")
+    return out
