@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 
+from .boundary import REST, PathState, Stop
 from .comfort import SegmentComfort, plan_report, segment_comfort
 from .geometry import PathLike, PathSample
 from .limits import ROBCHAIR, Limits, Wheelchair
@@ -45,6 +46,11 @@ __all__ = [
     "Verification",
     "verify",
     "path_from_polyline",
+    "PathState",
+    "REST",
+    "Stop",
+    "replan",
+    "splice",
 ]
 
 
@@ -66,9 +72,18 @@ def path_from_polyline(xy, **options):
 
 
 def time_parameterize(
-    path: PathLike, limits: Limits | None = None, method: TimeParameterizer | None = None
+    path: PathLike,
+    limits: Limits | None = None,
+    method: TimeParameterizer | None = None,
+    start: PathState = REST,
+    end: PathState | None = REST,
+    stops=(),
 ) -> Trajectory:
     """Time the motion along a path built by any planner.
+
+    The path is checked first (:func:`comfort_planner.geometry.check_path`): a tangent
+    kink raises ``PathError``; at a curvature jump the motion stops (v = 0), the only
+    way v²κ stays continuous; the jumps are listed in ``info["path_check"]``.
 
     Parameters
     ----------
@@ -79,6 +94,11 @@ def time_parameterize(
         Comfort and actuator limits (default :class:`Limits`).
     method : TimeParameterizer, optional
         Timing method (default the CasADi planner, ``get_method("casadi")``).
+    start, end : PathState, optional
+        Speed (m/s) and tangential acceleration (m/s²) at the two ends, default rest
+        (:data:`REST`); ``end=None`` leaves the end free (a planning horizon).
+    stops : sequence of Stop, optional
+        Waypoints where the chair comes to rest, each with a dwell (s).
 
     Returns
     -------
@@ -87,11 +107,36 @@ def time_parameterize(
     Raises
     ------
     PlanningError
-        If the method finds no trajectory within the limits.
+        If the method finds no trajectory within the limits, or (status
+        ``"infeasible_boundary"``) a boundary state cannot be met (the reason is named).
+    comfort_planner.path.PathError
+        If the path's tangent has a kink.
     """
+    from .stops import parameterize_with_stops
+
     limits = Limits() if limits is None else limits
     method = get_method("casadi") if method is None else method
-    return method.parameterize(path, limits)
+    return parameterize_with_stops(path, limits, method, start, end, tuple(stops))
+
+
+def replan(trajectory, t, path=None, limits=None, method=None, **options):
+    """Re-time the rest of a motion from its state at time ``t``.
+
+    See :func:`comfort_planner.replan.replan`.
+    """
+    from . import replan as _replan
+
+    return _replan.replan(trajectory, t, path, limits, method, **options)
+
+
+def splice(prefix, tail):
+    """The driven prefix and a re-planned tail as one trajectory.
+
+    See :func:`comfort_planner.replan.splice`.
+    """
+    from . import replan as _replan
+
+    return _replan.splice(prefix, tail)
 
 
 def plan(
@@ -121,4 +166,7 @@ def plan(
         from waypoints import load_route
 
         route = load_route(route)
-    return time_parameterize(smooth_path(route, path_options), limits, method)
+    from .stops import stops_from_route
+
+    path = smooth_path(route, path_options)
+    return time_parameterize(path, limits, method, stops=stops_from_route(route))

@@ -10,12 +10,22 @@ toolkit's own; a path built by another planner only has to satisfy :class:`PathL
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["PathSample", "PathLike", "evaluate_in_chunks", "segment_index"]
+__all__ = [
+    "PathSample",
+    "PathLike",
+    "evaluate_in_chunks",
+    "segment_index",
+    "SubPath",
+    "JoinedPath",
+    "CurvatureJump",
+    "PathCheck",
+    "check_path",
+]
 
 
 @dataclass(frozen=True)
@@ -139,3 +149,220 @@ def _frozen_copy(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
+
+
+@dataclass(frozen=True, eq=False)
+class SubPath:
+    """The part ``[s0, s1]`` of a path, re-parameterised from 0 (a leg or a horizon).
+
+    Its segments are the parent's segments cut to ``[s0, s1]`` (a cut segment keeps its
+    name). Geometry is evaluated just inside the ends (1e-9 m), so at a curvature jump
+    the sub-path has the one-sided κ, κ' of its own side.
+
+    Parameters
+    ----------
+    parent : PathLike
+        The whole path.
+    s0, s1 : float
+        Arc lengths on ``parent`` (m), ``0 <= s0 < s1 <= parent.length``.
+    """
+
+    parent: Any
+    s0: float
+    s1: float
+    length: float = field(init=False)
+    segment_bounds: np.ndarray = field(init=False)
+    segment_names: tuple[str, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        s0, s1 = float(self.s0), float(self.s1)
+        if not 0.0 <= s0 < s1 <= float(self.parent.length) + 1e-12:
+            raise ValueError(f"SubPath needs 0 <= s0 < s1 <= length, got {s0!r}, {s1!r}")
+        b = np.asarray(self.parent.segment_bounds, dtype=float)
+        inner = b[(b > s0 + 1e-9) & (b < s1 - 1e-9)]
+        bounds = np.concatenate([[s0], inner, [s1]]) - s0
+        first = int(segment_index(s0 + 1e-9, b, float(self.parent.length)))
+        names = tuple(self.parent.segment_names[first : first + bounds.size - 1])
+        bounds.setflags(write=False)
+        object.__setattr__(self, "s0", s0)
+        object.__setattr__(self, "s1", s1)
+        object.__setattr__(self, "length", s1 - s0)
+        object.__setattr__(self, "segment_bounds", bounds)
+        object.__setattr__(self, "segment_names", names)
+
+    def evaluate(self, s) -> PathSample:
+        """Geometry at arc lengths ``s`` (m) of the sub-path, clipped to ``[0, length]``."""
+        s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        eps = min(1e-9, 0.25 * self.length)
+        g = self.parent.evaluate(np.clip(s_arr + self.s0, self.s0 + eps, self.s1 - eps))
+        return PathSample(
+            s=_frozen_copy(s_arr), x=g.x, y=g.y, theta=g.theta, kappa=g.kappa, dkappa=g.dkappa
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class JoinedPath:
+    """Two paths end to start (the driven prefix and a new path from where it ended).
+
+    The second path's heading is shifted by a multiple of 2π so θ stays continuous.
+    Segments are the first path's then the second's.
+    """
+
+    first: Any
+    second: Any
+    length: float = field(init=False)
+    segment_bounds: np.ndarray = field(init=False)
+    segment_names: tuple[str, ...] = field(init=False)
+    _turns: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        l1 = float(self.first.length)
+        b = np.concatenate(
+            [
+                np.asarray(self.first.segment_bounds, float),
+                l1 + np.asarray(self.second.segment_bounds, float)[1:],
+            ]
+        )
+        b.setflags(write=False)
+        th1 = float(self.first.evaluate(np.array([l1])).theta[0])
+        th2 = float(self.second.evaluate(np.array([0.0])).theta[0])
+        object.__setattr__(self, "length", l1 + float(self.second.length))
+        object.__setattr__(self, "segment_bounds", b)
+        names = tuple(self.first.segment_names) + tuple(self.second.segment_names)
+        object.__setattr__(self, "segment_names", names)
+        object.__setattr__(self, "_turns", 2 * np.pi * np.round((th1 - th2) / (2 * np.pi)))
+
+    def evaluate(self, s) -> PathSample:
+        """Geometry at arc lengths ``s`` (m), clipped to ``[0, length]``."""
+        s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        l1 = float(self.first.length)
+        g1 = self.first.evaluate(np.minimum(s_arr, l1))
+        g2 = self.second.evaluate(np.maximum(s_arr - l1, 0.0))
+        on2 = s_arr > l1
+        out = {
+            k: _frozen_copy(
+                np.where(on2, getattr(g2, k) + (self._turns if k == "theta" else 0), getattr(g1, k))
+            )
+            for k in ("x", "y", "theta", "kappa", "dkappa")
+        }
+        return PathSample(s=_frozen_copy(s_arr), **out)
+
+
+@dataclass(frozen=True)
+class CurvatureJump:
+    """A jump of the curvature along a path.
+
+    Attributes
+    ----------
+    s : float
+        Arc length of the jump, m.
+    before, after : float
+        Curvature on either side, 1/m.
+    """
+
+    s: float
+    before: float
+    after: float
+
+    @property
+    def size(self) -> float:
+        """|Δκ|, 1/m."""
+        return abs(self.after - self.before)
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """What :func:`check_path` found: the curvature jumps (kinks raise)."""
+
+    jumps: tuple[CurvatureJump, ...]
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form for reports."""
+        return {
+            "curvature_jumps": [
+                {"s": j.s, "before": j.before, "after": j.after} for j in self.jumps
+            ]
+        }
+
+
+def _locate(f, lo: float, hi: float, iters: int = 40) -> float:
+    """Bisect the place of a jump of ``f`` in ``[lo, hi]``."""
+    f_lo, f_hi = f(lo), f(hi)
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        fm = f(mid)
+        if abs(fm - f_lo) < abs(fm - f_hi):
+            lo, f_lo = mid, fm
+        else:
+            hi, f_hi = mid, fm
+    return 0.5 * (lo + hi)
+
+
+def check_path(
+    path: PathLike,
+    step: float = 0.01,
+    kink_tol: float = 1e-2,
+    jump_tol: float = 0.02,
+) -> PathCheck:
+    """Check a path before timing it: tangent kinks raise, curvature jumps are reported.
+
+    The path is sampled every ``step`` metres. A *kink* is a change of heading between
+    two samples that the curvature does not account for (|Δθ − ∫κ ds| > ``kink_tol``
+    rad); a *curvature jump* is a change of κ that κ' does not account for
+    (|Δκ − ∫κ' ds| > ``jump_tol`` 1/m). Each is located by bisection.
+
+    Parameters
+    ----------
+    path : PathLike
+        The path (SI units, arc length in m).
+    step : float
+        Sample spacing, m.
+    kink_tol : float
+        Heading mismatch that counts as a kink, rad.
+    jump_tol : float
+        Curvature mismatch that counts as a jump, 1/m.
+
+    Returns
+    -------
+    PathCheck
+
+    Raises
+    ------
+    comfort_planner.path.PathError
+        At the first kink, naming its arc length; or if the path has non-finite values.
+    """
+    from .path import PathError
+
+    length = float(path.length)
+    n = max(int(np.ceil(length / step)), 2)
+    s = np.linspace(0.0, length, n + 1)
+    g = path.evaluate(s)
+    th, k, dk = (np.asarray(getattr(g, a), float) for a in ("theta", "kappa", "dkappa"))
+    if not all(
+        np.all(np.isfinite(np.asarray(getattr(g, a))))
+        for a in ("x", "y", "theta", "kappa", "dkappa")
+    ):
+        raise PathError("the path has non-finite position, heading or curvature")
+    h = np.diff(s)
+    dth = np.diff(th) - 0.5 * h * (k[:-1] + k[1:])
+    bad = np.flatnonzero(np.abs(dth) > kink_tol)
+    if bad.size:
+        i = int(bad[0])
+        at = _locate(lambda x: float(path.evaluate(np.array([x])).theta[0]), s[i], s[i + 1])
+        raise PathError(
+            f"the path's tangent has a kink of {np.degrees(abs(dth[i])):.3g}° at s = {at:.4g} m; "
+            "smooth it first (e.g. path_from_polyline)"
+        )
+    dkap = np.diff(k) - 0.5 * h * (dk[:-1] + dk[1:])
+    jumps = []
+    for i in np.flatnonzero(np.abs(dkap) > jump_tol):
+        i = int(i)
+        at = _locate(lambda x: float(path.evaluate(np.array([x])).kappa[0]), s[i], s[i + 1])
+        jumps.append(CurvatureJump(float(at), float(k[i]), float(k[i + 1])))
+    # Neighbouring flags of one jump (a jump exactly on a sample) are merged.
+    merged: list[CurvatureJump] = []
+    for j in jumps:
+        if merged and j.s - merged[-1].s < 2 * step:
+            continue
+        merged.append(j)
+    return PathCheck(tuple(merged))
