@@ -13,7 +13,9 @@ File format (UTF-8, optional BOM, LF or CRLF line endings)::
     B,10.0,0.0,0.0
 
 The header is required; its columns may come in any order and extra columns are
-ignored. Marker files have the columns ``name,x,y``. Every problem in a file raises a
+ignored. Two optional route columns: ``stop`` (``0``/``1``: rest at this waypoint) and
+``dwell_s`` (seconds at rest there, ≥ 0; a positive dwell implies a stop); an empty
+field means no stop. Marker files have the columns ``name,x,y``. Every problem in a file raises a
 :class:`WaypointError` whose one-line message names the file and the line.
 """
 
@@ -53,6 +55,7 @@ __all__ = [
 MIN_WAYPOINT_SPACING_M = 1e-6
 
 _ROUTE_COLUMNS = ("name", "x", "y", "theta")
+_STOP_COLUMNS = ("stop", "dwell_s")  # optional
 _MARKER_COLUMNS = ("name", "x", "y")
 _TWO_PI = 2.0 * math.pi
 # A plain decimal literal (what people and ``repr(float)`` write). ``float()`` alone would
@@ -104,17 +107,28 @@ class Waypoint:
         Position, m.
     theta : float
         Heading the path must have at this waypoint, rad (counter-clockwise from +x).
+    stop : bool
+        Come to rest (v = 0, a = 0) at this waypoint.
+    dwell_s : float
+        Time spent at rest here, s, finite and ≥ 0; a positive dwell implies ``stop``.
     """
 
     name: str
     x: float
     y: float
     theta: float
+    stop: bool = False
+    dwell_s: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "x", float(self.x))
         object.__setattr__(self, "y", float(self.y))
         object.__setattr__(self, "theta", float(self.theta))
+        dwell = float(self.dwell_s)
+        if not (math.isfinite(dwell) and dwell >= 0.0):
+            raise ValueError(f"waypoint {self.name!r}: dwell_s must be finite and >= 0")
+        object.__setattr__(self, "dwell_s", dwell)
+        object.__setattr__(self, "stop", bool(self.stop) or dwell > 0.0)
 
 
 @dataclass(frozen=True)
@@ -301,7 +315,9 @@ class _Row:
     fields: dict[str, str]
 
 
-def _parse_table(text: str, source: str, columns: tuple[str, ...]) -> tuple[int, list[_Row]]:
+def _parse_table(
+    text: str, source: str, columns: tuple[str, ...], optional: tuple[str, ...] = ()
+) -> tuple[int, list[_Row]]:
     """Split CSV text into (header line number, data rows holding the required columns).
 
     Comment lines (first non-blank character ``#``) and blank lines are skipped. Each
@@ -341,7 +357,7 @@ def _parse_table(text: str, source: str, columns: tuple[str, ...]) -> tuple[int,
                 raise WaypointError(
                     source, lineno, f"duplicate column(s) {', '.join(map(repr, dups))} in header"
                 )
-            index = {c: header.index(c) for c in columns}
+            index = {c: header.index(c) for c in columns + optional if c in header}
             continue
         if len(fields) != len(header):
             raise WaypointError(
@@ -374,6 +390,21 @@ def _number(row: _Row, column: str, source: str) -> float:
             source, row.line, f"column {column!r}: non-finite value {text!r} (NaN/inf not allowed)"
         )
     raise WaypointError(source, row.line, f"column {column!r}: not a number: {_short(text)!r}")
+
+
+def _stop_fields(row: _Row, source: str) -> tuple[bool, float]:
+    """The optional ``stop`` (0/1) and ``dwell_s`` (s, >= 0) fields; empty means none."""
+    stop_text = row.fields.get("stop", "")
+    if stop_text not in ("", "0", "1"):
+        raise WaypointError(
+            source, row.line, f"column 'stop': expected 0 or 1, got {_short(stop_text)!r}"
+        )
+    dwell = 0.0
+    if row.fields.get("dwell_s", ""):
+        dwell = _number(row, "dwell_s", source)
+        if dwell < 0.0:
+            raise WaypointError(source, row.line, f"column 'dwell_s': {dwell:g} s is negative")
+    return stop_text == "1" or dwell > 0.0, dwell
 
 
 def _name(row: _Row, source: str, seen: dict[str, int]) -> str:
@@ -412,12 +443,13 @@ def parse_route(text: str, source: str = "<string>", degrees: bool = False) -> R
         count, empty or duplicate name, non-number, NaN/inf, heading out of range,
         two consecutive waypoints at the same position, fewer than two waypoints.
     """
-    header_line, rows = _parse_table(text, source, _ROUTE_COLUMNS)
+    header_line, rows = _parse_table(text, source, _ROUTE_COLUMNS, _STOP_COLUMNS)
     seen: dict[str, int] = {}
     wps: list[Waypoint] = []
     for row in rows:
         name = _name(row, source, seen)
         x, y, theta = (_number(row, c, source) for c in ("x", "y", "theta"))
+        stop, dwell = _stop_fields(row, source)
         if degrees:
             if abs(theta) > 360.0:
                 raise WaypointError(
@@ -437,7 +469,7 @@ def parse_route(text: str, source: str = "<string>", degrees: bool = False) -> R
                 row.line,
                 f"waypoint {name!r} is at the same position as the previous one {wps[-1].name!r}",
             )
-        wps.append(Waypoint(name, x, y, theta))
+        wps.append(Waypoint(name, x, y, theta, stop, dwell))
     if len(wps) < 2:
         line = rows[-1].line if rows else header_line
         raise WaypointError(
@@ -496,14 +528,16 @@ def format_route(route: Route, comment: str | None = None) -> str:
         for line in comment.splitlines():
             out.write(f"# {line}\n")
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(_ROUTE_COLUMNS)
+    stops = any(w.stop for w in route)
+    writer.writerow(_ROUTE_COLUMNS + (_STOP_COLUMNS if stops else ()))
     for w in route:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="").writerow([w.name])
         name = buf.getvalue()
         if name.startswith("#"):  # would read back as a comment line: quote it
             name = '"' + w.name.replace('"', '""') + '"'
-        out.write(f"{name},{w.x!r},{w.y!r},{w.theta!r}\n")
+        extra = f",{int(w.stop)},{w.dwell_s!r}" if stops else ""
+        out.write(f"{name},{w.x!r},{w.y!r},{w.theta!r}{extra}\n")
     return out.getvalue()
 
 
