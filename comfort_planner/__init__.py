@@ -7,7 +7,13 @@ The pipeline reads like the problem::
     traj = time_parameterize(path, Limits())             # CasADi min-time under a_w
     segment_comfort(traj)                                # ISO 2631 figures (Fig. 6)
 
-or in one call ``plan(route, Limits())``. Units are SI and angles radians throughout.
+or in one call ``plan(route, Limits())``. The whole pipeline with its verdict — verified
+limits, obstacles, closed-loop tracking — is one call too::
+
+    result = run_case(Case("waypoints/AL.csv", "casadi", Limits()))
+    result.status, result.trajectory, result.report
+
+Units are SI and angles radians throughout.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import os
 from .comfort import SegmentComfort, plan_report, segment_comfort
 from .geometry import PathLike, PathSample
 from .limits import ROBCHAIR, Limits, Wheelchair
+from .pipeline import Case, CaseResult, RouteText, Status, TimingOptions, run_case
 from .profile import TimeProfile
 from .timing import METHODS, PlanningError, TimeParameterizer, get_method
 from .trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
@@ -45,6 +52,12 @@ __all__ = [
     "Verification",
     "verify",
     "path_from_polyline",
+    "Case",
+    "CaseResult",
+    "RouteText",
+    "Status",
+    "TimingOptions",
+    "run_case",
 ]
 
 

@@ -14,10 +14,30 @@ from pathlib import Path
 
 from .io import AtomicOutputs
 
-__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "UsageError", "Parser", "run_main", "write_outputs"]
+__all__ = [
+    "EXIT_OK",
+    "EXIT_INPUT",
+    "EXIT_PLANNER",
+    "EXIT_COLLISION",
+    "EXIT_LIMITS",
+    "EXIT_INTERRUPTED",
+    "UsageError",
+    "Parser",
+    "run_main",
+    "write_outputs",
+]
 
+#: Exit code of success.
+EXIT_OK = 0
 #: Exit code of a bad command line or input file.
 EXIT_INPUT = 2
+#: Exit code of a planner or solver that failed.
+EXIT_PLANNER = 3
+#: Exit code of a planned or driven footprint that touches an obstacle.
+EXIT_COLLISION = 4
+#: Exit code of a result outside its limits (verification failed, a violating baseline,
+#: a tracked run that does not settle).
+EXIT_LIMITS = 5
 #: Exit code after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
 

@@ -2,7 +2,9 @@
 
 Exit codes: 0 success; 2 bad input (one line naming the file, row and problem);
 3 the timing method failed (with its diagnosis); 4 the swept footprint hits an
-obstacle. Outputs are written only on success, all together, atomically.
+obstacle; 5 the plan is outside its limits (the independent verification failed) or
+the tracked run never settles. On 2, 3 and 4 nothing is written; on 0 and 5 the outputs
+(whose report carries the verdict) are written all together, atomically.
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ from .timing import method_names
 
 __all__ = ["main", "write_trajectory_csv"]
 
-# Bad command line or input exits with ._cli.EXIT_INPUT (2), an interrupt with 130.
-EXIT_OK, EXIT_PLANNER, EXIT_COLLISION = 0, 3, 4
+# The exit code of each verdict is comfort_planner.pipeline.Status.exit_code; bad command
+# line or input exits with ._cli.EXIT_INPUT (2), an interrupt with 130.
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -106,18 +108,14 @@ def _limits(args):
         raise UsageError(f"plan: {exc}") from None
 
 
-def _method(name: str, args):
-    from .timing import get_method
+def _timing(args):
+    from .pipeline import TimingOptions
 
-    if name == "casadi":
-        from .casadi_timing import CasadiTiming
-
-        if not 1e-3 <= args.ds <= 10.0:
-            raise UsageError(f"plan: --ds must be between 1e-3 and 10 m, got {args.ds}")
-        if args.max_iter < 1:
-            raise UsageError(f"plan: --max-iter must be at least 1, got {args.max_iter}")
-        return CasadiTiming(ds=args.ds, max_iter=args.max_iter)
-    return get_method(name)
+    if not 1e-3 <= args.ds <= 10.0:
+        raise UsageError(f"plan: --ds must be between 1e-3 and 10 m, got {args.ds}")
+    if args.max_iter < 1:
+        raise UsageError(f"plan: --max-iter must be at least 1, got {args.max_iter}")
+    return TimingOptions(ds=args.ds, max_iter=args.max_iter)
 
 
 def _segment_table(report: dict) -> str:
@@ -170,15 +168,9 @@ def _fmt_jerk(report: dict) -> str:
     return "inf" if report["solver"].get("jerk_bounded") is False else f"{jt:.3f}"
 
 
-def run(args) -> int:
-    """Run ``plan`` on parsed arguments; returns the exit code."""
-    from waypoints import WaypointError, load_route
-
-    from .comfort import plan_report
-    from .footprint import ObstacleFileError, load_obstacles, sweep
-    from .path import PathError, smooth_path
-    from .timing import PlanningError
-    from .verify import verify
+def cases(args) -> list:
+    """The :class:`~comfort_planner.pipeline.Case` of each method ``plan`` runs."""
+    from .pipeline import Case
 
     if not 1e-4 <= args.dt <= 1.0:
         raise UsageError(f"plan: --dt must be between 1e-4 and 1 s, got {args.dt}")
@@ -187,57 +179,58 @@ def run(args) -> int:
     if not args.track and (args.navigation != "odometry" or args.markers or args.trials != 1):
         raise UsageError("plan: --navigation, --markers and --trials need --track")
     limits = _limits(args)
+    timing = _timing(args)
     try:
         track_opts = (
             tracking_options(args, prog="plan", route_path=args.waypoints) if args.track else None
         )
     except ValueError as exc:  # a UsageError from tracking_options passes as it is
         raise UsageError(str(exc)) from None
-    try:
-        route = load_route(args.waypoints, degrees=args.degrees)
-        path = smooth_path(route)
-        obstacles = load_obstacles(args.obstacles) if args.obstacles else None
-    except (WaypointError, ObstacleFileError) as exc:
-        raise UsageError(f"plan: {exc}") from None
-    except PathError as exc:
-        raise UsageError(f"plan: {args.waypoints}: {exc}") from None
     names = list(method_names()) if args.method == "all" else [args.method]
-    trajs, reports = {}, {}
-    for name in names:
-        method = _method(name, args)
-        try:
-            traj = method.parameterize(path, limits)
-        except PlanningError as exc:
-            print(f"plan: {args.waypoints}: {name} failed: {exc}", file=sys.stderr)
-            return EXIT_PLANNER
-        trajs[name] = traj
-        # Verified at a fixed 10 ms, whatever the output period: the finite-difference
-        # tolerances are set for that resolution.
-        reports[name] = plan_report(traj, verify(traj), dt=args.dt)
-        if obstacles is not None:
-            swept = sweep(traj.sample(args.dt), obstacles, segment_names=path.segment_names)
-            reports[name]["obstacles"] = swept.as_dict()
-            if swept.first_collision is not None:
-                print(
-                    f"plan: {args.waypoints}: {name}: {swept.first_collision.describe()}",
-                    file=sys.stderr,
-                )
-                return EXIT_COLLISION
+    return [
+        Case(
+            route=args.waypoints,
+            method=name,
+            limits=limits,
+            timing=timing,
+            obstacles=args.obstacles,
+            track=track_opts,
+            trials=args.trials if args.track else 1,
+            dt=args.dt,
+            degrees=args.degrees,
+        )
+        for name in names
+    ]
 
-    tracks, track_main = {}, None
-    if track_opts is not None:
-        from smc.cli import first_run, run_tracking, tracking_report
-        from smc.reference import Reference
 
-        for name, traj in trajs.items():
-            ref = Reference.from_trajectory(traj, args.dt)
-            tracks[name] = run_tracking(ref, track_opts, args.trials)
-            reports[name]["track"] = tracking_report(tracks[name])
-        track_main = first_run(tracks[names[0]])
+def run(args) -> int:
+    """Run ``plan`` on parsed arguments; returns the exit code.
+
+    Each method is one :func:`~comfort_planner.pipeline.run_case`. Bad input (2), a
+    failed planner (3) or a collision (4) stops with one line on stderr and writes
+    nothing. A plan outside its limits or a tracked run that does not settle is printed
+    and written with its verdict, and exits 5 after one line on stderr saying why.
+    """
+    from .pipeline import Status, run_case, worst_status
+
+    results = {}
+    for case in cases(args):
+        result = run_case(case)
+        if result.status is Status.BAD_INPUT:
+            raise UsageError(f"plan: {result.error}")
+        if result.status in (Status.PLANNER_FAILED, Status.COLLISION):
+            print(f"plan: {result.error}", file=sys.stderr)
+            return result.status.exit_code
+        results[case.method_name] = result
+    names = list(results)
+    trajs = {name: r.trajectory for name, r in results.items()}
+    reports = {name: r.report for name, r in results.items()}
+    tracks = {name: r.tracking for name, r in results.items() if r.tracking is not None}
+    status = worst_status(r.status for r in results.values())
 
     if args.method == "all":
         print(_comparison_table(reports))
-        report = {"methods": reports}
+        report = {"status": status.value, "methods": reports}
     else:
         report = reports[args.method]
         print(_segment_table(report))
@@ -247,7 +240,7 @@ def run(args) -> int:
         for name, result in tracks.items():
             text = tracking_text(result)
             print(f"track {name}:" + ("\n" if args.trials > 1 else " ") + text)
-    if obstacles is not None:
+    if args.obstacles is not None:
         clear = reports[names[0]]["obstacles"]["segments"]
         print(
             "min clearance m: "
@@ -255,6 +248,12 @@ def run(args) -> int:
         )
 
     main_traj = trajs[names[0]]
+    route = results[names[0]].route
+    track_main = None
+    if tracks:
+        from smc.cli import first_run
+
+        track_main = first_run(tracks[names[0]])
     outputs = []
     if args.output:
         outputs.append((args.output, lambda f: write_trajectory_csv(main_traj, f, args.dt)))
@@ -262,7 +261,7 @@ def run(args) -> int:
         outputs.append((args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n")))
     if args.plot:
         # With --track and no --track-plot, the tracking figure goes below the plan's.
-        stacked = tracks[names[0]] if tracks and not args.track_plot else None
+        stacked = track_main if tracks and not args.track_plot else None
         outputs.append((args.plot, lambda f: _save_plot(trajs, route, f, stacked)))
     if args.track_output:
         from smc.track import write_track_csv
@@ -273,7 +272,10 @@ def run(args) -> int:
 
         outputs.append((args.track_plot, lambda f: plot_tracking(track_main, f)))
     write_outputs("plan", outputs)
-    return EXIT_OK
+    for r in results.values():
+        if not r.ok:
+            print(f"plan: {r.error}", file=sys.stderr)
+    return status.exit_code
 
 
 def _save_plot(trajs: dict, route, path: Path, track=None) -> None:
