@@ -135,9 +135,9 @@ def time_parameterize(
 def replan(trajectory, t, path=None, limits=None, method=None, **options):
     """Re-time the rest of a motion from its state at time ``t``.
 
-    See :func:`comfort_planner.replan.replan`.
+    See :func:`comfort_planner.replanning.replan`.
     """
-    from . import replan as _replan
+    from . import replanning as _replan
 
     return _replan.replan(trajectory, t, path, limits, method, **options)
 
@@ -145,9 +145,9 @@ def replan(trajectory, t, path=None, limits=None, method=None, **options):
 def splice(prefix, tail):
     """The driven prefix and a re-planned tail as one trajectory.
 
-    See :func:`comfort_planner.replan.splice`.
+    See :func:`comfort_planner.replanning.splice`.
     """
-    from . import replan as _replan
+    from . import replanning as _replan
 
     return _replan.splice(prefix, tail)
 

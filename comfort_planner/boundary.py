@@ -265,3 +265,33 @@ def require_feasible(
         from .timing import PlanningError
 
         raise PlanningError("; ".join(problems), status="infeasible_boundary")
+
+
+#: Length (m) over which a moving start's limits blend from nominal to the solver's
+#: tightened ones (see :func:`start_zone`).
+START_ZONE_M = 0.5
+
+
+def start_zone(s_nodes: np.ndarray, start: PathState, length: float = START_ZONE_M) -> np.ndarray:
+    """Weight (1 → 0) of the nominal limits over the tightened ones near a moving start.
+
+    A solver tightens every limit by a small margin; a moving start is the chair's own
+    state, which may ride a nominal limit (it came from a plan that did), and the
+    nodes just after it cannot move away from it faster than the jerk allows. So the
+    limits at nodes within ``length`` metres of a moving start are blended linearly
+    from nominal (at the start) to tightened; the dense check after the solve still
+    holds the result to the nominal limits everywhere.
+
+    Parameters
+    ----------
+    s_nodes : numpy.ndarray
+        Node arc lengths, m (from 0).
+    start : PathState
+        The start state; all weights are 0 for a start at rest.
+    length : float
+        Blending length, m.
+    """
+    s = np.asarray(s_nodes, dtype=float)
+    if start.v == 0.0:
+        return np.zeros_like(s)
+    return np.clip(1.0 - (s - s[0]) / length, 0.0, 1.0)

@@ -61,7 +61,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .boundary import REST, EndBounds, PathState, require_feasible
+from .boundary import REST, EndBounds, PathState, require_feasible, start_zone
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -93,7 +93,12 @@ class Grid:
 
     @classmethod
     def for_path(
-        cls, path: PathLike, ds: float, min_per_segment: int = 4, grading: int = 5
+        cls,
+        path: PathLike,
+        ds: float,
+        min_per_segment: int = 4,
+        grading: int = 5,
+        per_segment: int | None = None,
     ) -> Grid:
         """Uniform spacing close to ``ds`` (m) within each segment, every waypoint a node.
 
@@ -101,11 +106,14 @@ class Grid:
         ``ds/2, ds/4, ...`` from the ends): starting and stopping with bounded jerk covers
         only centimetres, and a uniform grid would force one constant jerk over the whole
         first interval, which converges slowly in the trip time.
+
+        ``per_segment`` fixes the number of intervals of every segment instead (a layout
+        that does not depend on the segment lengths, for re-planning horizons).
         """
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]
         for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-            n = max(min_per_segment, int(np.ceil((s1 - s0) / ds)))
+            n = per_segment or max(min_per_segment, int(np.ceil((s1 - s0) / ds)))
             counts.append(n)
             nodes.append(np.linspace(s0, s1, n + 1)[1:])
         s = np.concatenate(nodes)
@@ -209,6 +217,7 @@ class CasadiTiming:
         max_iter: int = 3000,
         tol: float = 1e-8,
         max_rounds: int = 4,
+        fixed_layout: int | None = None,
     ) -> None:
         if not ds > 0.0:
             raise ValueError(f"ds must be positive, got {ds!r}")
@@ -220,6 +229,10 @@ class CasadiTiming:
         self.max_iter = int(max_iter)
         self.tol = float(tol)
         self.max_rounds = int(max_rounds)
+        # Re-planning (replanning.py): this many intervals per segment, end grading only
+        # for a rest end, lateral-jerk rows at every node, so the NLP layout depends
+        # only on the number of segments and is reused from one horizon to the next.
+        self.fixed_layout = None if fixed_layout is None else int(fixed_layout)
 
     def parameterize(
         self,
@@ -227,8 +240,17 @@ class CasadiTiming:
         limits: Limits,
         start: PathState = REST,
         end: PathState | None = REST,
+        *,
+        guess=None,
+        aw_prior: tuple[float, float] = (0.0, 0.0),
     ) -> Trajectory:
         """Time the motion along ``path``; see the module docstring for the NLP.
+
+        ``guess`` (optional) maps the grid's node arc lengths (m) to a starting point
+        ``[v, a, h]`` for IPOPT (a warm start from a previous plan). ``aw_prior`` =
+        ``(T0, E0)``: time (s) and ∫(a_t² + a_n²)dt (m²/s³) already driven in the first
+        segment before this motion starts (a re-plan mid-segment); the first segment's
+        a_w constraint then covers the whole segment, driven part included.
 
         ``start`` and ``end`` (:class:`~comfort_planner.boundary.PathState`, default
         rest) fix v and a at the first and last node exactly, as bounds; ``end=None``
@@ -248,9 +270,13 @@ class CasadiTiming:
         """
         t_start = time.perf_counter()
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
-        grid = Grid.for_path(path, self.ds, self.min_per_segment)
+        if self.fixed_layout is None:
+            grid = Grid.for_path(path, self.ds, self.min_per_segment)
+        else:  # replanning.py
+            rest_end = start.at_rest or (end is not None and end.at_rest)
+            grid = Grid.for_path(path, self.ds, grading=5 * rest_end, per_segment=self.fixed_layout)
         kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
-        env = _Envelope.around_nodes(path, grid.s)
+        env = _Envelope.around_nodes(path, grid.s, all_curved=self.fixed_layout is not None)
         solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol)
         margin, x0, iterations = self.margin, None, 0
         for rounds in range(1, self.max_rounds + 1):  # noqa: B007 (reported in info)
@@ -260,12 +286,16 @@ class CasadiTiming:
                 EndBounds.for_state(start, cap[0], tight.a_max),
                 EndBounds.for_state(end, cap[-1], tight.a_max),
             )
+            if x0 is None and guess is not None:  # warm start (replanning.py)
+                x0 = guess(grid.s)
             if x0 is None:
                 x0 = _initial_guess(grid.s, cap, tight, ends)
-            xs, status, iters = _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends)
+            xs, status, iters = _solve(
+                solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior
+            )
             iterations += iters
             traj = _trajectory(path, grid, xs, n, limits, self.name)
-            excess = _excess(traj, limits)
+            excess = _excess(traj, limits, prior=aw_prior)
             if excess <= 1.0 + 1e-9:
                 break
             # Over-correct: the optimiser reshapes the profile, so a margin of exactly the
@@ -315,23 +345,44 @@ def _shrunk(limits: Limits, margin: float) -> Limits:
     )
 
 
-def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends):
+def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(0.0, 0.0)):
     """One IPOPT solve; returns (x, status, iterations) or raises PlanningError."""
     lbv, ubv = np.zeros(n + 1), cap.copy()
     # No stop at interior waypoints: a small speed floor there (bounds as bounds).
     interior = np.cumsum(grid.counts)[:-1]
     lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
     lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
+    zone = start_zone(grid.s, PathState(ends[0].v_lo, ends[0].a_lo))  # boundary.py
+    nominal = limits.speed_cap(env.abs_kappa)
+    ubv = np.maximum(ubv, cap + zone * (nominal - cap))
+    lba -= zone * (limits.a_max - tight.a_max)
+    uba += zone * (limits.a_max - tight.a_max)
     ends[0].apply(lbv, ubv, lba, uba, 0)  # start state (boundary.py)
     ends[1].apply(lbv, ubv, lba, uba, n)  # end state, or free
     lbh, ubh = np.full(n, 1e-4), np.full(n, np.inf)
     n_seg = len(grid.counts)
-    zero_n, jn = np.zeros(n), np.full(4 * len(env.curved), tight.jerk_max)
+    jerk_node = tight.jerk_max + zone * (limits.jerk_max - tight.jerk_max)
+    zero_n, jn = np.zeros(n), np.tile(jerk_node[list(env.curved)], 4)
     cap_mid = tight.speed_cap(env.abs_kappa_interval)
+    cap_mid += zone[:-1] * (limits.speed_cap(env.abs_kappa_interval) - cap_mid)
     lbg = np.concatenate([zero_n, zero_n, zero_n, zero_n, -jn, zero_n, np.zeros(n_seg)])
     ubg = np.concatenate(
         [zero_n, zero_n, np.full(2 * n, np.inf), jn, cap_mid, np.full(n_seg, np.inf)]
     )
+    # A re-plan mid-segment (replanning.py): the first segment's row may use the
+    # nominal a_w budget the driven part of that segment left, aw2·T0 − E0.
+    lbg[-n_seg] = -((limits.aw_max / limits.k_factor) ** 2 * aw_prior[0] - aw_prior[1])
+    # A fixed moving end state (boundary.py) is the chair's own: the rows at that node
+    # depend on it alone, and their envelope over the adjacent interval is wider than
+    # the state's own κ; they are left to the dense check after the solve.
+    m = len(env.curved)
+    for node, fixed in ((0, ends[0]), (n, ends[1])):
+        if fixed.v_lo == fixed.v_hi and fixed.v_hi > 0.0 and node in env.curved:
+            pos = env.curved.index(node)
+            rows = 4 * n + np.arange(4) * m + pos
+            lbg[rows], ubg[rows] = -np.inf, np.inf
+    if ends[0].v_lo == ends[0].v_hi > 0.0:
+        ubg[4 * n + 4 * m] = max(ubg[4 * n + 4 * m], limits.speed_cap(env.abs_kappa_interval[0]))
     params = np.concatenate(
         [
             np.diff(grid.s),
@@ -375,7 +426,7 @@ def _trajectory(path, grid, xs, n, limits, name) -> Trajectory:
     return Trajectory(path=path, profile=profile, limits=limits, method=name)
 
 
-def _excess(traj: Trajectory, limits: Limits, per_interval: int = 8) -> float:
+def _excess(traj: Trajectory, limits: Limits, per_interval: int = 8, prior=(0.0, 0.0)) -> float:
     """Largest ratio of an exact peak (dense samples) or segment a_w to its nominal limit."""
     from .comfort import segment_comfort
 
@@ -391,9 +442,20 @@ def _excess(traj: Trajectory, limits: Limits, per_interval: int = 8) -> float:
         np.max(np.abs(traj.profile.jerk)) / limits.jerk_max,
         np.max(np.abs(smp.jerk_n)) / limits.jerk_max,
         np.max(np.maximum(np.abs(w_r), np.abs(w_l))) / limits.vehicle.wheel_speed_max,
-        max(sc.a_w for sc in segment_comfort(traj)) / limits.aw_max,
+        max(_with_prior(segment_comfort(traj), prior, limits.k_factor)) / limits.aw_max,
     ]
     return float(max(ratios))
+
+
+def _with_prior(segments, prior, k_factor: float) -> list[float]:
+    """Segment a_w values, the first one including the driven part ``prior = (T0, E0)``."""
+    aw = [sc.a_w for sc in segments]
+    t0, e0 = prior
+    if t0 > 0.0:
+        first = segments[0]
+        energy = (first.a_wx**2 + first.a_wy**2) * first.duration_s + e0
+        aw[0] = k_factor * float(np.sqrt(energy / (first.duration_s + t0)))
+    return aw
 
 
 @dataclass(frozen=True)
@@ -410,9 +472,12 @@ class _Envelope:
     dk_hi: np.ndarray
     abs_kappa_interval: np.ndarray  # per interval, max |κ|
     kappa_mid: np.ndarray  # per interval, κ at the arc-length midpoint
+    all_curved: bool = False  # lateral-jerk rows at every node (a fixed layout)
 
     @classmethod
-    def around_nodes(cls, path: PathLike, s: np.ndarray, per_interval: int = 8) -> _Envelope:
+    def around_nodes(
+        cls, path: PathLike, s: np.ndarray, per_interval: int = 8, all_curved: bool = False
+    ) -> _Envelope:
         u = np.linspace(0.0, 1.0, per_interval + 1)
         pts = s[:-1, None] + np.diff(s)[:, None] * u[None, :]
         g = path.evaluate(pts.ravel())
@@ -433,6 +498,7 @@ class _Envelope:
             node(np.max, dk),
             np.abs(k).max(axis=1),
             k[:, per_interval // 2],
+            all_curved,
         )
 
     @property
@@ -443,6 +509,8 @@ class _Envelope:
     @property
     def curved(self) -> tuple[int, ...]:
         """Nodes whose envelope of κ or κ' is not identically zero."""
+        if self.all_curved:
+            return tuple(range(self.k_lo.size))
         box = np.stack([self.k_lo, self.k_hi, self.dk_lo, self.dk_hi])
         return tuple(int(i) for i in np.flatnonzero(np.any(box != 0.0, axis=0)))
 

@@ -205,11 +205,14 @@ class JoinedPath:
     """Two paths end to start (the driven prefix and a new path from where it ended).
 
     The second path's heading is shifted by a multiple of 2π so θ stays continuous.
-    Segments are the first path's then the second's.
+    Segments are the first path's then the second's; with ``merge`` the first's last
+    segment and the second's first are one segment (``"A+B"``): a cut mid-segment, whose
+    ISO 2631 exposure is counted as a whole.
     """
 
     first: Any
     second: Any
+    merge: bool = False
     length: float = field(init=False)
     segment_bounds: np.ndarray = field(init=False)
     segment_names: tuple[str, ...] = field(init=False)
@@ -223,13 +226,17 @@ class JoinedPath:
                 l1 + np.asarray(self.second.segment_bounds, float)[1:],
             ]
         )
+        names = list(self.first.segment_names) + list(self.second.segment_names)
+        if self.merge:
+            n1 = len(self.first.segment_names)
+            b = np.delete(b, n1)
+            names[n1 - 1 : n1 + 1] = [f"{names[n1 - 1]}+{names[n1]}"]
         b.setflags(write=False)
         th1 = float(self.first.evaluate(np.array([l1])).theta[0])
         th2 = float(self.second.evaluate(np.array([0.0])).theta[0])
         object.__setattr__(self, "length", l1 + float(self.second.length))
         object.__setattr__(self, "segment_bounds", b)
-        names = tuple(self.first.segment_names) + tuple(self.second.segment_names)
-        object.__setattr__(self, "segment_names", names)
+        object.__setattr__(self, "segment_names", tuple(names))
         object.__setattr__(self, "_turns", 2 * np.pi * np.round((th1 - th2) / (2 * np.pi)))
 
     def evaluate(self, s) -> PathSample:

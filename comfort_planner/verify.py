@@ -155,10 +155,13 @@ def recompute(t, x, y, v_eps: float = 1e-3) -> Kinematics:
     v = _divided_difference(t, dist, 1)
     a_t = _divided_difference(t, dist, 2)
     jerk_t = _divided_difference(t, dist, 3)
-    dx = np.gradient(x, t, edge_order=1)
-    dy = np.gradient(y, t, edge_order=1)
-    ddx = np.gradient(dx, t, edge_order=1)
-    ddy = np.gradient(dy, t, edge_order=1)
+    # Second-order one-sided differences at the ends: a trajectory may start or end
+    # moving (boundary states), where first-order ones leave an O(v·dt) artefact in a_n.
+    e2 = 2 if t.size > 2 else 1
+    dx = np.gradient(x, t, edge_order=e2)
+    dy = np.gradient(y, t, edge_order=e2)
+    ddx = np.gradient(dx, t, edge_order=e2)
+    ddy = np.gradient(dy, t, edge_order=e2)
     speed = np.hypot(dx, dy)
     moving = speed > v_eps
     safe = np.where(moving, speed, 1.0)
@@ -175,7 +178,7 @@ def recompute(t, x, y, v_eps: float = 1e-3) -> Kinematics:
         a_t=a_t,
         a_n=a_n,
         jerk_t=jerk_t,
-        jerk_n=np.gradient(a_n, t, edge_order=1),
+        jerk_n=np.gradient(a_n, t, edge_order=e2),
     )
 
 
