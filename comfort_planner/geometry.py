@@ -350,11 +350,24 @@ def check_path(
         for a in ("x", "y", "theta", "kappa", "dkappa")
     ):
         raise PathError("the path has non-finite position, heading or curvature")
+
+    def mismatch(f, df, a: float, b: float, m: int = 1) -> np.ndarray:
+        """|Δf − ∫df ds| (trapezoid) over ``m`` sub-intervals of each [a, b]."""
+        ss = np.linspace(a, b, m + 1)
+        gg = path.evaluate(ss)
+        fv, dv = np.asarray(getattr(gg, f), float), np.asarray(getattr(gg, df), float)
+        return np.abs(np.diff(fv) - 0.5 * np.diff(ss) * (dv[:-1] + dv[1:]))
+
+    def real(f, df, i: int, tol: float) -> bool:
+        # A step stays a step on a 200× finer grid; a steep but smooth change does not.
+        return bool(mismatch(f, df, s[i], s[i + 1], 200).max() > 0.5 * tol)
+
     h = np.diff(s)
     dth = np.diff(th) - 0.5 * h * (k[:-1] + k[1:])
-    bad = np.flatnonzero(np.abs(dth) > kink_tol)
-    if bad.size:
-        i = int(bad[0])
+    for i in np.flatnonzero(np.abs(dth) > kink_tol):
+        i = int(i)
+        if not real("theta", "kappa", i, kink_tol):
+            continue
         at = _locate(lambda x: float(path.evaluate(np.array([x])).theta[0]), s[i], s[i + 1])
         raise PathError(
             f"the path's tangent has a kink of {np.degrees(abs(dth[i])):.3g}° at s = {at:.4g} m; "
@@ -364,6 +377,8 @@ def check_path(
     jumps = []
     for i in np.flatnonzero(np.abs(dkap) > jump_tol):
         i = int(i)
+        if not real("kappa", "dkappa", i, jump_tol):
+            continue
         at = _locate(lambda x: float(path.evaluate(np.array([x])).kappa[0]), s[i], s[i + 1])
         jumps.append(CurvatureJump(float(at), float(k[i]), float(k[i + 1])))
     # Neighbouring flags of one jump (a jump exactly on a sample) are merged.

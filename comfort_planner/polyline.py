@@ -98,7 +98,19 @@ __all__ = [
     "DUPLICATE_TOLERANCE_M",
     "ARC_LENGTH_RTOL",
     "MIN_SPEED_RATIO",
+    "DEFAULT_MAX_DEVIATION_M",
+    "MAX_LENGTH_RATIO",
+    "CORNER_ANGLE_RAD",
 ]
+
+#: Default bound on the distance between the smooth path and the polyline, m.
+DEFAULT_MAX_DEVIATION_M = 0.5
+#: The smooth path is never longer than this multiple of the polyline.
+MAX_LENGTH_RATIO = 1.1
+#: A vertex turning more than this (rad) is a corner: the default rounds corners.
+CORNER_ANGLE_RAD = 0.25
+#: A 90° corner rounded with σ is cut by about this many σ (module notes).
+_CUT_PER_SIGMA = 0.56
 
 #: Consecutive vertices closer than this (m) are merged.
 DUPLICATE_TOLERANCE_M = 1e-9
@@ -328,6 +340,11 @@ class PolylinePath:
     arc_length_error_m : float
         Estimated error of the arc-length table (sum over pieces of the difference of
         the 10- and 20-node quadratures), m.
+    deviation_m : float
+        Hausdorff distance between the smooth path and the input polyline (both ways,
+        dense samples), m.
+    polyline_length_m : float
+        Length of the input polyline (duplicates merged), m.
     """
 
     length: float
@@ -343,6 +360,8 @@ class PolylinePath:
     max_abs_dkappa: float
     min_speed_ratio: float
     arc_length_error_m: float
+    deviation_m: float
+    polyline_length_m: float
     _tables: _Tables = field(repr=False)
 
     def segment_of(self, s: Any) -> np.ndarray:
@@ -470,11 +489,22 @@ def path_from_polyline(
     xy: Any,
     *,
     smoothing: float = 0.0,
-    rounding_m: float = 0.0,
+    rounding_m: float | None = None,
+    max_deviation_m: float = DEFAULT_MAX_DEVIATION_M,
     segment_at: Sequence[float] | np.ndarray | None = None,
     names: Sequence[str] | None = None,
 ) -> PolylinePath:
     """A G3 smooth, arc-length parameterised path through (or near) a polyline.
+
+    By default (``rounding_m=None``) a polyline without corners (no vertex turning more
+    than :data:`CORNER_ANGLE_RAD`) is interpolated; one with corners, or whose
+    interpolation strays, has its corners rounded with the largest σ that keeps the
+    path within ``max_deviation_m`` of the polyline (σ starts at
+    ``max_deviation_m / 0.56`` and shrinks until the bound holds). Whatever the
+    options, the result is never farther than ``max_deviation_m`` from the polyline
+    (Hausdorff distance, :attr:`PolylinePath.deviation_m`) nor longer than
+    :data:`MAX_LENGTH_RATIO` × its length: otherwise :class:`PolylineError` — so it
+    never loops.
 
     Parameters
     ----------
@@ -483,9 +513,13 @@ def path_from_polyline(
     smoothing : float
         r.m.s. distance allowed between the (rounded) points and the curve, m (≥ 0). 0
         interpolates them; about the noise level for a noisy polyline.
-    rounding_m : float
+    rounding_m : float or None
         Standard deviation σ (m, along the polyline, ≥ 0) of the Gaussian low-pass
-        that rounds corners before the fit; 0 = none. See the module notes.
+        that rounds corners before the fit; 0 = none (interpolate); ``None`` (default)
+        = chosen automatically as above. See the module notes.
+    max_deviation_m : float
+        Largest allowed Hausdorff distance between the path and the polyline, m (> 0;
+        ``math.inf`` turns the check off).
     segment_at : sequence of float, optional
         Arc lengths along the *smooth* path (m), strictly increasing inside
         ``(0, length)``, where segments end; default a single segment. To split at
@@ -503,8 +537,9 @@ def path_from_polyline(
     PolylineError
         Not an (n, 2) array or LineString, non-finite vertices, fewer than 2 distinct
         vertices, a negative or non-finite ``smoothing`` or ``rounding_m``, a fit that
-        fails or has a
-        (near-)cusp, or ``segment_at`` / ``names`` that do not fit the path.
+        fails or has a (near-)cusp, ``segment_at`` / ``names`` that do not fit the path,
+        or a result farther than ``max_deviation_m`` from the polyline or longer than
+        :data:`MAX_LENGTH_RATIO` × it.
 
     Warns
     -----
@@ -512,8 +547,78 @@ def path_from_polyline(
         If FITPACK reports that the smoothing condition could not be met exactly.
     """
     smoothing = _metres("smoothing", smoothing)
-    rounding_m = _metres("rounding_m", rounding_m)
-    pts = _distinct(_vertices(xy))
+    if not (isinstance(max_deviation_m, (int, float)) and max_deviation_m > 0.0):
+        raise PolylineError(f"max_deviation_m must be a positive number, got {max_deviation_m!r}")
+    polyline = _distinct(_vertices(xy))
+    poly_len = float(np.sum(np.hypot(*np.diff(polyline, axis=0).T)))
+
+    def within(path: PolylinePath) -> bool:
+        return (
+            path.deviation_m <= max_deviation_m
+            and path.length <= MAX_LENGTH_RATIO * poly_len * (1 + 1e-12)
+        )
+
+    def build(sigma: float) -> PolylinePath:
+        return _build(polyline, poly_len, smoothing, sigma, segment_at, names)
+
+    if rounding_m is not None:
+        path = build(_metres("rounding_m", rounding_m))
+        if not within(path):
+            raise PolylineError(_stray(path, poly_len, max_deviation_m))
+        return path
+    if _max_turn(polyline) <= CORNER_ANGLE_RAD and polyline.shape[0] > _DEGREE:
+        path = build(0.0)
+        if within(path):
+            return path
+    sigma = min(max_deviation_m / _CUT_PER_SIGMA, poly_len / 8.0)
+    for _ in range(12):
+        path = build(sigma)
+        if within(path):
+            return path
+        sigma *= float(np.clip(0.95 * max_deviation_m / max(path.deviation_m, 1e-12), 0.3, 0.9))
+    raise PolylineError(_stray(path, poly_len, max_deviation_m))
+
+
+def _max_turn(pts: np.ndarray) -> float:
+    """Largest turning angle at an interior vertex, rad."""
+    if pts.shape[0] < 3:
+        return 0.0
+    d = np.diff(pts, axis=0)
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    return float(np.max(np.abs(np.angle(np.exp(1j * np.diff(ang))))))
+
+
+def _stray(path: PolylinePath, poly_len: float, bound: float) -> str:
+    return (
+        f"the smooth path strays {path.deviation_m:.3g} m from the polyline (bound "
+        f"{bound:g} m) and is {path.length:.4g} m long for a {poly_len:.4g} m polyline "
+        f"(at most {MAX_LENGTH_RATIO:g}x) with rounding_m = {path.rounding_m:g} m; "
+        "use a smaller rounding_m, or raise max_deviation_m"
+    )
+
+
+def _deviation(curve: np.ndarray, polyline: np.ndarray) -> float:
+    """Hausdorff distance (m) between dense curve samples and the polyline, both ways."""
+    line = shapely.LineString(polyline)
+    curve_line = shapely.LineString(curve)
+    to_poly = shapely.distance(shapely.points(curve), line)
+    # The polyline densified so its corners and legs are all compared with the curve.
+    seg = shapely.segmentize(line, max(line.length / 4000.0, 0.01))
+    dense = shapely.get_coordinates(seg)
+    to_curve = shapely.distance(shapely.points(dense), curve_line)
+    return float(max(np.max(to_poly), np.max(to_curve)))
+
+
+def _build(
+    polyline: np.ndarray,
+    poly_len: float,
+    smoothing: float,
+    rounding_m: float,
+    segment_at,
+    names,
+) -> PolylinePath:
+    """The smooth path for one choice of σ (see :func:`path_from_polyline`)."""
+    pts = polyline
     if rounding_m > 0.0:
         pts = _round_corners(pts, rounding_m)
     elif pts.shape[0] <= _DEGREE:
@@ -559,6 +664,8 @@ def path_from_polyline(
         max_abs_dkappa=0.0,
         min_speed_ratio=float(speed.min() / length),
         arc_length_error_m=err,
+        deviation_m=0.0,
+        polyline_length_m=poly_len,
         _tables=tables,
     )
     geo = path.evaluate(_exact_s(tables, u_dense))
@@ -566,6 +673,7 @@ def path_from_polyline(
         path,
         max_abs_kappa=float(np.abs(geo.kappa).max()),
         max_abs_dkappa=float(np.abs(geo.dkappa).max()),
+        deviation_m=_deviation(np.column_stack([geo.x, geo.y]), polyline),
     )
 
 

@@ -187,7 +187,7 @@ def test_short_polylines():
     assert np.max(np.abs(g.kappa)) < 1e-9
     assert np.allclose(g.x, 0.6 * g.s) and np.allclose(g.y, 0.8 * g.s)
     corner = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]]
-    three = path_from_polyline(corner)
+    three = path_from_polyline(corner, rounding_m=0.0, max_deviation_m=math.inf)
     hit = three.evaluate(three.vertex_s)
     for p in corner:  # the original vertices are on the curve
         assert np.min(np.hypot(hit.x - p[0], hit.y - p[1])) < 1e-9
@@ -199,8 +199,8 @@ def test_smoothing_bounds_the_fit_and_rounds_a_noisy_corner():
     legs = [np.column_stack([np.arange(0.0, 5.0, 0.05), np.zeros(100)]),
             np.column_stack([np.full(101, 5.0), np.arange(0.0, 5.01, 0.05)])]  # fmt: skip
     xy = np.vstack(legs) + 0.01 * rng.standard_normal((201, 2))
-    sharp = path_from_polyline(xy)
-    smooth = path_from_polyline(xy, smoothing=0.05)
+    sharp = path_from_polyline(xy, rounding_m=0.0)
+    smooth = path_from_polyline(xy, smoothing=0.05, rounding_m=0.0)
     assert smooth.fit_rms_m <= 0.05 * 1.001
     assert sharp.fit_rms_m < 1e-9
     assert smooth.max_abs_kappa < 0.1 * sharp.max_abs_kappa
@@ -211,7 +211,8 @@ def test_smoothing_bounds_the_fit_and_rounds_a_noisy_corner():
 def test_rounding_rounds_corners_and_keeps_legs_straight(sigma):
     corners = [(6.0, 0.0), (6.0, 5.0)]
     line = shapely.LineString([(0.0, 0.0), *corners, (12.0, 5.0)])
-    path = path_from_polyline(line, rounding_m=sigma)
+    # A 90° corner is cut by ~0.56σ: σ = 1 m needs a looser deviation bound.
+    path = path_from_polyline(line, rounding_m=sigma, max_deviation_m=max(0.5, sigma))
     assert path.rounding_m == sigma
     s = np.linspace(0.0, path.length, 4001)
     g = path.evaluate(s)
