@@ -32,6 +32,8 @@ __all__ = ["parameterize_with_stops", "stops_from_route"]
 
 #: Stops closer together than this (m) are merged.
 _MERGE = 1e-6
+#: Dwells shorter than this (s) are dropped (below the clock's resolution).
+_MIN_DWELL_S = 1e-9
 
 
 def stops_from_route(route) -> tuple[Stop, ...]:
@@ -124,7 +126,7 @@ def parameterize_with_stops(
     clock = 0.0
     offsets = [0.0] + (cuts if cuts else [])
     dwells = []
-    if dwell_at.get(0.0, 0.0) > 0.0:
+    if dwell_at.get(0.0, 0.0) > _MIN_DWELL_S:
         parts.append(TimeProfile.dwell(0.0, 0.0, dwell_at[0.0]))
         dwells.append({"s": 0.0, "dwell_s": dwell_at[0.0]})
         clock += dwell_at[0.0]
@@ -133,7 +135,7 @@ def parameterize_with_stops(
         clock += leg.duration
         s_end = s0 + float(leg.path.length)
         d = _dwell_near(dwell_at, s_end)
-        if d > 0.0:
+        if d > _MIN_DWELL_S:
             parts.append(TimeProfile.dwell(clock, s_end, d))
             dwells.append({"s": s_end, "dwell_s": d})
             clock += d
