@@ -99,6 +99,7 @@ class Grid:
         min_per_segment: int = 4,
         grading: int = 5,
         per_segment: int | None = None,
+        graded: tuple[bool, bool] = (True, True),
     ) -> Grid:
         """Uniform spacing close to ``ds`` (m) within each segment, every waypoint a node.
 
@@ -108,7 +109,9 @@ class Grid:
         first interval, which converges slowly in the trip time.
 
         ``per_segment`` fixes the number of intervals of every segment instead (a layout
-        that does not depend on the segment lengths, for re-planning horizons).
+        that does not depend on the segment lengths, for re-planning horizons);
+        ``graded`` says which ends are graded (only a rest end needs it: a moving end
+        would get intervals too short to cross).
         """
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]
@@ -117,12 +120,13 @@ class Grid:
             counts.append(n)
             nodes.append(np.linspace(s0, s1, n + 1)[1:])
         s = np.concatenate(nodes)
-        if grading > 0:
-            fine = (s[1] - s[0]) * 0.5 ** np.arange(grading, 0, -1)
-            tail = (s[-1] - s[-2]) * 0.5 ** np.arange(1, grading + 1)
+        g0, g1 = (grading if graded[0] else 0), (grading if graded[1] else 0)
+        if g0 + g1 > 0:
+            fine = (s[1] - s[0]) * 0.5 ** np.arange(g0, 0, -1)
+            tail = (s[-1] - s[-2]) * 0.5 ** np.arange(1, g1 + 1)
             s = np.concatenate([[0.0], fine, s[1:-1], s[-1] - tail, [s[-1]]])
-            counts[0] += grading
-            counts[-1] += grading
+            counts[0] += g0
+            counts[-1] += g1
         return cls(s, tuple(counts))
 
 
@@ -270,11 +274,10 @@ class CasadiTiming:
         """
         t_start = time.perf_counter()
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
-        if self.fixed_layout is None:
-            grid = Grid.for_path(path, self.ds, self.min_per_segment)
-        else:  # replanning.py
-            rest_end = start.at_rest or (end is not None and end.at_rest)
-            grid = Grid.for_path(path, self.ds, grading=5 * rest_end, per_segment=self.fixed_layout)
+        graded = (start.v == 0.0, end is not None and end.v == 0.0)  # rest ends only
+        grid = Grid.for_path(
+            path, self.ds, self.min_per_segment, per_segment=self.fixed_layout, graded=graded
+        )
         kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
         env = _Envelope.around_nodes(path, grid.s, all_curved=self.fixed_layout is not None)
         solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol)
@@ -359,7 +362,8 @@ def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(
     uba += zone * (limits.a_max - tight.a_max)
     ends[0].apply(lbv, ubv, lba, uba, 0)  # start state (boundary.py)
     ends[1].apply(lbv, ubv, lba, uba, n)  # end state, or free
-    lbh, ubh = np.full(n, 1e-4), np.full(n, np.inf)
+    # No interval is crossed faster than at top speed (a tiny interval after a cut).
+    lbh, ubh = np.minimum(1e-4, 0.5 * np.diff(grid.s) / limits.v_max), np.full(n, np.inf)
     n_seg = len(grid.counts)
     jerk_node = tight.jerk_max + zone * (limits.jerk_max - tight.jerk_max)
     zero_n, jn = np.zeros(n), np.tile(jerk_node[list(env.curved)], 4)

@@ -156,8 +156,8 @@ class SubPath:
     """The part ``[s0, s1]`` of a path, re-parameterised from 0 (a leg or a horizon).
 
     Its segments are the parent's segments cut to ``[s0, s1]`` (a cut segment keeps its
-    name). Geometry is evaluated just inside the ends (1e-9 m), so at a curvature jump
-    the sub-path has the one-sided κ, κ' of its own side.
+    name). Curvature is taken just inside the ends (1e-9 m), so at a curvature jump
+    the sub-path has the one-sided κ, κ' of its own side; positions are exact.
 
     Parameters
     ----------
@@ -193,10 +193,22 @@ class SubPath:
     def evaluate(self, s) -> PathSample:
         """Geometry at arc lengths ``s`` (m) of the sub-path, clipped to ``[0, length]``."""
         s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        g = self.parent.evaluate(s_arr + self.s0)
+        kappa, dkappa = g.kappa, g.dkappa
         eps = min(1e-9, 0.25 * self.length)
-        g = self.parent.evaluate(np.clip(s_arr + self.s0, self.s0 + eps, self.s1 - eps))
+        ends = (s_arr < eps) | (s_arr > self.length - eps)
+        if np.any(ends):  # one-sided curvature at the ends (a jump may sit there)
+            s_in = np.clip(s_arr[ends] + self.s0, self.s0 + eps, self.s1 - eps)
+            inside = self.parent.evaluate(s_in)
+            kappa, dkappa = np.array(kappa), np.array(dkappa)
+            kappa[ends], dkappa[ends] = inside.kappa, inside.dkappa
         return PathSample(
-            s=_frozen_copy(s_arr), x=g.x, y=g.y, theta=g.theta, kappa=g.kappa, dkappa=g.dkappa
+            s=_frozen_copy(s_arr),
+            x=g.x,
+            y=g.y,
+            theta=g.theta,
+            kappa=_frozen_copy(kappa),
+            dkappa=_frozen_copy(dkappa),
         )
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .boundary import PathState, Stop
+from .boundary import REST, PathState, Stop
 from .geometry import JoinedPath, PathLike, SubPath
 from .limits import Limits
 from .profile import TimeProfile
@@ -205,17 +205,23 @@ def replan(
     end_state = trajectory.end if end == "keep" else end
     stops: list[Stop] = []
     if path is None:
-        s1 = float(trajectory.path.length)
+        base = trajectory.path
         if horizon is not None:
             if not horizon > 0.0:
                 raise ValueError(f"horizon must be positive, got {horizon!r}")
-            if ms.s + horizon < s1 - 1e-9:
-                s1 = ms.s + horizon
-                if end == "keep":
-                    end_state = None
+            # A spliced horizon runs along the start of a longer path: plan on that one.
+            while isinstance(base, SubPath) and base.s0 == 0.0:
+                base = base.parent
+            if base is not trajectory.path and end == "keep":
+                end_state = REST
+        s1 = float(base.length)
+        if horizon is not None and ms.s + horizon < s1 - 1e-9:
+            s1 = ms.s + horizon
+            if end == "keep":
+                end_state = None
         if s1 - ms.s < 1e-6:
             raise ValueError(f"nothing left to plan after t = {t:g} s")
-        new_path: PathLike = SubPath(trajectory.path, ms.s, s1)
+        new_path: PathLike = SubPath(base, ms.s, s1)
         stops = _stops_ahead(trajectory, new_path)
     else:
         _check_pose(path, ms)
@@ -261,11 +267,12 @@ def splice(prefix: Trajectory, tail: Trajectory) -> Trajectory:
     ms = state_at(prefix, t_cut)
     head = prefix.profile.until(t_cut)
     tp = tail.path
-    if isinstance(tp, SubPath) and tp.parent is prefix.path and abs(tp.s0 - ms.s) < 1e-9:
+    root = prefix.path  # a spliced horizon runs along the start of a longer path
+    while isinstance(root, SubPath) and root.s0 == 0.0 and tp.parent is not root:
+        root = root.parent
+    if isinstance(tp, SubPath) and tp.parent is root and abs(tp.s0 - ms.s) < 1e-9:
         path: PathLike = (
-            prefix.path
-            if abs(tp.s1 - float(prefix.path.length)) < 1e-9
-            else SubPath(prefix.path, 0.0, tp.s1)
+            root if abs(tp.s1 - float(root.length)) < 1e-9 else SubPath(root, 0.0, tp.s1)
         )
     else:
         bounds = np.asarray(prefix.path.segment_bounds, dtype=float)
@@ -280,10 +287,14 @@ def splice(prefix: Trajectory, tail: Trajectory) -> Trajectory:
         if gap > POSE_TOL_M:
             raise ValueError(f"the tail starts {gap:.3g} m from the prefix at t = {t_cut:g} s")
     profile = TimeProfile.concatenate([head, tail.profile.shifted(0.0, ms.s)], atol=1e-6)
-    stops = tuple(s for s in prefix.stops if s < ms.s) + tuple(ms.s + s for s in tail.stops)
-    dwell = [d for d in prefix.info.get("dwell", []) if float(d["s"]) < ms.s - 1e-9]
+    # A stop (and its dwell) the chair is at when the tail starts belongs to the prefix.
+    stops = tuple(s for s in prefix.stops if s <= ms.s + 1e-9)
+    stops += tuple(ms.s + s for s in tail.stops if ms.s + s > ms.s + 1e-9)
+    dwell = [d for d in prefix.info.get("dwell", []) if float(d["s"]) <= ms.s + 1e-9]
     dwell += [
-        {"s": ms.s + float(d["s"]), "dwell_s": d["dwell_s"]} for d in tail.info.get("dwell", [])
+        {"s": ms.s + float(d["s"]), "dwell_s": d["dwell_s"]}
+        for d in tail.info.get("dwell", [])
+        if float(d["s"]) > 1e-9
     ]
     return Trajectory(
         path=path,
