@@ -64,6 +64,17 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.4,
         help="eq. 15 factor on x and y (1.4 as in the paper; ISO comfort uses 1.0)",
     )
+    b = p.add_argument_group("boundary states (default: rest to rest)")
+    b.add_argument("--start-speed", type=float, default=0.0, help="speed at the start, m/s")
+    b.add_argument(
+        "--start-accel", type=float, default=0.0, help="tangential acceleration at the start, m/s²"
+    )
+    b.add_argument(
+        "--end-speed",
+        default="0",
+        help="speed at the end, m/s, or 'free' (a planning horizon that stops short)",
+    )
+    b.add_argument("--end-accel", type=float, default=0.0, help="acceleration at the end, m/s²")
     t = p.add_argument_group("closed-loop verification (smc)")
     t.add_argument(
         "--track",
@@ -118,6 +129,36 @@ def _timing(args):
     return TimingOptions(ds=args.ds, max_iter=args.max_iter)
 
 
+def _boundary(args):
+    """The start and end :class:`~comfort_planner.boundary.PathState` of the options."""
+    from .boundary import PathState
+
+    try:
+        start = PathState(args.start_speed, args.start_accel)
+        if args.end_speed.strip().lower() == "free":
+            if args.end_accel != 0.0:
+                raise ValueError("--end-accel needs a numeric --end-speed (not 'free')")
+            return start, None
+        try:
+            v_end = float(args.end_speed)
+        except ValueError:
+            raise ValueError(
+                f"--end-speed must be a number of m/s or 'free', got {args.end_speed!r}"
+            ) from None
+        return start, PathState(v_end, args.end_accel)
+    except ValueError as exc:
+        raise UsageError(f"plan: {exc}") from None
+
+
+def _stops_line(report: dict) -> str | None:
+    b = report.get("boundary")
+    if not b or not (b["stops_s"] or b["dwell"]):
+        return None
+    stops = ", ".join(f"{s:.2f} m" for s in b["stops_s"]) or "none"
+    dwell = ", ".join(f"{d['dwell_s']:g} s at {d['s']:.2f} m" for d in b["dwell"]) or "none"
+    return f"stops (v = 0): {stops}; dwell: {dwell}"
+
+
 def _segment_table(report: dict) -> str:
     rows = [
         f"{'segment':>8} {'length m':>9} {'time s':>8} {'a_wx':>7} {'a_wy':>7} {'a_w':>7}  comfort"
@@ -136,6 +177,9 @@ def _segment_table(report: dict) -> str:
         f"Wd-weighted a_w {fw['a_w']:.3f} m/s², "
         f"planned in {report['planning_time_s'] * 1e3:.0f} ms, limits {held}"
     )
+    stops = _stops_line(report)
+    if stops:
+        rows.append(stops)
     return "\n".join(rows)
 
 
@@ -180,6 +224,7 @@ def cases(args) -> list:
         raise UsageError("plan: --navigation, --markers and --trials need --track")
     limits = _limits(args)
     timing = _timing(args)
+    start, end = _boundary(args)
     try:
         track_opts = (
             tracking_options(args, prog="plan", route_path=args.waypoints) if args.track else None
@@ -198,6 +243,8 @@ def cases(args) -> list:
             trials=args.trials if args.track else 1,
             dt=args.dt,
             degrees=args.degrees,
+            start=start,
+            end=end,
         )
         for name in names
     ]

@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ._cli import EXIT_COLLISION, EXIT_INPUT, EXIT_LIMITS, EXIT_OK, EXIT_PLANNER
+from .boundary import REST, PathState
 from .limits import Limits
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -179,6 +180,9 @@ class Case:
         in [1e-4, 1]. The verification always samples at 10 ms.
     degrees : bool
         The route file's headings are in degrees.
+    start, end : PathState
+        Speed (m/s) and acceleration (m/s²) at the first and last waypoint (default
+        rest; ``end=None``: free). The route's ``stop``/``dwell_s`` columns add stops.
 
     Raises
     ------
@@ -196,6 +200,8 @@ class Case:
     trials: int = 1
     dt: float = 0.01
     degrees: bool = False
+    start: PathState = REST
+    end: PathState | None = REST
 
     def __post_init__(self) -> None:
         if not (isinstance(self.trials, int) and self.trials >= 1):
@@ -311,10 +317,17 @@ def run_case(case: Case) -> CaseResult:
     from .timing import PlanningError
 
     try:
-        try:
-            traj = method.parameterize(path, case.limits)
+        from .path import PathError
+        from .stops import parameterize_with_stops, stops_from_route
+
+        try:  # boundary states and the route's stops (boundary.py, stops.py)
+            traj = parameterize_with_stops(
+                path, case.limits, method, case.start, case.end, stops_from_route(route)
+            )
         except PlanningError as exc:
             return done(Status.PLANNER_FAILED, f"{source}: {name} failed: {_one_line(exc)}")
+        except (PathError, ValueError) as exc:
+            return done(Status.BAD_INPUT, f"{source}: {_one_line(exc)}")
         partial["trajectory"] = traj
         verification, report = _verify_and_report(traj, case.dt)
         partial["verification"], partial["report"] = verification, report
@@ -466,7 +479,14 @@ def _verify_and_report(traj: Trajectory, dt: float):
     # Verified at a fixed 10 ms whatever the output period: the finite-difference
     # tolerances are set for that resolution.
     verification = verify(traj)
-    return verification, plan_report(traj, verification, dt=dt)
+    report = plan_report(traj, verification, dt=dt)
+    report["boundary"] = {  # boundary states, stops and dwells (boundary.py)
+        "start": traj.start.as_dict(),
+        "end": None if traj.end is None else traj.end.as_dict(),
+        "stops_s": list(traj.stops),
+        "dwell": list(traj.info.get("dwell", [])),
+    }
+    return verification, report
 
 
 def _track(traj: Trajectory, case: Case):

@@ -35,6 +35,7 @@ def plot_path(ax, traj: Trajectory, waypoints=None, ds: float = 0.02) -> None:
     else:
         b = traj.path.evaluate(np.asarray(traj.path.segment_bounds))
         ax.plot(b.x, b.y, "o", ms=9, mfc="none", mec="C3")
+    _mark_stops_on_path(ax, traj)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -51,10 +52,39 @@ def plot_profiles(ax_v, ax_a, traj: Trajectory, dt: float = 0.01, label: str = "
     ax_a.plot(smp.t, smp.a_t, label=f"a_t [m/s²]{sfx}")
     ax_a.plot(smp.t, smp.a_n, label=f"a_n [m/s²]{sfx}")
     for ax, title in ((ax_v, "Velocities (cf. Fig. 5)"), (ax_a, "Accelerations (cf. Fig. 5)")):
+        _mark_stops_in_time(ax, traj)
         ax.set_xlabel("t [s]")
         ax.set_title(title)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
+
+
+def _stop_places(traj: Trajectory) -> np.ndarray:
+    """Arc lengths (m) of the designed stops and dwells of ``traj`` (boundary.py)."""
+    dwell = [float(d["s"]) for d in traj.info.get("dwell", [])]
+    return np.unique(np.asarray(list(getattr(traj, "stops", ())) + dwell, dtype=float))
+
+
+def _mark_stops_on_path(ax, traj: Trajectory) -> None:
+    s = _stop_places(traj)
+    if s.size:
+        g = traj.path.evaluate(s)
+        ax.plot(g.x, g.y, "s", ms=8, color="k", label="stop (v = 0)")
+        ax.legend(fontsize=8, loc="best")
+
+
+def _mark_stops_in_time(ax, traj: Trajectory) -> None:
+    """Shade each dwell and mark each stop instant."""
+    s = _stop_places(traj)
+    if not s.size:
+        return
+    dwell = {round(float(d["s"]), 9): float(d["dwell_s"]) for d in traj.info.get("dwell", [])}
+    arrive = traj.profile.time_at(s)
+    for si, ti in zip(s, arrive, strict=True):
+        d = dwell.get(round(float(si), 9), 0.0)
+        if d > 0.0:
+            ax.axvspan(ti, ti + d, color="0.85", zorder=0)
+        ax.axvline(ti, color="0.4", lw=0.8, ls=":")
 
 
 def plot_segment_aw(
