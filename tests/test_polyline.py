@@ -322,3 +322,51 @@ def test_evaluate_shape_clipping_and_readonly():
         path.evaluate([0.0, math.nan])
     line = path.to_linestring(ds=0.02)
     assert line.length == pytest.approx(path.length, rel=1e-4)
+
+
+# --------------------------------------------------------------------- default deviation
+SPARSE = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 4.0], [9.0, 4.0], [9.0, 8.0]])
+
+
+def _dense(points: np.ndarray, step: float = 0.1) -> np.ndarray:
+    out = [points[0]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        n = int(np.ceil(np.linalg.norm(b - a) / step))
+        out += [a + (b - a) * k / n for k in range(1, n + 1)]
+    return np.array(out)
+
+
+def _hausdorff(path, polyline) -> float:
+    """Independent of the module: shapely's Hausdorff distance on dense samples."""
+    g = path.evaluate(np.linspace(0.0, path.length, 4001))
+    curve = shapely.LineString(np.column_stack([g.x, g.y]))
+    return float(shapely.hausdorff_distance(curve, shapely.LineString(polyline), densify=0.01))
+
+
+@pytest.mark.parametrize("dense", [False, True], ids=["sparse", "dense 0.1 m"])
+def test_default_stays_near_a_cornered_polyline_and_within_limits(dense):
+    xy = _dense(SPARSE) if dense else SPARSE
+    path = path_from_polyline(xy)
+    poly_len = 17.0
+    assert path.length <= 1.1 * poly_len
+    assert path.polyline_length_m == pytest.approx(poly_len)
+    dev = _hausdorff(path, SPARSE)
+    assert dev <= 0.5 + 1e-3
+    assert path.deviation_m == pytest.approx(dev, abs=5e-3)
+    # The heading never turns back on itself (no loop): it changes by the corners' sum.
+    g = path.evaluate(np.linspace(0.0, path.length, 2001))
+    assert np.ptp(g.theta) < math.pi / 2 + 1e-3  # a loop would add 2π
+    result = cp.verify(cp.time_parameterize(path))
+    assert result.ok, result.failures()
+
+
+def test_deviation_bound_is_configurable_and_enforced():
+    tight = path_from_polyline(SPARSE, max_deviation_m=0.2)
+    assert _hausdorff(tight, SPARSE) <= 0.2 + 1e-3
+    assert tight.rounding_m < path_from_polyline(SPARSE).rounding_m
+    with pytest.raises(PolylineError, match="strays"):
+        path_from_polyline(SPARSE, rounding_m=2.0)  # cuts the corners by about 1.1 m
+    with pytest.raises(PolylineError, match="strays"):
+        path_from_polyline(SPARSE, rounding_m=0.0)  # interpolating overshoots
+    loose = path_from_polyline(SPARSE, rounding_m=0.0, max_deviation_m=math.inf)
+    assert loose.length > 1.1 * 17.0  # what the old default did: a loop-like overshoot
