@@ -593,7 +593,11 @@ def _stray(path: PolylinePath, poly_len: float, bound: float) -> str:
         f"the smooth path strays {path.deviation_m:.3g} m from the polyline (bound "
         f"{bound:g} m) and is {path.length:.4g} m long for a {poly_len:.4g} m polyline "
         f"(at most {MAX_LENGTH_RATIO:g}x) with rounding_m = {path.rounding_m:g} m; "
-        "use a smaller rounding_m, or raise max_deviation_m"
+        + (
+            "round the corners (rounding_m > 0, or the default None)"
+            if path.rounding_m == 0.0
+            else "use a smaller rounding_m, or raise max_deviation_m"
+        )
     )
 
 

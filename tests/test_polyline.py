@@ -368,5 +368,7 @@ def test_deviation_bound_is_configurable_and_enforced():
         path_from_polyline(SPARSE, rounding_m=2.0)  # cuts the corners by about 1.1 m
     with pytest.raises(PolylineError, match="strays"):
         path_from_polyline(SPARSE, rounding_m=0.0)  # interpolating overshoots
-    loose = path_from_polyline(SPARSE, rounding_m=0.0, max_deviation_m=math.inf)
-    assert loose.length > 1.1 * 17.0  # what the old default did: a loop-like overshoot
+    # Even without a deviation bound the length bound holds: the old default (interpolate)
+    # was 22.85 m long for this 17 m polyline.
+    with pytest.raises(PolylineError, match=r"22\.8\d m long for a 17 m polyline"):
+        path_from_polyline(SPARSE, rounding_m=0.0, max_deviation_m=math.inf)
