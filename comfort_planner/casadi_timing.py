@@ -131,7 +131,9 @@ class Grid:
 
 
 @lru_cache(maxsize=16)
-def _build_solver(counts: tuple[int, ...], curved: tuple[int, ...], max_iter: int, tol: float):
+def _build_solver(
+    counts: tuple[int, ...], curved: tuple[int, ...], max_iter: int, tol: float, warm: bool = False
+):
     """The NLP for one grid layout; route data enter as parameters.
 
     Parameters of the NLP: Δs (N), κ at the nodes (N+1) and at the interval midpoints
@@ -186,6 +188,15 @@ def _build_solver(counts: tuple[int, ...], curved: tuple[int, ...], max_iter: in
         "ipopt.tol": tol,
         "ipopt.mu_strategy": "monotone",  # fewer linear solves per iteration than adaptive
     }
+    if warm:  # re-planning (replanning.py): start from the previous primal-dual point
+        opts.update(
+            {
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.mu_init": 1e-4,
+                "ipopt.warm_start_bound_push": 1e-6,
+                "ipopt.warm_start_mult_bound_push": 1e-6,
+            }
+        )
     solver = ca.nlpsol("comfort_time", "ipopt", nlp, opts)
     return solver, n
 
@@ -222,6 +233,7 @@ class CasadiTiming:
         tol: float = 1e-8,
         max_rounds: int = 4,
         fixed_layout: int | None = None,
+        warm_start: bool = False,
     ) -> None:
         if not ds > 0.0:
             raise ValueError(f"ds must be positive, got {ds!r}")
@@ -237,6 +249,10 @@ class CasadiTiming:
         # for a rest end, lateral-jerk rows at every node, so the NLP layout depends
         # only on the number of segments and is reused from one horizon to the next.
         self.fixed_layout = None if fixed_layout is None else int(fixed_layout)
+        # ... and with ``warm_start`` each solve of a layout starts from the multipliers of
+        # the previous solve of that layout (IPOPT warm start, with a ``guess`` primal).
+        self.warm_start = bool(warm_start)
+        self._duals: dict = {}
 
     def parameterize(
         self,
@@ -280,7 +296,9 @@ class CasadiTiming:
         )
         kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
         env = _Envelope.around_nodes(path, grid.s, all_curved=self.fixed_layout is not None)
-        solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol)
+        warm = self.warm_start and guess is not None
+        solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol, warm)
+        duals = self._duals.setdefault((grid.counts, env.curved), {}) if warm else None
         margin, x0, iterations = self.margin, None, 0
         for rounds in range(1, self.max_rounds + 1):  # noqa: B007 (reported in info)
             tight = _shrunk(limits, margin)
@@ -294,7 +312,7 @@ class CasadiTiming:
             if x0 is None:
                 x0 = _initial_guess(grid.s, cap, tight, ends)
             xs, status, iters = _solve(
-                solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior
+                solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior, duals
             )
             iterations += iters
             traj = _trajectory(path, grid, xs, n, limits, self.name)
@@ -348,7 +366,9 @@ def _shrunk(limits: Limits, margin: float) -> Limits:
     )
 
 
-def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(0.0, 0.0)):
+def _solve(
+    solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(0.0, 0.0), duals=None
+):
     """One IPOPT solve; returns (x, status, iterations) or raises PlanningError."""
     lbv, ubv = np.zeros(n + 1), cap.copy()
     # No stop at interior waypoints: a small speed floor there (bounds as bounds).
@@ -397,6 +417,7 @@ def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(
             [tight.jerk_max],
         ]
     )
+    warm = {} if not duals else {"lam_x0": duals["lam_x"], "lam_g0": duals["lam_g"]}
     sol = solver(
         x0=x0,
         p=params,
@@ -404,6 +425,7 @@ def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(
         ubx=np.concatenate([ubv, uba, ubh]),
         lbg=lbg,
         ubg=ubg,
+        **warm,
     )
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
@@ -420,6 +442,8 @@ def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(
             f"iterations on a {n}-interval grid; try a coarser --ds or looser limits",
             status=status,
         )
+    if duals is not None:  # kept for the next warm start of this layout
+        duals["lam_x"], duals["lam_g"] = sol["lam_x"], sol["lam_g"]
     return np.asarray(sol["x"]).ravel(), status, int(stats.get("iter_count", -1))
 
 

@@ -173,6 +173,8 @@ class SubPath:
     length: float = field(init=False)
     segment_bounds: np.ndarray = field(init=False)
     segment_names: tuple[str, ...] = field(init=False)
+    _eps: float = field(init=False, repr=False)
+    _ends: np.ndarray = field(init=False, repr=False)  # κ, κ' just inside both ends
 
     def __post_init__(self) -> None:
         s0, s1 = float(self.s0), float(self.s1)
@@ -184,6 +186,10 @@ class SubPath:
         first = int(segment_index(s0 + 1e-9, b, float(self.parent.length)))
         names = tuple(self.parent.segment_names[first : first + bounds.size - 1])
         bounds.setflags(write=False)
+        eps = min(1e-9, 0.25 * (s1 - s0))
+        inside = self.parent.evaluate(np.array([s0 + eps, s1 - eps]))
+        object.__setattr__(self, "_eps", eps)
+        object.__setattr__(self, "_ends", np.array([inside.kappa, inside.dkappa], dtype=float))
         object.__setattr__(self, "s0", s0)
         object.__setattr__(self, "s1", s1)
         object.__setattr__(self, "length", s1 - s0)
@@ -195,13 +201,12 @@ class SubPath:
         s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
         g = self.parent.evaluate(s_arr + self.s0)
         kappa, dkappa = g.kappa, g.dkappa
-        eps = min(1e-9, 0.25 * self.length)
-        ends = (s_arr < eps) | (s_arr > self.length - eps)
-        if np.any(ends):  # one-sided curvature at the ends (a jump may sit there)
-            s_in = np.clip(s_arr[ends] + self.s0, self.s0 + eps, self.s1 - eps)
-            inside = self.parent.evaluate(s_in)
+        eps = self._eps
+        first, last = s_arr < eps, s_arr > self.length - eps
+        if first.any() or last.any():  # one-sided curvature at the ends (a jump may sit there)
             kappa, dkappa = np.array(kappa), np.array(dkappa)
-            kappa[ends], dkappa[ends] = inside.kappa, inside.dkappa
+            kappa[first], dkappa[first] = self._ends[0, 0], self._ends[1, 0]
+            kappa[last], dkappa[last] = self._ends[0, 1], self._ends[1, 1]
         return PathSample(
             s=_frozen_copy(s_arr),
             x=g.x,

@@ -334,7 +334,9 @@ class HorizonPlanner:
         if not horizon > 0.0:
             raise ValueError(f"horizon must be positive, got {horizon!r}")
         self.horizon = float(horizon)
-        self.method = _WarmStart(CasadiTiming(fixed_layout=int(per_segment), tol=tol))
+        self.method = _WarmStart(
+            CasadiTiming(fixed_layout=int(per_segment), tol=tol, warm_start=True)
+        )
         self._last: Trajectory | None = None
 
     def replan(self, trajectory: Trajectory, t: float, limits: Limits | None = None) -> Trajectory:
