@@ -149,3 +149,29 @@ def test_a_kink_raises_naming_the_arc_length():
 
     with pytest.raises(PathError, match=r"kink of 17.2° at s = 2(\.0+\d*)? m"):
         cp.time_parameterize(Kinked())
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    v=st.floats(0.0, 1.0),
+    a=st.floats(-0.2, 0.2),
+    stop_at=st.sets(st.integers(1, 3), max_size=2),
+    dwell=st.floats(0.0, 2.0),
+)
+def test_random_start_states_with_stops(v, a, stop_at, dwell):
+    start = cp.PathState(v, a)
+    stops = [Stop(k, dwell) for k in sorted(stop_at)]
+    try:
+        traj = cp.time_parameterize(PATH, start=start, stops=stops)
+    except PlanningError as exc:
+        assert exc.status == "infeasible_boundary", str(exc)
+        return
+    first = traj.at(np.array([0.0, 1e-4]))
+    chord = np.hypot(np.diff(first.x), np.diff(first.y))[0] / 1e-4
+    assert chord == pytest.approx(v, abs=1e-3)
+    for stop in stops:
+        s = PATH.segment_bounds[stop.waypoint]
+        t_arrive = traj.profile.time_at(np.array([s]))[0]
+        assert abs(traj.at(np.array([t_arrive])).v[0]) < 1e-9
+    result = verify(traj)
+    assert result.ok, result.failures()
