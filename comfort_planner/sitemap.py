@@ -1,6 +1,12 @@
 """A site map: a graph of waypoints between named places, and routes over it.
 
-The map file is TOML (metres)::
+The map file is TOML (metres; top-level keys come before the first table)::
+
+    # Places: the destinations (default: every node). Optional.
+    places = ["lobby", "room_a", "room_b"]
+
+    # Edges: corridors the chair may drive along, both ways.
+    edges = [["lobby", "hall"], ["hall", "room_a"], ["hall", "room_b"]]
 
     # Nodes: every point of the graph, x and y in metres.
     [nodes]
@@ -8,12 +14,6 @@ The map file is TOML (metres)::
     hall = [8.0, 0.0]
     room_a = [8.0, 6.0]
     room_b = [14.0, 0.0]
-
-    # Edges: corridors the chair may drive along, both ways.
-    edges = [["lobby", "hall"], ["hall", "room_a"], ["hall", "room_b"]]
-
-    # Places: the destinations (default: every node). Optional.
-    places = ["lobby", "room_a", "room_b"]
 
 A route from one place to another is the shortest path over the edges (Euclidean edge
 lengths, :func:`scipy.sparse.csgraph.dijkstra`), turned into waypoints: one per node on

@@ -1,0 +1,347 @@
+"""``campaign``: specs, Dask (LocalCluster and a dask scheduler/worker pair), resume,
+killed workers, interrupts, failures recorded per case, and rows equal to ``plan``."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import pytest
+
+from comfort_planner.campaign import load_spec, read_results, run_campaign
+from comfort_planner.campaign_cli import main
+from comfort_planner.cli import main as plan_main
+from comfort_planner.sitemap import MapError, parse_map
+
+CORNER = "name,x,y,theta\nA,0,0,0\nB,4,0,0\nC,6,2,1.5707963267948966\n"
+SHORT = "name,x,y,theta\nA,0,0,0\nB,3,0,0\nC,5,1,0.7853981633974483\n"
+BAD = "name,x,y\nA,0,0\nB,1,0\n"
+
+
+def write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def rows_of(out: Path) -> list[dict]:
+    return pq.read_table(out / "results.parquet").to_pylist()
+
+
+# ---------------------------------------------------------------------------------------
+# A real LocalCluster of two worker processes
+# ---------------------------------------------------------------------------------------
+
+# 4 cases: one ok, one outside its limits (toppra's jerk), two with a bad route.
+LOCAL_SPEC = """
+routes = ["routes/*.csv"]
+methods = ["casadi", "toppra"]
+"""
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("local")
+    write(d / "routes" / "corner.csv", CORNER)
+    write(d / "routes" / "bad.csv", BAD)
+    spec = write(d / "spec.toml", LOCAL_SPEC)
+    out = d / "out"
+    code = main([str(spec), "--out", str(out), "--workers", "2"])
+    return d, spec, out, code
+
+
+def test_local_cluster_records_every_case_with_its_status(local_run, capsys):
+    d, spec, out, code = local_run
+    rows = rows_of(out)
+    assert code == 5  # not every case is ok
+    assert len(rows) == 4 and len({r["case_id"] for r in rows}) == 4
+    by = {(r["route"], r["method"]): r for r in rows}
+    for method in ("casadi", "toppra"):
+        bad = by[("routes/bad.csv", method)]
+        assert bad["status"] == "bad_input" and "theta" in bad["error"]
+        assert bad["trip_time_s"] is None and bad["verified"] is None
+    ok = by[("routes/corner.csv", "casadi")]
+    assert ok["status"] == "ok" and ok["verified"] and ok["error"] == ""
+    assert ok["aw_max"] == 0.31 and ok["worst_segment_a_w"] <= 0.31 * 1.02
+    violated = by[("routes/corner.csv", "toppra")]
+    assert violated["status"] == "limits_violated" and violated["verified"] is False
+    assert "peak tangential jerk" in violated["error"]
+    # Both workers took cases, and the CSV holds what the Parquet file holds.
+    assert len({r["worker"] for r in rows}) == 2
+    csv_rows = pacsv.read_csv(out / "results.csv").to_pylist()
+    assert [r["case_id"] for r in csv_rows] == [r["case_id"] for r in rows]
+    assert [r["status"] for r in csv_rows] == [r["status"] for r in rows]
+    assert [r["trip_time_s"] for r in csv_rows] == [r["trip_time_s"] for r in rows]
+    assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_rows_equal_plan_for_the_case_alone(local_run, tmp_path, capsys):
+    d, spec, out, _ = local_run
+    for row in rows_of(out):
+        if row["trip_time_s"] is None:
+            continue
+        rep = tmp_path / f"{row['case_id']}.json"
+        code = plan_main(
+            [str(d / row["route"]), "--method", row["method"], "--aw-max", str(row["aw_max"]),
+             "--report", str(rep)]
+        )  # fmt: skip
+        assert code == (0 if row["status"] == "ok" else 5)
+        report = json.loads(rep.read_text())
+        assert row["trip_time_s"] == pytest.approx(report["duration_s"], rel=1e-9, abs=1e-9)
+        assert row["worst_segment_a_w"] == pytest.approx(report["worst_segment_a_w"], rel=1e-9)
+        assert report["status"] == row["status"]
+
+
+def test_resume_runs_no_finished_case_again(local_run, capsys):
+    d, spec, out, _ = local_run
+    before = rows_of(out)
+    parts = sorted(p.name for p in (out / "parts").iterdir())
+    capsys.readouterr()
+    assert main([str(spec), "--out", str(out)]) == 5
+    text = capsys.readouterr().out
+    assert "ran 0, 4 already done" in text
+    assert rows_of(out) == before  # same rows, same workers and elapsed times
+    assert sorted(p.name for p in (out / "parts").iterdir()) == parts
+    # A larger spec runs only its new cases; the old rows stay as they were.
+    bigger = write(
+        d / "bigger.toml", 'routes = ["routes/*.csv"]\n[limits]\naw_max = [0.31, 0.25]\n'
+    )
+    assert main([str(bigger), "--out", str(out), "--workers", "1"]) == 5
+    text = capsys.readouterr().out
+    assert "4 cases" in text and "ran 2, 2 already done" in text
+    after = {r["case_id"]: r for r in rows_of(out)}
+    for r in before:
+        if r["method"] == "casadi":
+            assert after[r["case_id"]] == r
+    new = [r for r in after.values() if r["aw_max"] == 0.25]
+    assert sorted(r["status"] for r in new) == ["bad_input", "ok"]
+    slower = next(r for r in new if r["status"] == "ok")
+    assert slower["trip_time_s"] > next(r for r in before if r["status"] == "ok")["trip_time_s"]
+
+
+# ---------------------------------------------------------------------------------------
+# dask scheduler / dask worker started as subprocesses
+# ---------------------------------------------------------------------------------------
+
+DASK = [sys.executable, "-c", "import sys; from dask.__main__ import main; sys.exit(main())"]
+
+
+def _start(args, log):
+    return subprocess.Popen(
+        DASK + args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+    )
+
+
+def _stop(proc):
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+
+
+def _wait_workers(address, n, timeout=60.0):
+    from distributed import Client
+
+    with Client(address, timeout="20s") as c:
+        c.wait_for_workers(n, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    d = tmp_path_factory.mktemp("dask")
+    sched_file = d / "scheduler.json"
+    log = open(d / "dask.log", "w")  # noqa: SIM115
+    procs = [
+        _start(
+            ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+             "--scheduler-file", str(sched_file)],
+            log,
+        )
+    ]  # fmt: skip
+    worker = ["worker", "--scheduler-file", str(sched_file), "--nworkers", "1", "--nthreads",
+              "1", "--no-dashboard", "--host", "127.0.0.1"]  # fmt: skip
+    try:
+        t0 = time.monotonic()
+        while not sched_file.exists() or not sched_file.read_text().strip():
+            assert time.monotonic() - t0 < 60, "dask scheduler did not start"
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        procs.append(_start(worker, log))
+        _wait_workers(address, 1)
+        yield {"address": address, "worker": worker, "log": log, "dir": d}
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+        log.close()
+
+
+# 4 initial errors x 2 seeds = 8 tracked cases.
+TRACK_SPEC = """
+routes = ["corner.csv"]
+[limits]
+aw_max = 0.31
+[track]
+init_error_grid = { xe = [-0.5, 0.5], ye = [-0.5, 0.5] }
+seeds = [0, 1]
+"""
+
+
+def _worker_addresses(address):
+    from distributed import Client
+
+    with Client(address, timeout="20s") as c:
+        return set(c.scheduler_info()["workers"])
+
+
+def test_dask_scheduler_and_workers_with_one_killed_mid_run(cluster, tmp_path):
+    """``campaign --scheduler`` on ``dask scheduler`` + two ``dask worker`` processes; one
+    worker (with its nanny) is killed mid-run: no case lost, none twice."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "track.toml", TRACK_SPEC)
+    extra = _start(cluster["worker"], cluster["log"])
+    try:
+        _wait_workers(cluster["address"], 2)
+        addresses = _worker_addresses(cluster["address"])
+        out = tmp_path / "out"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "comfort_planner.campaign_cli", str(spec), "--out", str(out),
+             "--scheduler", cluster["address"]],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        t0 = time.monotonic()
+        while not list((out / "parts").glob("part-*.parquet")) if out.exists() else True:
+            assert proc.poll() is None and time.monotonic() - t0 < 120
+            time.sleep(0.05)
+        assert proc.poll() is None, "the campaign ended before a worker could be killed"
+        assert len(read_results(out)) < 8
+        os.killpg(extra.pid, signal.SIGKILL)  # the worker and its nanny, mid-run
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        _stop(extra)
+    assert proc.returncode == 0, stderr
+    assert stderr == ""  # no progress line when stderr is not a terminal
+    rows = rows_of(out)
+    assert len(rows) == 8 and len({r["case_id"] for r in rows}) == 8
+    assert {r["seed"] for r in rows} == {0, 1}
+    assert all(r["status"] == "ok" for r in rows)
+    # The cases ran on the dask worker processes, not in the campaign's.
+    assert {r["worker"] for r in rows} <= addresses
+    assert all(r["settle_time_s"] > 0 and r["max_xe"] < 0.05 for r in rows)
+    committed = [r["case_id"] for p in (out / "parts").glob("part-*.parquet")
+                 for r in pq.read_table(p).to_pylist()]  # fmt: skip
+    assert sorted(committed) == sorted(r["case_id"] for r in rows)  # none committed twice
+
+
+def test_interrupt_leaves_a_consistent_resumable_folder(cluster, tmp_path):
+    write(tmp_path / "corner.csv", CORNER)
+    spec_file = write(
+        tmp_path / "sweep.toml",
+        'routes = ["corner.csv"]\n[limits]\naw_max = [0.2, 0.22, 0.24, 0.26, 0.28, 0.3]\n',
+    )
+    spec = load_spec(spec_file)
+    out = tmp_path / "out"
+    seen = []
+
+    def ctrl_c_after_two(done, total, failed):
+        seen.append(done)
+        if done >= 2:
+            raise KeyboardInterrupt
+
+    first = run_campaign(spec, out, scheduler=cluster["address"], progress=ctrl_c_after_two)
+    assert first.interrupted and not first.ok
+    assert 2 <= len(first.rows) < 6 and len(rows_of(out)) == len(first.rows)
+    assert {r["case_id"] for r in read_results(out)} == {r["case_id"] for r in first.rows}
+    second = run_campaign(spec, out, scheduler=cluster["address"])
+    assert second.ok and second.skipped == len(first.rows)
+    assert second.ran == 6 - len(first.rows)
+    rows = rows_of(out)
+    assert len(rows) == 6 and len({r["case_id"] for r in rows}) == 6
+    assert [r["aw_max"] for r in rows] == [0.2, 0.22, 0.24, 0.26, 0.28, 0.3]
+    trips = [r["trip_time_s"] for r in rows]
+    assert trips == sorted(trips, reverse=True)  # a looser bound never slows the trip
+
+
+# ---------------------------------------------------------------------------------------
+# Specs and maps
+# ---------------------------------------------------------------------------------------
+
+BAD_SPECS = {
+    "not toml": ("routes = [", "not TOML"),
+    "unknown key": ('routes = ["r.csv"]\nroute = 1\n', "'route'"),
+    "neither": ('methods = ["casadi"]\n', "either routes"),
+    "glob": ('routes = ["nope/*.csv"]\n', "matches no file"),
+    "missing file": ('routes = ["missing.csv"]\n', "missing.csv"),
+    "method": ('routes = ["r.csv"]\nmethods = ["fast"]\n', "'fast'"),
+    "limit value": ('routes = ["r.csv"]\n[limits]\naw_max = [0.3, -1]\n', "aw_max"),
+    "limit field": ('routes = ["r.csv"]\n[limits]\nspeed = 1\n', "'speed'"),
+    "limit type": ('routes = ["r.csv"]\n[limits]\naw_max = "high"\n', "aw_max"),
+    "seeds": ('routes = ["r.csv"]\n[track]\nseeds = [-1]\n', "seeds"),
+    "init error": ('routes = ["r.csv"]\n[track]\ninit_error = [[1, 2]]\n', "init_error"),
+    "controller": ('routes = ["r.csv"]\n[track]\ncontroller = "pid"\n', "'pid'"),
+    "ds": ('routes = ["r.csv"]\n[timing]\nds = 0\n', "ds"),
+    "obstacles": ('routes = ["r.csv"]\nobstacles = "none.wkt"\n', "none.wkt"),
+    "map": ('[all_pairs]\nmap = "site.toml"\n', "no path from"),
+    "too many": ('routes = ["r.csv"]\n[limits]\naw_max = [0.1, 0.2, 0.3]\n', "more than"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_SPECS))
+def test_bad_spec_is_one_line_exit_2_nothing_written(name, tmp_path, capsys):
+    text, needle = BAD_SPECS[name]
+    write(tmp_path / "r.csv", CORNER)
+    write(
+        tmp_path / "site.toml",
+        'edges = [["a", "b"]]\n[nodes]\na = [0, 0]\nb = [1, 0]\nc = [5, 5]\n',
+    )
+    spec = write(tmp_path / "spec.toml", text)
+    out = tmp_path / "out"
+    code = main([str(spec), "--out", str(out), "--max-cases", "2"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert needle in err and "spec.toml" in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv", [["--workers", "0"], ["--scheduler", "localhost:8786"], ["--max-cases", "0"]]
+)
+def test_bad_options_exit_2(argv, tmp_path, capsys):
+    spec = write(tmp_path / "spec.toml", 'routes = ["r.csv"]\n')
+    write(tmp_path / "r.csv", CORNER)
+    assert main([str(spec), "--out", str(tmp_path / "out"), *argv]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_case_ids_are_stable_and_follow_the_content(tmp_path):
+    write(tmp_path / "r.csv", CORNER)
+    spec = write(tmp_path / "s.toml", 'routes = ["r.csv"]\n[limits]\naw_max = [0.25, 0.31]\n')
+    ids = [c.case_id for c in load_spec(spec).cases()]
+    assert ids == [c.case_id for c in load_spec(spec).cases()] and len(set(ids)) == 2
+    write(tmp_path / "r.csv", SHORT)  # same file name, other content: other cases
+    assert set(ids).isdisjoint(c.case_id for c in load_spec(spec).cases())
+
+
+def test_all_pairs_routes_follow_the_shortest_path():
+    site = parse_map(
+        'places = ["a", "c"]\n'
+        'edges = [["a", "b"], ["b", "c"], ["a", "d"], ["d", "c"]]\n'
+        "[nodes]\na = [0, 0]\nb = [4, 0]\nc = [4, 4]\nd = [0, 9]\n"
+    )
+    routes = site.routes()
+    assert set(routes) == {("a", "c"), ("c", "a")}
+    from waypoints import parse_route
+
+    there = parse_route(routes[("a", "c")])
+    assert there.names == ("a", "b", "c")  # via b (8 m), not d (9 + 5.7 m)
+    assert there.theta[0] == pytest.approx(0.0)
+    assert there.theta[1] == pytest.approx(0.7853981633974483)  # bisector at the corner
+    assert there.theta[2] == pytest.approx(1.5707963267948966)
+    back = parse_route(routes[("c", "a")])
+    assert back.names == ("c", "b", "a") and back.theta[0] == pytest.approx(-1.5707963267948966)
+    with pytest.raises(MapError, match="unknown node"):
+        parse_map('edges = [["a", "x"]]\n[nodes]\na = [0, 0]\nb = [1, 0]\n', "m.toml")
