@@ -934,7 +934,8 @@ def _connect(workers: int | None, scheduler: str | None):
         n_workers=n,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        host="127.0.0.1",  # scheduler, workers and their HTTP endpoints: this machine only
+        dashboard_address="127.0.0.1:0",
         silence_logs=logging.CRITICAL,
     )
     return Client(cluster), cluster

@@ -265,6 +265,27 @@ def test_interrupt_leaves_a_consistent_resumable_folder(cluster, tmp_path):
     assert trips == sorted(trips, reverse=True)  # a looser bound never slows the trip
 
 
+def test_obstacles_are_swept_for_every_case(cluster, tmp_path, capsys):
+    write(tmp_path / "corner.csv", CORNER)
+    write(tmp_path / "short.csv", SHORT)
+    # A pillar on the short route's second segment, clear of the corner route's path.
+    write(tmp_path / "map.wkt", "POLYGON ((4.4 0.6, 4.6 0.6, 4.6 0.8, 4.4 0.8, 4.4 0.6))\n")
+    spec = write(tmp_path / "s.toml", 'routes = ["*.csv"]\nobstacles = "map.wkt"\n')
+    outcome = run_campaign(load_spec(spec), tmp_path / "out", scheduler=cluster["address"])
+    by = {r["route"]: r for r in outcome.rows}
+    assert by["short.csv"]["status"] == "collision" and "line 1" in by["short.csv"]["error"]
+    assert by["corner.csv"]["status"] == "ok"
+    rep = tmp_path / "r.json"
+    code = plan_main(
+        [str(tmp_path / "corner.csv"), "--obstacles", str(tmp_path / "map.wkt"),
+         "--report", str(rep)]
+    )  # fmt: skip
+    assert code == 0
+    clear = min(s["min_clearance_m"] for s in json.loads(rep.read_text())["obstacles"]["segments"])
+    assert by["corner.csv"]["min_clearance_m"] == pytest.approx(clear, abs=1e-12)
+    assert plan_main([str(tmp_path / "short.csv"), "--obstacles", str(tmp_path / "map.wkt")]) == 4
+
+
 # ---------------------------------------------------------------------------------------
 # Specs and maps
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,157 @@
+"""Campaign throughput: Dask with 1 and 2 workers, a bare in-process loop, a shell loop.
+
+    python benchmarks/bench_campaign.py [--cases-per-route N] [--track]
+
+The same cases (the example routes × N values of aw_max, CasADi) are run four ways in
+one process run:
+
+1. a bare in-process loop of :func:`comfort_planner.run_case` (the floor: no Dask);
+2. ``run_campaign`` on a ``LocalCluster`` of 1 worker process;
+3. the same with 2 worker processes;
+4. a shell-style loop of ``plan`` processes, one per case (what the issue replaced).
+
+Cluster start-up is timed apart from the campaign itself (the campaign is given the
+cluster's address). Wall time and CPU time (this process plus its children or the
+workers) are printed; per-case overhead is the campaign's wall time per case minus the
+bare loop's. The machine is shared and noisy: compare ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from comfort_planner.campaign import load_spec, run_campaign  # noqa: E402
+from comfort_planner.pipeline import run_case  # noqa: E402
+
+
+def _spec(folder: Path, n: int, track: bool) -> Path:
+    values = ", ".join(f"{0.2 + 0.12 * i / max(n - 1, 1):.4f}" for i in range(n))
+    routes = ", ".join(f'"{p}"' for p in sorted((ROOT / "examples" / "routes").glob("*.csv")))
+    text = f'routes = [{routes}]\nmethods = ["casadi"]\n[limits]\naw_max = [{values}]\n'
+    if track:
+        text += "[track]\ninit_error = [-0.5, -0.5, 0.0]\n"
+    spec = folder / "bench.toml"
+    spec.write_text(text)
+    return spec
+
+
+def _cpu_children() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _worker_cpu(client) -> float:
+    return sum(client.run(time.process_time).values())
+
+
+def bench_cluster(spec, n_workers: int, out: Path):
+    from distributed import Client, LocalCluster
+
+    t0 = time.perf_counter()
+    cluster = LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",  # scheduler, workers and their HTTP endpoints: this machine only
+        dashboard_address="127.0.0.1:0",
+        silence_logs=logging.CRITICAL,
+    )
+    client = Client(cluster)
+    # Import the package on every worker before timing (a worker process starts cold).
+    client.run(lambda: __import__("comfort_planner.campaign"))
+    start = time.perf_counter() - t0
+    cpu0 = _worker_cpu(client)
+    t1 = time.perf_counter()
+    outcome = run_campaign(spec, out, scheduler=cluster.scheduler_address)
+    wall = time.perf_counter() - t1
+    cpu = _worker_cpu(client) - cpu0
+    builds = client.run(_nlp_builds)
+    client.close()
+    cluster.close()
+    assert outcome.ok, outcome.counts()
+    return start, wall, cpu, outcome, builds
+
+
+def _nlp_builds():
+    """(NLP builds, cached reuses) in this process, if the CasADi module caches with
+    functools.lru_cache (None otherwise)."""
+    from comfort_planner import casadi_timing
+
+    info = getattr(getattr(casadi_timing, "_build_solver", None), "cache_info", None)
+    return None if info is None else (info().misses, info().hits)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases-per-route", type=int, default=12)
+    ap.add_argument("--track", action="store_true", help="track every case in closed loop")
+    ap.add_argument("--no-shell", action="store_true", help="skip the plan-process loop")
+    args = ap.parse_args()
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        spec_file = _spec(folder, args.cases_per_route, args.track)
+        spec = load_spec(spec_file)
+        cases = list(spec.cases())
+        n = len(cases)
+        print(
+            f"{n} cases ({len(spec.routes)} routes x {args.cases_per_route} aw_max values"
+            f"{', tracked' if args.track else ''}), CasADi; os.cpu_count() = {os.cpu_count()}"
+        )
+
+        # 1. Bare in-process loop (this process; NLPs built on first use, as on a worker).
+        c0, t0 = time.process_time(), time.perf_counter()
+        trips = {}
+        for c in cases:
+            r = run_case(c.pipeline_case())
+            assert r.ok, r.error
+            trips[c.case_id] = r.trajectory.duration
+        bare_wall, bare_cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(
+            f"bare run_case loop : {bare_wall:7.2f} s wall {bare_cpu:7.2f} s CPU  "
+            f"{n / bare_wall:6.2f} cases/s  {bare_wall / n * 1e3:7.1f} ms/case"
+        )
+
+        results = {}
+        for w in (1, 2):
+            start, wall, cpu, outcome, builds = bench_cluster(spec, w, folder / f"out{w}")
+            results[w] = wall
+            for row in outcome.rows:
+                assert abs(row["trip_time_s"] - trips[row["case_id"]]) < 1e-9
+            print(
+                f"campaign {w} worker{'s' if w > 1 else ' '} : {wall:7.2f} s wall {cpu:7.2f} s "
+                f"CPU  {n / wall:6.2f} cases/s  {wall / n * 1e3:7.1f} ms/case  "
+                f"(+{(wall / n - bare_wall / n * (1 if w == 1 else 0.5)) * 1e3:6.1f} ms/case "
+                f"over bare{'/2' if w > 1 else ''}; cluster start {start:.1f} s)"
+            )
+        print(f"2 workers / 1 worker throughput ratio: {results[1] / results[2]:.2f}")
+
+        if not args.no_shell:
+            cpu0, t0 = _cpu_children(), time.perf_counter()
+            plan = [sys.executable, "-m", "comfort_planner.cli"]
+            for c in cases:
+                argv = [*plan, c.route.path, "--aw-max", str(c.limits.aw_max)]
+                if args.track:
+                    argv += ["--track", "--init-error=-0.5,-0.5,0"]
+                subprocess.run(argv, check=True, capture_output=True, cwd=ROOT)
+            wall, cpu = time.perf_counter() - t0, _cpu_children() - cpu0
+            print(
+                f"shell loop of plan : {wall:7.2f} s wall {cpu:7.2f} s CPU  "
+                f"{n / wall:6.2f} cases/s  {wall / n * 1e3:7.1f} ms/case"
+            )
+            print(f"campaign 2 workers vs plan loop: {wall / results[2]:.1f}x faster")
+
+
+if __name__ == "__main__":
+    main()
