@@ -55,32 +55,20 @@ def _worker_cpu(client) -> float:
     return sum(client.run(time.process_time).values())
 
 
-def bench_cluster(spec, n_workers: int, out: Path):
-    from distributed import Client, LocalCluster
+def _warm_imports():
+    import importlib
 
-    t0 = time.perf_counter()
-    cluster = LocalCluster(
-        n_workers=n_workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",  # scheduler, workers and their HTTP endpoints: this machine only
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.CRITICAL,
-    )
-    client = Client(cluster)
-    # Import the package on every worker before timing (a worker process starts cold).
-    client.run(lambda: __import__("comfort_planner.campaign"))
-    start = time.perf_counter() - t0
-    cpu0 = _worker_cpu(client)
-    t1 = time.perf_counter()
-    outcome = run_campaign(spec, out, scheduler=cluster.scheduler_address)
-    wall = time.perf_counter() - t1
-    cpu = _worker_cpu(client) - cpu0
-    builds = client.run(_nlp_builds)
-    client.close()
-    cluster.close()
-    assert outcome.ok, outcome.counts()
-    return start, wall, cpu, outcome, builds
+    for name in ("comfort_planner.campaign", "comfort_planner.casadi_timing",
+                 "comfort_planner.comfort", "comfort_planner.verify", "smc.navigation",
+                 "smc.track"):  # fmt: skip
+        importlib.import_module(name)
+
+
+NOOPS = 300
+
+
+def _noop(i: int) -> int:
+    return i
 
 
 def _nlp_builds():
@@ -92,17 +80,58 @@ def _nlp_builds():
     return None if info is None else (info().misses, info().hits)
 
 
+def bench_cluster(spec, n_workers: int, out: Path) -> dict:
+    from distributed import Client, LocalCluster
+
+    t0 = time.perf_counter()
+    cluster = LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        silence_logs=logging.CRITICAL,
+    )
+    client = Client(cluster)
+    # Import on every worker what the bare loop's process has imported before timing (a
+    # worker process starts cold); NLP builds are not warmed: both pay them.
+    client.run(_warm_imports)
+    start = time.perf_counter() - t0
+    cpu0 = _worker_cpu(client)
+    t1 = time.perf_counter()
+    outcome = run_campaign(spec, out, scheduler=cluster.scheduler_address)
+    wall = time.perf_counter() - t1
+    cpu = _worker_cpu(client) - cpu0
+    builds = client.run(_nlp_builds)
+    # The fixed cost of a campaign (reading the parts, writing the results and
+    # summary.png): a rerun on the finished folder does only that.
+    t2 = time.perf_counter()
+    again = run_campaign(spec, out, scheduler=cluster.scheduler_address)
+    fixed = time.perf_counter() - t2
+    # Dask's own cost per task, measured apart: no-op tasks on the same workers.
+    cpu1, t3 = _worker_cpu(client), time.perf_counter()
+    client.gather([client.submit(_noop, i, pure=False) for i in range(NOOPS)])
+    noop_wall, noop_cpu = (time.perf_counter() - t3) / NOOPS, (_worker_cpu(client) - cpu1) / NOOPS
+    client.close()
+    cluster.close()
+    assert outcome.ok, outcome.counts()
+    assert again.ran == 0
+    return {"start": start, "wall": wall, "cpu": cpu, "outcome": outcome,
+            "builds": sorted(builds.values()), "fixed": fixed, "noop_wall": noop_wall,
+            "noop_cpu": noop_cpu}  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases-per-route", type=int, default=12)
+    ap.add_argument("--cases-per-route", type=int, default=40)
+    ap.add_argument("--shell-cases", type=int, default=8, help="plan processes to time (8)")
     ap.add_argument("--track", action="store_true", help="track every case in closed loop")
     ap.add_argument("--no-shell", action="store_true", help="skip the plan-process loop")
     args = ap.parse_args()
     os.environ.setdefault("MPLBACKEND", "Agg")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        spec_file = _spec(folder, args.cases_per_route, args.track)
-        spec = load_spec(spec_file)
+        spec = load_spec(_spec(folder, args.cases_per_route, args.track))
         cases = list(spec.cases())
         n = len(cases)
         print(
@@ -123,34 +152,50 @@ def main() -> None:
             f"{n / bare_wall:6.2f} cases/s  {bare_wall / n * 1e3:7.1f} ms/case"
         )
 
-        results = {}
+        runs = {}
         for w in (1, 2):
-            start, wall, cpu, outcome, builds = bench_cluster(spec, w, folder / f"out{w}")
-            results[w] = wall
-            for row in outcome.rows:
+            r = runs[w] = bench_cluster(spec, w, folder / f"out{w}")
+            for row in r["outcome"].rows:  # the same trajectories as the bare loop
                 assert abs(row["trip_time_s"] - trips[row["case_id"]]) < 1e-9
+            per_case = (r["wall"] - r["fixed"]) / n
             print(
-                f"campaign {w} worker{'s' if w > 1 else ' '} : {wall:7.2f} s wall {cpu:7.2f} s "
-                f"CPU  {n / wall:6.2f} cases/s  {wall / n * 1e3:7.1f} ms/case  "
-                f"(+{(wall / n - bare_wall / n * (1 if w == 1 else 0.5)) * 1e3:6.1f} ms/case "
-                f"over bare{'/2' if w > 1 else ''}; cluster start {start:.1f} s)"
+                f"campaign {w} worker{'s' if w > 1 else ' '} : {r['wall']:7.2f} s wall "
+                f"{r['cpu']:7.2f} s CPU  {n / r['wall']:6.2f} cases/s  "
+                f"{r['wall'] / n * 1e3:7.1f} ms/case  (cluster start {r['start']:.1f} s, "
+                f"merge + summary.png {r['fixed']:.2f} s)"
             )
-        print(f"2 workers / 1 worker throughput ratio: {results[1] / results[2]:.2f}")
+            print(
+                f"  without that fixed cost {per_case * 1e3:.1f} ms/case: "
+                f"+{(per_case - bare_wall / n / w) * 1e3:.1f} ms/case over bare/{w}; "
+                f"worker CPU +{(r['cpu'] - bare_cpu) / n * 1e3:.1f} ms/case over bare; "
+                f"NLP (builds, reuses) per worker {r['builds']}"
+            )
+            print(
+                f"  Dask alone ({NOOPS} no-op tasks): {r['noop_wall'] * 1e3:.2f} ms wall, "
+                f"{r['noop_cpu'] * 1e3:.2f} ms worker CPU per task"
+            )
+        print(f"2 workers / 1 worker throughput: {runs[1]['wall'] / runs[2]['wall']:.2f}")
 
         if not args.no_shell:
+            shell = cases[:: max(1, n // args.shell_cases)][: args.shell_cases]
             cpu0, t0 = _cpu_children(), time.perf_counter()
             plan = [sys.executable, "-m", "comfort_planner.cli"]
-            for c in cases:
+            for c in shell:
                 argv = [*plan, c.route.path, "--aw-max", str(c.limits.aw_max)]
                 if args.track:
                     argv += ["--track", "--init-error=-0.5,-0.5,0"]
                 subprocess.run(argv, check=True, capture_output=True, cwd=ROOT)
             wall, cpu = time.perf_counter() - t0, _cpu_children() - cpu0
+            k = len(shell)
             print(
                 f"shell loop of plan : {wall:7.2f} s wall {cpu:7.2f} s CPU  "
-                f"{n / wall:6.2f} cases/s  {wall / n * 1e3:7.1f} ms/case"
+                f"{k / wall:6.2f} cases/s  {wall / k * 1e3:7.1f} ms/case  ({k} of the cases)"
             )
-            print(f"campaign 2 workers vs plan loop: {wall / results[2]:.1f}x faster")
+            print(
+                "per case, campaign on 2 workers against the plan loop: "
+                f"{wall / k / (runs[2]['wall'] / n):.1f}x faster (wall), "
+                f"{cpu / k / (runs[2]['cpu'] / n):.1f}x less CPU"
+            )
 
 
 if __name__ == "__main__":

@@ -57,6 +57,7 @@ __all__ = [
     "parse_spec",
     "run_campaign",
     "read_results",
+    "compact_parts",
 ]
 
 #: The :class:`~comfort_planner.limits.Limits` fields a spec may grid over.
@@ -698,6 +699,33 @@ def read_results(out: str | os.PathLike) -> list[dict]:
     return rows
 
 
+#: More committed parts than this are merged into one at the end of a run.
+COMPACT_PARTS = 64
+
+
+def compact_parts(out: str | os.PathLike, rows: list[dict] | None = None) -> None:
+    """Merge ``out/parts`` into one part holding every committed row once.
+
+    The merged part is written (atomically) before the old ones are removed; a crash in
+    between leaves duplicates that :func:`read_results` drops, never a loss.
+    """
+    import pyarrow.parquet as pq
+
+    from .io import AtomicOutputs
+
+    parts_dir = Path(out, "parts")
+    old = sorted(parts_dir.glob("part-*.parquet"))
+    rows = read_results(out) if rows is None else rows
+    table = _table(rows)
+    stamp = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+    dest = parts_dir / f"part-{stamp}-compact.parquet"
+    with AtomicOutputs() as outs:
+        outs.add(dest, lambda f: pq.write_table(table, f))
+    for p in old:
+        if p != dest:
+            p.unlink()
+
+
 class _Committer:
     """Rows go to atomically written Parquet parts; a case id is committed once."""
 
@@ -759,6 +787,8 @@ class CampaignOutcome:
     lost : int
         Cases that neither finished nor were recorded (workers lost them repeatedly, or
         the run was interrupted); a rerun resumes them.
+    lost_reason : str
+        Why the first lost case was lost (the task's exception), "" if none.
     interrupted : bool
         Stopped by Ctrl-C.
     elapsed_s : float
@@ -772,6 +802,7 @@ class CampaignOutcome:
     ran: int
     skipped: int
     lost: int
+    lost_reason: str
     interrupted: bool
     elapsed_s: float
     workers: int
@@ -862,6 +893,7 @@ def run_campaign(
         todo = [c for c in cases if c.case_id not in done]
         skipped = len(cases) - len(todo)
         ran, lost, interrupted, n_workers = 0, 0, False, 0
+        lost_reasons: list[str] = []
         if todo:
             client, cluster = _connect(workers, scheduler)
             try:
@@ -878,7 +910,15 @@ def run_campaign(
                 )
                 try:
                     ran, failed = _submit_all(
-                        client, spec, todo, committer, skipped, len(cases), failed, progress
+                        client,
+                        spec,
+                        todo,
+                        committer,
+                        skipped,
+                        len(cases),
+                        failed,
+                        progress,
+                        lost_reasons,
                     )
                 except KeyboardInterrupt:
                     interrupted = True
@@ -892,7 +932,10 @@ def run_campaign(
             out.mkdir(parents=True, exist_ok=True)
             if lock is None:
                 lock = _Lock(out)
-        by_id = {r["case_id"]: r for r in read_results(out)}
+        committed = read_results(out)
+        if not interrupted and len(list((out / "parts").glob("part-*.parquet"))) > COMPACT_PARTS:
+            compact_parts(out, committed)
+        by_id = {r["case_id"]: r for r in committed}
         rows = [by_id[i] for i in ids if i in by_id]
         _write_results(out, rows, spec)
         return CampaignOutcome(
@@ -901,6 +944,7 @@ def run_campaign(
             ran=ran,
             skipped=skipped,
             lost=lost,
+            lost_reason=lost_reasons[0] if lost_reasons else "",
             interrupted=interrupted,
             elapsed_s=time.perf_counter() - t0,
             workers=n_workers,
@@ -958,7 +1002,7 @@ def _clean_temporaries(out: Path) -> None:
             p.unlink()
 
 
-def _submit_all(client, spec, todo, committer, skipped, total, failed, progress):
+def _submit_all(client, spec, todo, committer, skipped, total, failed, progress, lost_reasons):
     from distributed import as_completed
 
     from .footprint import load_obstacles
@@ -993,7 +1037,9 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress)
         for fut in as_completed(futures):
             try:
                 row = fut.result()
-            except Exception:  # noqa: BLE001 - e.g. KilledWorker: left for a rerun
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: left for a rerun
+                if not lost_reasons:
+                    lost_reasons.append(f"{type(exc).__name__}: {' '.join(str(exc).split())}")
                 continue
             finally:
                 fut.release()

@@ -111,7 +111,7 @@ def summary_text(outcome, out: Path) -> str:
     if outcome.lost:
         lines.append(
             f"  {outcome.lost} cases not finished (lost with their workers or interrupted); "
-            "rerun to resume"
+            "rerun to resume" + (f" (first: {outcome.lost_reason})" if outcome.lost_reason else "")
         )
     lines.append(f"wrote {out / 'results.parquet'}, {out / 'results.csv'}, {out / 'summary.png'}")
     return "\n".join(lines)

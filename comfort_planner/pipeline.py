@@ -402,7 +402,7 @@ def _route_and_path(case: Case):
         raise _BadInput(f"{case.route_source}: {exc}") from None
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=256)
 def _cached_route_path(text: str, source: str, degrees: bool, options):
     from waypoints import parse_route
 
@@ -410,7 +410,7 @@ def _cached_route_path(text: str, source: str, degrees: bool, options):
     return route, _cached_path(route, options)
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=256)
 def _cached_path(route, options):
     from .path import smooth_path
 

@@ -124,6 +124,23 @@ def test_resume_runs_no_finished_case_again(local_run, capsys):
     assert slower["trip_time_s"] > next(r for r in before if r["status"] == "ok")["trip_time_s"]
 
 
+def test_compacting_parts_keeps_every_row_once(local_run, tmp_path):
+    import shutil
+
+    from comfort_planner.campaign import compact_parts
+
+    copy = tmp_path / "out"
+    shutil.copytree(local_run[2], copy)
+    before = read_results(copy)
+    # A crash between writing a merged part and removing the old ones leaves duplicates.
+    old = sorted((copy / "parts").glob("part-*.parquet"))
+    shutil.copy(old[0], copy / "parts" / "part-zzzz-duplicate.parquet")
+    assert read_results(copy) == before
+    compact_parts(copy)
+    assert len(list((copy / "parts").glob("part-*.parquet"))) == 1
+    assert read_results(copy) == before
+
+
 # ---------------------------------------------------------------------------------------
 # dask scheduler / dask worker started as subprocesses
 # ---------------------------------------------------------------------------------------
@@ -187,6 +204,7 @@ aw_max = 0.31
 [track]
 init_error_grid = { xe = [-0.5, 0.5], ye = [-0.5, 0.5] }
 seeds = [0, 1]
+extra_time = 4.0     # longer runs: the worker is killed while cases are still running
 """
 
 
