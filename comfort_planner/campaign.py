@@ -69,7 +69,7 @@ MAX_ROUTE_BYTES = 1 << 20
 _TOP_KEYS = ("routes", "all_pairs", "methods", "limits", "timing", "dt", "degrees",
              "obstacles", "track")  # fmt: skip
 _TRACK_KEYS = ("init_error", "init_error_grid", "seeds", "controller", "reaching",
-               "extra_time", "odometry_errors")  # fmt: skip
+               "extra_time", "odometry_errors", "navigation", "markers")  # fmt: skip
 
 #: Result columns, in order, with their Arrow types (SI units; null where not applicable).
 COLUMNS: tuple[tuple[str, str], ...] = (
@@ -78,6 +78,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("method", "string"),
     *((name, "float64") for name in LIMIT_FIELDS),
     ("controller", "string"),
+    ("navigation", "string"),
     ("init_xe", "float64"),
     ("init_ye", "float64"),
     ("init_theta_e", "float64"),
@@ -130,6 +131,12 @@ class TrackGrid:
         Simulated time after the reference ends, s.
     odometry_errors : str
         ``typical`` or ``ideal``.
+    navigation : tuple of str
+        ``odometry`` (dead reckoning) and/or ``markers`` (EKF with the magnetic markers).
+    markers : str or None
+        Marker file (``name,x,y``; absolute) for ``markers`` navigation.
+    markers_digest : str or None
+        SHA-256 of the marker file.
     """
 
     init_errors: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 0.0),)
@@ -138,16 +145,25 @@ class TrackGrid:
     reaching: tuple[str, ...] = ("proportional",)
     extra_time: float = 0.0
     odometry_errors: str = "typical"
+    navigation: tuple[str, ...] = ("odometry",)
+    markers: str | None = None
+    markers_digest: str | None = None
 
     def __len__(self) -> int:
-        return len(self.init_errors) * len(self.seeds) * len(self.controllers) * len(self.reaching)
+        return (
+            len(self.init_errors)
+            * len(self.seeds)
+            * len(self.controllers)
+            * len(self.reaching)
+            * len(self.navigation)
+        )
 
     def combinations(self) -> Iterator[dict]:
         """Each combination as plain values (what the case id hashes)."""
-        for ctrl, reach, err, seed in itertools.product(
-            self.controllers, self.reaching, self.init_errors, self.seeds
+        for nav, ctrl, reach, err, seed in itertools.product(
+            self.navigation, self.controllers, self.reaching, self.init_errors, self.seeds
         ):
-            yield {
+            values = {
                 "controller": ctrl,
                 "reaching": reach,
                 "init_error": list(err),
@@ -155,18 +171,24 @@ class TrackGrid:
                 "extra_time": self.extra_time,
                 "odometry_errors": self.odometry_errors,
             }
+            if nav != "odometry":  # (keeps the ids of odometry-only specs as they were)
+                values["navigation"] = nav
+                values["markers_sha256"] = self.markers_digest
+            yield values
 
     @staticmethod
-    def options(values: dict):
-        """The :class:`smc.track.TrackOptions` of one combination."""
+    def options(values: dict, markers=None):
+        """The :class:`smc.track.TrackOptions` of one combination (``markers``: the
+        marker map, a tuple of :class:`waypoints.Marker`, for marker navigation)."""
         from smc.controller import ReachingLaw
+        from smc.navigation import NavigationMode, with_navigation
         from smc.plant import OdometryErrors, PlantParameters
         from smc.track import ControllerKind, TrackOptions
 
         errors = (
             OdometryErrors.typical() if values["odometry_errors"] == "typical" else OdometryErrors()
         )
-        return TrackOptions(
+        options = TrackOptions(
             controller=ControllerKind(values["controller"]),
             reaching=ReachingLaw(values["reaching"]),
             init_error=tuple(values["init_error"]),
@@ -174,6 +196,10 @@ class TrackGrid:
             extra_time=values["extra_time"],
             plant=PlantParameters(errors=errors),
         )
+        mode = NavigationMode(values.get("navigation", "odometry"))
+        if mode is NavigationMode.ODOMETRY:
+            return options
+        return with_navigation(options, mode, markers)
 
 
 @dataclass(frozen=True)
@@ -291,8 +317,14 @@ class CampaignCase:
         )
 
     def pipeline_case(self, obstacles=None) -> Case:
-        """The :class:`~comfort_planner.pipeline.Case` this campaign case runs."""
-        return self.params().case(_route_arg(self.route), obstacles)
+        """The :class:`~comfort_planner.pipeline.Case` this campaign case runs (reads the
+        obstacle and marker files if the spec names them and ``obstacles`` is None)."""
+        s = self.spec
+        if obstacles is None and s.obstacles is not None:
+            from .footprint import load_obstacles
+
+            obstacles = load_obstacles(s.obstacles)
+        return self.params().case(_route_arg(self.route), obstacles, _markers(s))
 
 
 @dataclass(frozen=True)
@@ -306,17 +338,26 @@ class _Params:
     degrees: bool
     track: dict | None
 
-    def case(self, route, obstacles) -> Case:
+    def case(self, route, obstacles, markers=None) -> Case:
         return Case(
             route=route,
             method=self.method,
             limits=self.limits,
             timing=self.timing,
             obstacles=obstacles,
-            track=None if self.track is None else TrackGrid.options(self.track),
+            track=None if self.track is None else TrackGrid.options(self.track, markers),
             dt=self.dt,
             degrees=self.degrees,
         )
+
+
+def _markers(spec: Spec):
+    """The spec's marker map (tuple of Marker), or None."""
+    if spec.track is None or spec.track.markers is None:
+        return None
+    from waypoints import load_markers
+
+    return load_markers(spec.track.markers)
 
 
 def _route_arg(route: RouteEntry):
@@ -347,7 +388,8 @@ def parse_spec(text: str, path: Path, max_cases: int = MAX_CASES) -> Spec:
     ``[timing]`` (``ds``, ``max_iter``); ``dt``; ``degrees``; ``obstacles`` (a WKT or
     GeoJSON file); ``[track]`` (``init_error`` — a triple or a list of them — or
     ``init_error_grid = {xe = [...], ye = [...], theta_e = [...]}``, ``seeds``,
-    ``controller``, ``reaching``, ``extra_time``, ``odometry_errors``).
+    ``controller``, ``reaching``, ``extra_time``, ``odometry_errors``, ``navigation`` —
+    ``odometry`` and/or ``markers`` — and ``markers``, the marker file).
 
     Raises
     ------
@@ -406,7 +448,7 @@ def parse_spec(text: str, path: Path, max_cases: int = MAX_CASES) -> Spec:
         except ObstacleFileError as exc:
             fail(f"obstacles: {exc}")
         obstacles_digest = hashlib.sha256(Path(obstacles).read_bytes()).hexdigest()
-    track = _track(doc["track"], fail) if "track" in doc else None
+    track = _track(doc["track"], base, fail) if "track" in doc else None
     spec = Spec(
         source=source,
         routes=routes,
@@ -542,7 +584,7 @@ def _limits(value, fail) -> tuple[tuple[str, tuple[float, ...]], ...]:
     return tuple(out)
 
 
-def _track(value, fail) -> TrackGrid:
+def _track(value, base: Path, fail) -> TrackGrid:
     from smc.controller import ReachingLaw
     from smc.track import ControllerKind
 
@@ -597,7 +639,28 @@ def _track(value, fail) -> TrackGrid:
     odo = value.get("odometry_errors", "typical")
     if odo not in ("typical", "ideal"):
         fail(f"track.odometry_errors must be 'typical' or 'ideal', got {odo!r}")
-    return TrackGrid(errors, tuple(seeds), controllers, reaching, float(extra), odo)
+    navigation = _strings(value.get("navigation", "odometry"), "track.navigation", fail)
+    for n in navigation:
+        if n not in ("odometry", "markers"):
+            fail(f"track.navigation must be 'odometry' or 'markers', got {n!r}")
+    markers, digest = None, None
+    if "markers" in navigation:
+        if not isinstance(value.get("markers"), str):
+            fail("track.navigation 'markers' needs track.markers = FILE (name,x,y in metres)")
+        from waypoints import WaypointError, load_markers
+
+        markers = str(_resolve(base, value["markers"]))
+        try:
+            if not load_markers(markers):
+                fail(f"track.markers: {markers} holds no marker")
+        except WaypointError as exc:
+            fail(f"track.markers: {exc}")
+        digest = hashlib.sha256(Path(markers).read_bytes()).hexdigest()
+    elif "markers" in value:
+        fail('track.markers needs navigation = "markers"')
+    return TrackGrid(
+        errors, tuple(seeds), controllers, reaching, float(extra), odo, navigation, markers, digest
+    )
 
 
 # ---------------------------------------------------------------------------------------
@@ -605,7 +668,7 @@ def _track(value, fail) -> TrackGrid:
 # ---------------------------------------------------------------------------------------
 
 
-def _execute(params: _Params, route, obstacles) -> dict:
+def _execute(params: _Params, route, obstacles, markers=None) -> dict:
     """Run one case on a worker; never raises (a failure is a row)."""
     worker = ""
     with contextlib.suppress(Exception):
@@ -614,7 +677,7 @@ def _execute(params: _Params, route, obstacles) -> dict:
         worker = get_worker().address
     t0 = time.perf_counter()
     try:
-        result = run_case(params.case(route, obstacles))
+        result = run_case(params.case(route, obstacles, markers))
         row = result_row(params, result)
     except Exception as exc:  # noqa: BLE001 - the campaign goes on; the row says why
         row = _base_row(params)
@@ -633,6 +696,7 @@ def _base_row(params: _Params) -> dict[str, Any]:
     if params.track is not None:
         t = params.track
         row["controller"] = t["controller"]
+        row["navigation"] = t.get("navigation", "odometry")
         row["init_xe"], row["init_ye"], row["init_theta_e"] = (float(v) for v in t["init_error"])
         row["seed"] = int(t["seed"])
     return row
@@ -959,7 +1023,11 @@ def _connect(workers: int | None, scheduler: str | None):
 
     from distributed import Client, LocalCluster
 
-    for name in ("distributed", "tornado"):
+    # The campaign reports what matters (failed and lost cases) itself; Dask's own log
+    # lines (a rescheduled key after a worker died, ...) would only break the output.
+    # Importing distributed has configured its loggers; quieten each of them.
+    names = [n for n in logging.root.manager.loggerDict if n.startswith(("distributed", "tornado"))]
+    for name in ("distributed", "tornado", *names):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     if scheduler is not None:
         try:
@@ -1018,12 +1086,16 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
     obstacles = None
     if spec.obstacles is not None:
         obstacles = client.scatter(load_obstacles(spec.obstacles), broadcast=True, hash=False)
+    markers = _markers(spec)
+    if markers is not None:
+        markers = client.scatter([markers], broadcast=True, hash=False)[0]  # one object
     futures = [
         client.submit(
             _execute,
             c.params(),
             route_futures[c.route.label],
             obstacles,
+            markers,
             key=f"case-{c.case_id}",
             pure=False,
         )

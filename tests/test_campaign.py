@@ -16,6 +16,7 @@ import pytest
 from comfort_planner.campaign import load_spec, read_results, run_campaign
 from comfort_planner.campaign_cli import main
 from comfort_planner.cli import main as plan_main
+from comfort_planner.pipeline import run_case
 from comfort_planner.sitemap import MapError, parse_map
 
 CORNER = "name,x,y,theta\nA,0,0,0\nB,4,0,0\nC,6,2,1.5707963267948966\n"
@@ -97,7 +98,7 @@ def test_rows_equal_plan_for_the_case_alone(local_run, tmp_path, capsys):
         assert report["status"] == row["status"]
 
 
-def test_resume_runs_no_finished_case_again(local_run, capsys):
+def test_resume_runs_no_finished_case_again(local_run, cluster, capsys):
     d, spec, out, _ = local_run
     before = rows_of(out)
     parts = sorted(p.name for p in (out / "parts").iterdir())
@@ -111,7 +112,7 @@ def test_resume_runs_no_finished_case_again(local_run, capsys):
     bigger = write(
         d / "bigger.toml", 'routes = ["routes/*.csv"]\n[limits]\naw_max = [0.31, 0.25]\n'
     )
-    assert main([str(bigger), "--out", str(out), "--workers", "1"]) == 5
+    assert main([str(bigger), "--out", str(out), "--scheduler", cluster["address"]]) == 5
     text = capsys.readouterr().out
     assert "4 cases" in text and "ran 2, 2 already done" in text
     after = {r["case_id"]: r for r in rows_of(out)}
@@ -196,15 +197,14 @@ def cluster(tmp_path_factory):
         log.close()
 
 
-# 4 initial errors x 2 seeds = 8 tracked cases.
+# 2 initial errors x 2 seeds = 4 tracked cases.
 TRACK_SPEC = """
 routes = ["corner.csv"]
 [limits]
 aw_max = 0.31
 [track]
-init_error_grid = { xe = [-0.5, 0.5], ye = [-0.5, 0.5] }
+init_error_grid = { xe = [-0.5, 0.5], ye = -0.5 }
 seeds = [0, 1]
-extra_time = 4.0     # longer runs: the worker is killed while cases are still running
 """
 
 
@@ -216,34 +216,38 @@ def _worker_addresses(address):
 
 
 def test_dask_scheduler_and_workers_with_one_killed_mid_run(cluster, tmp_path):
-    """``campaign --scheduler`` on ``dask scheduler`` + two ``dask worker`` processes; one
-    worker (with its nanny) is killed mid-run: no case lost, none twice."""
+    """``campaign --scheduler`` on ``dask scheduler`` + two ``dask worker`` processes; the
+    second worker (with its nanny) is killed while it runs a case: no case is lost, none
+    appears twice."""
+    from distributed import Client
+
     write(tmp_path / "corner.csv", CORNER)
     spec = write(tmp_path / "track.toml", TRACK_SPEC)
+    first = _worker_addresses(cluster["address"])
     extra = _start(cluster["worker"], cluster["log"])
     try:
         _wait_workers(cluster["address"], 2)
         addresses = _worker_addresses(cluster["address"])
+        (victim,) = addresses - first
         out = tmp_path / "out"
         proc = subprocess.Popen(
             [sys.executable, "-m", "comfort_planner.campaign_cli", str(spec), "--out", str(out),
              "--scheduler", cluster["address"]],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
-        t0 = time.monotonic()
-        while not list((out / "parts").glob("part-*.parquet")) if out.exists() else True:
-            assert proc.poll() is None and time.monotonic() - t0 < 120
-            time.sleep(0.05)
-        assert proc.poll() is None, "the campaign ended before a worker could be killed"
-        assert len(read_results(out)) < 8
-        os.killpg(extra.pid, signal.SIGKILL)  # the worker and its nanny, mid-run
+        with Client(cluster["address"], timeout="20s") as watch:
+            t0 = time.monotonic()
+            while not watch.processing(workers=[victim]).get(victim):
+                assert proc.poll() is None and time.monotonic() - t0 < 120
+                time.sleep(0.02)
+            os.killpg(extra.pid, signal.SIGKILL)  # the worker and its nanny, mid-case
         stdout, stderr = proc.communicate(timeout=300)
     finally:
         _stop(extra)
     assert proc.returncode == 0, stderr
-    assert stderr == ""  # no progress line when stderr is not a terminal
+    assert stderr == ""  # no Dask log lines, no progress line when not a terminal
     rows = rows_of(out)
-    assert len(rows) == 8 and len({r["case_id"] for r in rows}) == 8
+    assert len(rows) == 4 and len({r["case_id"] for r in rows}) == 4
     assert {r["seed"] for r in rows} == {0, 1}
     assert all(r["status"] == "ok" for r in rows)
     # The cases ran on the dask worker processes, not in the campaign's.
@@ -304,6 +308,29 @@ def test_obstacles_are_swept_for_every_case(cluster, tmp_path, capsys):
     assert plan_main([str(tmp_path / "short.csv"), "--obstacles", str(tmp_path / "map.wkt")]) == 4
 
 
+def test_marker_navigation_cases(cluster, tmp_path):
+    write(tmp_path / "corner.csv", CORNER)
+    markers = "".join(f"m{i},{x},{y}\n" for i, (x, y) in enumerate([(1, 0), (2, 0), (3, 0)]))
+    write(tmp_path / "markers.csv", "name,x,y\n" + markers)
+    plain = 'routes = ["corner.csv"]\n[track]\ninit_error = [0.0, 0.3, 0.0]\n'
+    spec_file = write(
+        tmp_path / "nav.toml",
+        plain + 'navigation = ["odometry", "markers"]\nmarkers = "markers.csv"\n',
+    )
+    spec = load_spec(spec_file)
+    outcome = run_campaign(spec, tmp_path / "out", scheduler=cluster["address"])
+    assert outcome.ok and [r["navigation"] for r in outcome.rows] == ["odometry", "markers"]
+    # The odometry case is the one a spec without navigation has (same id).
+    odo_only = load_spec(write(tmp_path / "plain.toml", plain))
+    assert [c.case_id for c in odo_only.cases()] == [outcome.rows[0]["case_id"]]
+    # The marker case ran the EKF: the same case in process gives the same settling.
+    case = list(spec.cases())[1].pipeline_case()
+    assert case.track.estimator is not None
+    alone = run_case(case)
+    assert alone.ok and alone.settle_time_s == outcome.rows[1]["settle_time_s"]
+    assert alone.tracking.navigation_summary()["mode"] == "markers"
+
+
 # ---------------------------------------------------------------------------------------
 # Specs and maps
 # ---------------------------------------------------------------------------------------
@@ -321,6 +348,7 @@ BAD_SPECS = {
     "seeds": ('routes = ["r.csv"]\n[track]\nseeds = [-1]\n', "seeds"),
     "init error": ('routes = ["r.csv"]\n[track]\ninit_error = [[1, 2]]\n', "init_error"),
     "controller": ('routes = ["r.csv"]\n[track]\ncontroller = "pid"\n', "'pid'"),
+    "markers": ('routes = ["r.csv"]\n[track]\nnavigation = "markers"\n', "track.markers"),
     "ds": ('routes = ["r.csv"]\n[timing]\nds = 0\n', "ds"),
     "obstacles": ('routes = ["r.csv"]\nobstacles = "none.wkt"\n', "none.wkt"),
     "map": ('[all_pairs]\nmap = "site.toml"\n', "no path from"),
