@@ -180,6 +180,9 @@ def _segment_table(report: dict) -> str:
     stops = _stops_line(report)
     if stops:
         rows.append(stops)
+    ignored = report["solver"].get("ignored")
+    if ignored:  # what a baseline cannot honour of the boundary states
+        rows.append(f"{report['method']} ignores: " + "; ".join(ignored))
     return "\n".join(rows)
 
 

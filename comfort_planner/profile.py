@@ -124,11 +124,13 @@ class TimeProfile:
         return cls(np.array([t0, t0 + duration]), [s], [0.0], [0.0], [0.0])
 
     @classmethod
-    def concatenate(cls, parts, atol: float = 1e-6) -> TimeProfile:
+    def concatenate(cls, parts, atol: float = 1e-6, accel: bool = True) -> TimeProfile:
         """Join profiles end to start into one.
 
         Each part must start when and where the previous one ends, with the same speed
-        and acceleration (to ``atol``; a jump of the jerk is allowed).
+        and (if ``accel``) acceleration, to ``atol``; a jump of the jerk is allowed. A
+        method whose profiles jump in acceleration anyway (toppra) joins with
+        ``accel=False``.
 
         Raises
         ------
@@ -144,7 +146,7 @@ class TimeProfile:
                 abs(nxt.t[0] - prev.t[-1]),
                 abs(nxt.s[0] - s1),
                 abs(nxt.v[0] - v1),
-                abs(nxt.a[0] - a1),
+                abs(nxt.a[0] - a1) if accel else 0.0,
             ]
             if max(gap) > atol:
                 raise ValueError(

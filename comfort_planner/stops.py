@@ -139,8 +139,13 @@ def parameterize_with_stops(
             parts.append(TimeProfile.dwell(clock, s_end, d))
             dwells.append({"s": s_end, "dwell_s": d})
             clock += d
-    profile = TimeProfile.concatenate(parts) if len(parts) > 1 else parts[0]
+    # Legs meet at rest; a method whose profiles jump in acceleration (toppra) may leave
+    # a jump there too, which the verification reports like its other jumps.
+    profile = TimeProfile.concatenate(parts, accel=False) if len(parts) > 1 else parts[0]
     info = dict(legs[0].info) if len(legs) == 1 else {"legs": [lg.info for lg in legs]}
+    ignored = sorted({item for lg in legs for item in lg.info.get("ignored", [])})
+    if ignored:  # what the method could not honour of the boundary states, any leg
+        info["ignored"] = ignored
     info["dwell"] = dwells
     if report is not None:
         info["path_check"] = report.as_dict()

@@ -175,3 +175,21 @@ def test_random_start_states_with_stops(v, a, stop_at, dwell):
         assert abs(traj.at(np.array([t_arrive])).v[0]) < 1e-9
     result = verify(traj)
     assert result.ok, result.failures()
+
+
+def test_toppra_legs_join_and_say_what_they_ignore():
+    from comfort_planner.toppra_timing import ToppraTiming
+
+    toppra = ToppraTiming(
+        grid_intervals=100,
+        strategy=TuningStrategy.PER_SEGMENT,
+        lateral_ratio=RatioSearch(fixed=2.0),
+    )
+    traj = cp.time_parameterize(PATH, method=toppra, start=cp.PathState(0.5, 0.1), stops=[Stop(2)])
+    s = PATH.segment_bounds[2]
+    t_arrive = traj.profile.time_at(np.array([s]))[0]
+    assert abs(traj.at(np.array([t_arrive])).v[0]) < 1e-9  # rest at the stop
+    assert traj.profile.v[0] == pytest.approx(0.5)
+    assert any("start.a" in item for item in traj.info["ignored"])
+    # toppra's acceleration jumps (here also at the stop) are what verify reports.
+    assert not verify(traj).ok
