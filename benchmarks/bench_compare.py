@@ -28,7 +28,7 @@ from comfort_planner.casadi_timing import CasadiTiming
 from comfort_planner.path import smooth_path
 from comfort_planner.ruckig_timing import RuckigTiming
 from comfort_planner.toppra_timing import ToppraTiming
-from comfort_planner.verify import ACCELERATION_JUMP_CHECKS
+from comfort_planner.verification import ACCELERATION_JUMP_CHECKS
 from waypoints import bundled, load_route
 from waypoints.generate import random_route
 

@@ -20,7 +20,7 @@ from .limits import ROBCHAIR, Limits, Wheelchair
 from .profile import TimeProfile
 from .timing import METHODS, PlanningError, TimeParameterizer, get_method
 from .trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
-from .verify import Verification, verify
+from .verification import Verification, verify
 
 __all__ = [
     "plan",

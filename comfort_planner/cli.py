@@ -178,7 +178,7 @@ def run(args) -> int:
     from .footprint import ObstacleFileError, load_obstacles, sweep
     from .path import PathError, smooth_path
     from .timing import PlanningError
-    from .verify import verify
+    from .verification import verify
 
     if not 1e-4 <= args.dt <= 1.0:
         raise UsageError(f"plan: --dt must be between 1e-4 and 1 s, got {args.dt}")

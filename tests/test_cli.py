@@ -10,7 +10,7 @@ import pytest
 from comfort_planner import Limits
 from comfort_planner.cli import main
 from comfort_planner.trajectory import CSV_COLUMNS
-from comfort_planner.verify import verify_samples
+from comfort_planner.verification import verify_samples
 from waypoints import bundled
 
 AL = str(bundled("AL.csv"))
