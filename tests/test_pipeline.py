@@ -19,7 +19,7 @@ from comfort_planner.cli import main
 from comfort_planner.footprint import Obstacles
 from comfort_planner.pipeline import worst_status
 from comfort_planner.toppra_timing import ToppraTiming
-from comfort_planner.verify import recompute, verify_samples
+from comfort_planner.verification import recompute, verify_samples
 
 ROUTE = "name,x,y,theta\nA,0,0,0\nB,4,0,0\nC,6,2,1.5707963267948966\n"
 FAST = {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": RatioSearch(fixed=2.5)}
