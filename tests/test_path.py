@@ -531,3 +531,68 @@ def test_random_sane_routes_build_or_raise_path_error(route):
 @given(routes(wild=True))
 def test_random_wild_headings_build_or_raise_path_error(route):
     _check_random_route(*route)
+
+
+# A random route (campaign seed 25 of issue 9): the 0.36 m segment BC has headings 113°
+# and 77° off its chord, and κ = κ' = 0 imposed at both ends, so κ' peaks at ~1236 1/m²
+# about 0.5 mm before C. Nine samples per 0.25 m grid interval saw 1009.
+_SPIKE_XY = [
+    [0.0, 0.0],
+    [-5.196907001146551, 4.280782851189897],
+    [-4.9579913858905735, 4.550315396132833],
+    [-25.804767174762404, 25.744701358944184],
+    [-23.4162778252264, 28.830330758975354],
+]
+_SPIKE_THETA = [
+    2.7193827951782774,
+    2.815882250787684,
+    2.189671444896498,
+    2.506516928036419,
+    0.5587875812261727,
+]
+
+
+def test_curvature_extremes_find_the_spike_next_to_a_waypoint():
+    path = smooth_path_from_poses(_SPIKE_XY, _SPIKE_THETA)
+    n = int(np.ceil(path.length / 0.25))
+    edges = np.unique(np.concatenate([np.linspace(0.0, path.length, n + 1), path.segment_bounds]))
+    ext = P.curvature_extremes(path, edges)
+    # Brute force: 4e5 samples (90 µm apart) plus a fine scan next to C.
+    c = path.segment_bounds[2]
+    s = np.concatenate(
+        [np.linspace(0.0, path.length, 400_001), c - np.geomspace(1e-7, 1e-2, 20001)]
+    )
+    g = path.evaluate(s)
+    brute = np.abs(g.dkappa).max()
+    assert brute > 1000.0  # the spike is real
+    assert ext.abs_dkappa.max() == pytest.approx(brute, rel=1e-4)
+    assert ext.abs_kappa.max() == pytest.approx(np.abs(g.kappa).max(), rel=1e-4)
+    # Per interval: never below any sample inside it (an extreme is an upper bound of the
+    # samples), checked on the interval holding the spike and on every interval at once.
+    j = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, edges.size - 2)
+    worst = np.zeros(edges.size - 1)
+    np.maximum.at(worst, j, np.abs(g.dkappa))
+    assert np.all(ext.abs_dkappa >= worst * (1 - 1e-6) - 1e-9)
+    lo = np.full(edges.size - 1, np.inf)
+    np.minimum.at(lo, j, g.kappa)
+    assert np.all(ext.kappa_min <= lo + 1e-9)
+    # Nine samples per interval (what the NLP used) miss a sixth of the peak.
+    u = np.linspace(0.0, 1.0, 9)
+    nine = path.evaluate((edges[:-1, None] + np.diff(edges)[:, None] * u).ravel())
+    assert np.abs(nine.dkappa).max() < 0.9 * brute
+
+
+def test_curvature_extremes_of_a_circle_and_bad_grids():
+    theta = np.linspace(0.0, math.pi, 5)
+    xy = np.stack([np.sin(theta), 1.0 - np.cos(theta)], axis=1)
+    path = smooth_path_from_poses(
+        xy, theta, options=PathOptions(waypoint_curvature=WaypointCurvature.ZERO)
+    )
+    ext = P.curvature_extremes(path, np.linspace(0.0, path.length, 11))
+    s = np.linspace(0.0, path.length, 100001)
+    g = path.evaluate(s)
+    assert ext.kappa_max.max() == pytest.approx(g.kappa.max(), rel=1e-6)
+    assert ext.dkappa_min.min() == pytest.approx(g.dkappa.min(), rel=1e-6)
+    for bad in ([0.0], [0.0, 0.0], [[0.0, 1.0]], [1.0, 0.5]):
+        with pytest.raises(ValueError, match="strictly increasing"):
+            P.curvature_extremes(path, bad)
