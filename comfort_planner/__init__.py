@@ -79,7 +79,11 @@ def path_from_polyline(xy, **options):
 
 
 def time_parameterize(
-    path: PathLike, limits: Limits | None = None, method: TimeParameterizer | None = None
+    path: PathLike,
+    limits: Limits | None = None,
+    method: TimeParameterizer | None = None,
+    *,
+    certify: bool = True,
 ) -> Trajectory:
     """Time the motion along a path built by any planner.
 
@@ -92,19 +96,39 @@ def time_parameterize(
         Comfort and actuator limits (default :class:`Limits`).
     method : TimeParameterizer, optional
         Timing method (default the CasADi planner, ``get_method("casadi")``).
+    certify : bool
+        Certified or refused (default): the trajectory is checked by the independent
+        :func:`verify` (from its sampled t, x, y at 10 ms) and returned only if every
+        limit holds. ``False`` returns it whatever the verdict, flagged:
+        ``info["certified"]`` is then ``False`` and ``info["verification"]`` lists the
+        checks (a baseline such as toppra, which cannot bound jerk, needs this).
 
     Returns
     -------
     Trajectory
+        With ``info["certified"]`` (bool) and ``info["verification"]`` (the checks).
 
     Raises
     ------
     PlanningError
-        If the method finds no trajectory within the limits.
+        If the method finds no trajectory, or (``certify=True``) the one it found fails
+        the verification; ``status`` is then ``"limits"`` and the message names every
+        limit that failed, its value and the segment where it peaks.
     """
+    import dataclasses
+
     limits = Limits() if limits is None else limits
     method = get_method("casadi") if method is None else method
-    return method.parameterize(path, limits)
+    traj = method.parameterize(path, limits)
+    checked = verify(traj)
+    if certify and not checked.ok:
+        raise PlanningError(
+            f"{traj.method}: the trajectory fails the independent verification: "
+            f"{checked.describe()}",
+            status="limits",
+        )
+    info = {**traj.info, "certified": checked.ok, "verification": checked.as_dict()}
+    return dataclasses.replace(traj, info=info)
 
 
 def plan(

@@ -34,6 +34,8 @@ __all__ = [
 PEAK_TANGENTIAL_JERK = "peak tangential jerk"
 #: Check names: speed at the first and the last sample, against 0 (at rest).
 SPEED_AT_START, SPEED_AT_END = "speed at start", "speed at end"
+#: Check name: the smallest speed where the record passes from one segment to the next.
+MIN_INTERIOR_SPEED = "min speed at interior waypoints"
 #: Check names: |a_t| at the first and the last sample, against 0.
 A_T_AT_START, A_T_AT_END = "|a_t| at start", "|a_t| at end"
 #: The checks an acceleration jump necessarily breaks (toppra's constant-acceleration
@@ -59,12 +61,30 @@ class Check:
     ok : bool
         ``value <= limit * (1 + rtol) + atol`` for the check's tolerances (for the one
         lower bound, "min speed at interior waypoints", ``value >= limit``).
+    segment : str or None
+        The waypoint segment where the worst value occurs (for the per-segment a_w, the
+        segment itself); ``None`` when the check has no place (an empty record).
+    time : float or None
+        The sample time of the worst value, s (``None`` for a per-segment figure).
     """
 
     name: str
     value: float
     limit: float
     ok: bool
+    segment: str | None = None
+    time: float | None = None
+
+    def describe(self) -> str:
+        """One line: ``"peak lateral jerk 1.03 > 0.939 (segment CD, t = 12.30 s)"``."""
+        op = "<" if self.name == MIN_INTERIOR_SPEED else ">"
+        where = []
+        if self.segment is not None and not self.name.endswith(f" {self.segment}"):
+            where.append(f"segment {self.segment}")
+        if self.time is not None:
+            where.append(f"t = {self.time:.2f} s")
+        tail = f" ({', '.join(where)})" if where else ""
+        return f"{self.name} {self.value:.4g} {op} {self.limit:.4g}{tail}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,6 +135,13 @@ class Verification:
         """The checks that do not hold."""
         return tuple(c for c in self.checks if not c.ok)
 
+    def describe(self) -> str:
+        """One line naming every failed check with its value, limit and place."""
+        bad = self.failures()
+        if not bad:
+            return "every limit holds"
+        return "; ".join(c.describe() for c in bad)
+
     def get(self, name: str) -> Check:
         """The check called ``name``."""
         for c in self.checks:
@@ -127,7 +154,14 @@ class Verification:
         return {
             "ok": self.ok,
             "checks": [
-                {"name": c.name, "value": c.value, "limit": c.limit, "ok": c.ok}
+                {
+                    "name": c.name,
+                    "value": c.value,
+                    "limit": c.limit,
+                    "ok": c.ok,
+                    "segment": c.segment,
+                    "time_s": c.time,
+                }
                 for c in self.checks
             ],
         }
@@ -242,31 +276,47 @@ def verify_samples(
     veh = limits.vehicle
     checks: list[Check] = []
 
-    def add(name, value, limit, atol=1e-6):
-        value = float(value)
-        checks.append(Check(name, value, float(limit), value <= limit * (1 + rtol) + atol))
-
-    add("peak speed", kin.v.max(), limits.v_max)
-    add("peak |a_t|", np.abs(kin.a_t).max(), limits.a_max)
-    add("peak |a_n|", np.abs(kin.a_n).max(), limits.a_max)
-    if check_jerk:
-        add(PEAK_TANGENTIAL_JERK, np.abs(kin.jerk_t).max(), limits.jerk_max)
-        add("peak lateral jerk", np.abs(kin.jerk_n).max(), limits.jerk_max)
-    w_r, w_l = veh.wheel_speeds(kin.v, kin.omega)
-    add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)).max(), veh.wheel_speed_max)
-    add(SPEED_AT_START, kin.v[0], 0.0, atol=1e-3)
-    add(SPEED_AT_END, kin.v[-1], 0.0, atol=1e-3)
-    add(A_T_AT_START, abs(kin.a_t[0]), 0.0, atol=2e-2)
-    add(A_T_AT_END, abs(kin.a_t[-1]), 0.0, atol=2e-2)
-    if theta is not None:
-        th = np.unwrap(np.asarray(theta, dtype=float))
-        moving = ~np.isnan(kin.heading)
-        diff = np.angle(np.exp(1j * (th[moving] - kin.heading[moving])))
-        add("heading vs travel direction", np.abs(diff).max() if diff.size else 0.0, 0.0, atol=1e-2)
     n_seg = int(seg.max()) + 1 if seg.size else 0
     names = (
         list(segment_names) if segment_names is not None else [f"segment {i}" for i in range(n_seg)]
     )
+
+    def place(i):
+        if i is None or not t.size:
+            return None, None
+        k = int(seg[i])
+        return (names[k] if 0 <= k < len(names) else str(k)), float(t[i])
+
+    def add(name, values, limit, atol=1e-6, where=None):
+        values = np.asarray(values, dtype=float)
+        if values.ndim:  # the peak of an array, with its place
+            i = int(np.argmax(values)) if values.size else None
+            value = float(values[i]) if i is not None else 0.0
+        else:
+            i, value = where, float(values)
+        segment, time = place(i)
+        ok = value <= limit * (1 + rtol) + atol
+        checks.append(Check(name, value, float(limit), bool(ok), segment, time))
+
+    add("peak speed", kin.v, limits.v_max)
+    add("peak |a_t|", np.abs(kin.a_t), limits.a_max)
+    add("peak |a_n|", np.abs(kin.a_n), limits.a_max)
+    if check_jerk:
+        add(PEAK_TANGENTIAL_JERK, np.abs(kin.jerk_t), limits.jerk_max)
+        add("peak lateral jerk", np.abs(kin.jerk_n), limits.jerk_max)
+    w_r, w_l = veh.wheel_speeds(kin.v, kin.omega)
+    add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)), veh.wheel_speed_max)
+    last = t.size - 1 if t.size else None
+    add(SPEED_AT_START, kin.v[0], 0.0, atol=1e-3, where=0)
+    add(SPEED_AT_END, kin.v[-1], 0.0, atol=1e-3, where=last)
+    add(A_T_AT_START, abs(kin.a_t[0]), 0.0, atol=2e-2, where=0)
+    add(A_T_AT_END, abs(kin.a_t[-1]), 0.0, atol=2e-2, where=last)
+    if theta is not None:
+        th = np.unwrap(np.asarray(theta, dtype=float))
+        moving = ~np.isnan(kin.heading)
+        diff = np.zeros(t.size)
+        diff[moving] = np.abs(np.angle(np.exp(1j * (th[moving] - kin.heading[moving]))))
+        add("heading vs travel direction", diff, 0.0, atol=1e-2)
     for k in range(n_seg):
         idx = np.flatnonzero(seg == k)
         if idx.size < 2:
@@ -274,15 +324,15 @@ def verify_samples(
         # Include the sample after the segment's last one so the pieces tile the record.
         hi = min(idx[-1] + 2, t.size)
         sl = slice(idx[0], hi)
-        add(
-            f"a_w {names[k]}",
-            _segment_aw(t[sl], kin.a_t[sl], kin.a_n[sl], limits.k_factor),
-            limits.aw_max,
-        )
-    interior = seg[1:] != seg[:-1]
-    if interior.any():
-        v_min = float(kin.v[1:][interior].min())
-        checks.append(Check("min speed at interior waypoints", v_min, 1e-3, v_min >= 1e-3))
+        value = _segment_aw(t[sl], kin.a_t[sl], kin.a_n[sl], limits.k_factor)
+        ok = value <= limits.aw_max * (1 + rtol) + 1e-6
+        checks.append(Check(f"a_w {names[k]}", value, float(limits.aw_max), bool(ok), names[k]))
+    interior = np.flatnonzero(seg[1:] != seg[:-1]) + 1
+    if interior.size:
+        i = int(interior[np.argmin(kin.v[interior])])
+        v_min = float(kin.v[i])
+        segment, time = place(i)
+        checks.append(Check(MIN_INTERIOR_SPEED, v_min, 1e-3, v_min >= 1e-3, segment, time))
     return Verification(tuple(checks))
 
 
