@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -462,7 +461,8 @@ def test_bundled_route_builds():
     assert p.diagnostics.is_simple
 
 
-def test_build_time_for_a_long_route():
+def test_a_long_route_builds():
+    # Its build time is measured in benchmarks/bench_planner.py, not asserted here.
     rng = np.random.default_rng(11)
     n = 192
     heading, xy, th = 0.0, [np.zeros(2)], [0.0]
@@ -474,11 +474,9 @@ def test_build_time_for_a_long_route():
         heading += turn
         th.append(heading)
     P._SHAPE_CACHE.clear()
-    t0 = time.process_time()
     p = smooth_path_from_poses(np.array(xy), np.array(th))
-    elapsed = time.process_time() - t0
     assert len(p.segment_names) == n - 1
-    assert elapsed < 3.0  # ~0.4 s measured on a loaded 2-core machine
+    assert p.diagnostics.segment_shape_optimized.any()
 
 
 # --------------------------------------------------------------------------- random routes
@@ -531,6 +529,28 @@ def test_random_sane_routes_build_or_raise_path_error(route):
 @given(routes(wild=True))
 def test_random_wild_headings_build_or_raise_path_error(route):
     _check_random_route(*route)
+
+
+def _seeded_route(rng: np.random.Generator, wild: bool):
+    """The distribution of :func:`routes`, drawn from a seeded generator."""
+    n = int(rng.integers(2, 7))
+    steps, dirs = rng.uniform(0.3, 6.0, n - 1), rng.uniform(-math.pi, math.pi, n - 1)
+    xy = np.zeros((n, 2))
+    for i, (r, a) in enumerate(zip(steps, dirs, strict=True)):
+        xy[i + 1] = xy[i] + r * np.array([math.cos(a), math.sin(a)])
+    if wild:
+        return xy, rng.uniform(-math.pi, math.pi, n)
+    mean = np.r_[dirs[0], dirs[:-1] + P._wrap(dirs[1:] - dirs[:-1]) / 2, dirs[-1]]
+    return xy, mean + rng.uniform(-0.6, 0.6, n)
+
+
+@pytest.mark.parametrize(("wild", "min_rate"), [(False, 0.95), (True, 0.75)])
+def test_random_routes_mostly_build(wild, min_rate):
+    """Building or refusing is not enough: most routes must build (measured on 60 seeded
+    routes: 100 % of sane ones, 89 % with random headings)."""
+    rng = np.random.default_rng(2026)
+    built = sum(_check_random_route(*_seeded_route(rng, wild)) is not None for _ in range(30))
+    assert built >= min_rate * 30
 
 
 # A random route (campaign seed 25 of issue 9): the 0.36 m segment BC has headings 113°
