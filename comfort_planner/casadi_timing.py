@@ -59,6 +59,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import sizing as _sizing
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -233,6 +234,7 @@ class CasadiTiming:
             if the limits are still exceeded after the last round.
         """
         t_start = time.perf_counter()
+        _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond 20,000 intervals
         grid = Grid.for_path(path, self.ds, self.min_per_segment)
         kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
         env = _Envelope.around_nodes(path, grid.s)

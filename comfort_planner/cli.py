@@ -18,7 +18,7 @@ import numpy as np
 
 from smc.cli import add_tracking_options, tracking_options
 
-from ._cli import Parser, UsageError, run_main, write_outputs
+from ._cli import Parser, UsageError, check_outputs, integer, number, run_main, write_outputs
 from .timing import method_names
 
 __all__ = ["main", "write_trajectory_csv"]
@@ -49,18 +49,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="WKT or GeoJSON polygons (m): check the swept footprint, exit 4 on contact",
     )
     p.add_argument("--degrees", action="store_true", help="theta column is in degrees")
-    p.add_argument("--dt", type=float, default=0.01, help="output sample period, s (0.01)")
-    p.add_argument("--ds", type=float, default=0.25, help="CasADi grid spacing, m (0.25)")
-    p.add_argument("--max-iter", type=int, default=3000, help="CasADi/IPOPT iteration limit")
-    p.add_argument("--aw-max", type=float, default=0.31, help="per-segment a_w bound, m/s²")
-    p.add_argument("--v-max", type=float, default=1.5, help="speed bound, m/s")
-    p.add_argument("--a-max", type=float, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
+    p.add_argument("--dt", type=number, default=0.01, help="output sample period, s (0.01)")
+    p.add_argument("--ds", type=number, default=0.25, help="CasADi grid spacing, m (0.25)")
+    p.add_argument("--max-iter", type=integer, default=3000, help="CasADi/IPOPT iteration limit")
+    p.add_argument("--aw-max", type=number, default=0.31, help="per-segment a_w bound, m/s²")
+    p.add_argument("--v-max", type=number, default=1.5, help="speed bound, m/s")
+    p.add_argument("--a-max", type=number, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
     p.add_argument(
-        "--jerk-max", type=float, default=1.0, help="tangential/lateral jerk bound, m/s³"
+        "--jerk-max", type=number, default=1.0, help="tangential/lateral jerk bound, m/s³"
     )
     p.add_argument(
         "--k-factor",
-        type=float,
+        type=number,
         default=1.4,
         help="eq. 15 factor on x and y (1.4 as in the paper; ISO comfort uses 1.0)",
     )
@@ -172,6 +172,17 @@ def cases(args) -> list:
     """The :class:`~comfort_planner.pipeline.Case` of each method ``plan`` runs."""
     from .pipeline import Case
 
+    check_outputs(  # before any work: no output on an input, on another output, on a device
+        "plan",
+        [
+            ("-o", args.output),
+            ("--report", args.report),
+            ("--plot", args.plot),
+            ("--track-output", args.track_output),
+            ("--track-plot", args.track_plot),
+        ],
+        [args.waypoints, args.obstacles, getattr(args, "markers", None)],
+    )
     if not 1e-4 <= args.dt <= 1.0:
         raise UsageError(f"plan: --dt must be between 1e-4 and 1 s, got {args.dt}")
     if (args.track_output or args.track_plot) and not args.track:

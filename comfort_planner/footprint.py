@@ -59,7 +59,6 @@ import os
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -423,19 +422,35 @@ def load_obstacles(path: str | os.PathLike) -> Obstacles:
         unsupported or invalid geometry; the one-line message names the file, the
         line or feature and the problem.
     """
+    from .io import InputError, read_input_text
+    from .sizing import SizeError, check_coordinates, check_nesting, check_vertices
+
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        text = read_input_text(path, what="obstacle map")  # regular, ≤ 8 MiB, never blocks
+    except InputError as exc:
+        reason = str(exc).split(": cannot read obstacle map: ", 1)[-1]
         raise ObstacleFileError(source, f"cannot read: {reason}") from None
     stripped = text.lstrip()
     if not stripped:
         raise ObstacleFileError(source, "contains no obstacle geometry")
+    try:
+        check_nesting(text, source)
+    except SizeError as exc:
+        raise ObstacleFileError(source, str(exc).removeprefix(f"{source}: ")) from None
     if stripped[0] == "{":
         items = _parse_geojson(text, source)
     else:
         items = _parse_wkt(text, source)
+    geoms = np.array([g for g, _ in items], dtype=object)
+    try:
+        check_vertices(int(shapely.get_num_coordinates(geoms).sum()), source)
+        with np.errstate(all="ignore"):
+            bounds = shapely.bounds(geoms)
+        finite = bounds[np.isfinite(bounds)]
+        check_coordinates(finite, "an obstacle coordinate")
+    except SizeError as exc:
+        raise ObstacleFileError(source, str(exc).removeprefix(f"{source}: ")) from None
     return Obstacles(
         geometries=tuple(g for g, _ in items), labels=tuple(lab for _, lab in items), source=source
     )

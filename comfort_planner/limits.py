@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["Wheelchair", "Limits", "ROBCHAIR"]
+__all__ = ["Wheelchair", "Limits", "ROBCHAIR", "LIMIT_RANGES"]
 
 
 @dataclass(frozen=True)
@@ -31,8 +31,9 @@ class Wheelchair:
 
     def __post_init__(self) -> None:
         for name in ("track_m", "wheel_radius_m", "top_speed_mps"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+            value = getattr(self, name)
+            if not 1e-3 <= value <= 1e3:  # also refuses NaN and inf
+                raise ValueError(f"{name} must be between 0.001 and 1000 (SI), got {value!r}")
 
     @property
     def wheel_speed_max(self) -> float:
@@ -60,10 +61,23 @@ class Wheelchair:
 
 ROBCHAIR = Wheelchair()
 
+#: Accepted range (inclusive) and unit of every :class:`Limits` field. The bounds keep
+#: every derived figure finite and the work bounded (a trip at v_max = 1e-3 m/s is
+#: already 1000 s per metre; ``comfort_planner.sizing`` sizes it before planning).
+LIMIT_RANGES: dict[str, tuple[float, float, str]] = {
+    "aw_max": (1e-5, 100.0, "m/s²"),
+    "v_max": (1e-3, 100.0, "m/s"),
+    "a_max": (1e-3, 100.0, "m/s²"),
+    "jerk_max": (1e-3, 1000.0, "m/s³"),
+    "k_factor": (0.1, 10.0, ""),
+}
+
 
 @dataclass(frozen=True)
 class Limits:
     """Comfort and actuator limits a trajectory must respect.
+
+    Every field must lie in its :data:`LIMIT_RANGES` range (``ValueError`` otherwise).
 
     Parameters
     ----------
@@ -91,10 +105,12 @@ class Limits:
     vehicle: Wheelchair = field(default_factory=Wheelchair)
 
     def __post_init__(self) -> None:
-        for name in ("aw_max", "v_max", "a_max", "jerk_max", "k_factor"):
+        for name, (lo, hi, unit) in LIMIT_RANGES.items():
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and value > 0.0 and value < float("inf")):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            if not lo <= value <= hi:  # also refuses NaN
+                raise ValueError(f"{name} must be between {lo:g} and {hi:g} {unit}, got {value!r}")
 
     def speed_cap(self, kappa):
         """Speed allowed by v_max, the lateral bound and the wheel limit at curvature κ.

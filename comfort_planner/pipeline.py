@@ -30,7 +30,6 @@ import time
 from dataclasses import dataclass, field
 from enum import Enum
 from functools import lru_cache
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ._cli import EXIT_COLLISION, EXIT_INPUT, EXIT_LIMITS, EXIT_OK, EXIT_PLANNER
@@ -300,6 +299,7 @@ def run_case(case: Case) -> CaseResult:
     try:
         route, path = _route_and_path(case)
         partial["route"] = route
+        _size(case, path)  # before allocating: grid intervals and samples (sizing.py)
         obstacles = _obstacles(case.obstacles)
         method = _method(case)
     except _BadInput as exc:
@@ -374,7 +374,7 @@ def _one_line(exc: BaseException) -> str:
 
 def _route_and_path(case: Case):
     """The case's Route and smooth path, cached by content within the process."""
-    from waypoints import Route, WaypointError, load_route
+    from waypoints import Route, WaypointError, read_route_text
 
     from .path import PathError
 
@@ -387,11 +387,7 @@ def _route_and_path(case: Case):
             text, source = spec.text, spec.source
         elif isinstance(spec, (str, os.PathLike)):
             source = str(spec)
-            try:
-                text = Path(spec).read_bytes().decode("utf-8-sig")
-            except (OSError, UnicodeDecodeError):
-                load_route(spec, degrees=case.degrees)  # raises the canonical message
-                raise  # pragma: no cover - load_route read what we could not
+            text = read_route_text(spec)  # regular files only, size-capped, never blocks
         else:
             kind = type(spec).__name__
             raise _BadInput(f"a route must be a Route, RouteText or file, not {kind}")
@@ -415,6 +411,18 @@ def _cached_path(route, options):
     from .path import smooth_path
 
     return smooth_path(route) if options is None else smooth_path(route, options)
+
+
+def _size(case: Case, path) -> None:
+    """Refuse work beyond the documented maxima of :mod:`comfort_planner.sizing`."""
+    from .sizing import SizeError, check_grid, check_trip
+
+    try:
+        if case.method == "casadi":
+            check_grid(float(path.length), case.timing.ds)
+        check_trip(float(path.length), case.limits.v_max, case.dt)
+    except SizeError as exc:
+        raise _BadInput(f"{case.route_source}: {exc}") from None
 
 
 def _obstacles(spec) -> Obstacles | None:

@@ -26,6 +26,7 @@ import io
 import math
 import re
 import string
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -47,17 +48,27 @@ __all__ = [
     "markers_path_for",
     "bundled",
     "MIN_WAYPOINT_SPACING_M",
+    "MAX_WAYPOINTS",
+    "HeadingWarning",
+    "heading_problems",
+    "read_route_text",
 ]
 
 #: Two consecutive waypoints closer than this (m) are rejected as the same position.
 MIN_WAYPOINT_SPACING_M = 1e-6
+#: Largest number of waypoints (markers) in a file or Route (see comfort_planner.sizing).
+MAX_WAYPOINTS = 1000
+#: Largest |x|, |y| (m): beyond 2^23 m a float resolves less than 1e-9 m
+#: (comfort_planner.sizing.MAX_ABS_COORDINATE_M).
+MAX_ABS_COORDINATE_M = float(2**23)
 
 _ROUTE_COLUMNS = ("name", "x", "y", "theta")
 _MARKER_COLUMNS = ("name", "x", "y")
 _TWO_PI = 2.0 * math.pi
-# A plain decimal literal (what people and ``repr(float)`` write). ``float()`` alone would
-# also accept "1_000", "nan" and "infinity"; those are reported separately.
-_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+# A plain ASCII decimal literal (what people and ``repr(float)`` write): the one grammar
+# of files and options (comfort_planner.io.NUMBER_PATTERN). ``float()`` alone would also
+# accept "1_000", "nan", "infinity" and digits of other scripts ("١"); those are refused.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 _NON_FINITE_WORDS = {"nan", "inf", "infinity"}
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
@@ -151,6 +162,17 @@ def _name_problem(name: object) -> str | None:
     return None
 
 
+def _coordinate_problem(column: str, value: float) -> str | None:
+    """Why a coordinate is too large to be resolved to 1e-9 m, or ``None``."""
+    if column in ("x", "y") and abs(value) > MAX_ABS_COORDINATE_M:
+        return (
+            f"{column} = {value:.6g} m is too large: beyond ±{MAX_ABS_COORDINATE_M:.0f} m a "
+            f"float resolves only {math.ulp(value):.1e} m (coarser than 1e-9 m); shift the "
+            "coordinates to a local origin"
+        )
+    return None
+
+
 def _default_names(n: int) -> tuple[str, ...]:
     """``A, B, ..., Z`` for the first 26 waypoints, then ``W27, W28, ...`` (1-based index)."""
     letters = string.ascii_uppercase
@@ -194,6 +216,8 @@ class Route:
 
         if len(wps) < 2:
             fail(f"a route needs at least two waypoints, got {len(wps)}")
+        if len(wps) > MAX_WAYPOINTS:
+            fail(f"{len(wps)} waypoints, more than the maximum {MAX_WAYPOINTS}; split the route")
         seen: set[str] = set()
         for i, wp in enumerate(wps):
             if not isinstance(wp, Waypoint):
@@ -207,6 +231,9 @@ class Route:
             for col in ("x", "y", "theta"):
                 if not math.isfinite(getattr(wp, col)):
                     fail(f"waypoint {wp.name!r}: {col} is not finite ({getattr(wp, col)!r})")
+                problem = _coordinate_problem(col, getattr(wp, col))
+                if problem:
+                    fail(f"waypoint {wp.name!r}: {problem}")
         for a, b in zip(wps, wps[1:], strict=False):
             if math.hypot(b.x - a.x, b.y - a.y) < MIN_WAYPOINT_SPACING_M:
                 fail(f"waypoints {a.name!r} and {b.name!r} are at the same position")
@@ -416,8 +443,18 @@ def parse_route(text: str, source: str = "<string>", degrees: bool = False) -> R
     seen: dict[str, int] = {}
     wps: list[Waypoint] = []
     for row in rows:
+        if len(wps) >= MAX_WAYPOINTS:
+            raise WaypointError(
+                source,
+                row.line,
+                f"more than the maximum {MAX_WAYPOINTS} waypoints; split the route",
+            )
         name = _name(row, source, seen)
         x, y, theta = (_number(row, c, source) for c in ("x", "y", "theta"))
+        for col, value in (("x", x), ("y", y)):
+            problem = _coordinate_problem(col, value)
+            if problem:
+                raise WaypointError(source, row.line, problem)
         if degrees:
             if abs(theta) > 360.0:
                 raise WaypointError(
@@ -443,22 +480,87 @@ def parse_route(text: str, source: str = "<string>", degrees: bool = False) -> R
         raise WaypointError(
             source, line, f"a route needs at least two waypoints, the file has {len(wps)}"
         )
-    return Route(tuple(wps), source)
+    route = Route(tuple(wps), source)
+    lines = {w.name: row.line for w, row in zip(wps, rows, strict=True)}
+    for name, message in heading_problems(route):
+        warnings.warn(HeadingWarning(f"{source}:{lines[name]}: {message}"), stacklevel=2)
+    return route
 
 
-def _read_text(path: str | Path) -> str:
+class HeadingWarning(UserWarning):
+    """A waypoint's heading is 90° or more from the direction of travel.
+
+    Emitted by :func:`parse_route` / :func:`load_route` (one per waypoint, one line:
+    ``"<file>:<line>: waypoint 'C': heading 0° is 135° from the direction of travel
+    (90°); ..."``): probably a mistake (degrees without ``--degrees``, every theta 0,
+    a reversed sign). The route is still valid: the path will turn to meet the heading.
+    """
+
+
+def heading_problems(route: Route, max_angle: float = math.pi / 2) -> tuple[tuple[str, str], ...]:
+    """Waypoints whose heading is ``max_angle`` (rad, default 90°) or more from the direction
+    of travel (90° included: an L route with every theta 0 ends perpendicular to its last leg).
+
+    The direction of travel at a waypoint is the direction of the chord to the next
+    waypoint at the first, from the previous one at the last, and the bisector of the
+    two (the sum of their unit vectors) in between.
+
+    Returns
+    -------
+    tuple of (name, message)
+        One per offending waypoint, the message one line.
+    """
+    xy = route.xy
+    d = np.diff(xy, axis=0)
+    u = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+    travel = np.empty_like(xy)
+    travel[0], travel[-1] = u[0], u[-1]
+    travel[1:-1] = u[:-1] + u[1:]
+    out = []
+    for i, w in enumerate(route.waypoints):
+        tx, ty = travel[i]
+        if math.hypot(tx, ty) < 1e-9:  # a reversal: no direction of travel
+            continue
+        phi = math.atan2(ty, tx)
+        off = abs(math.remainder(w.theta - phi, 2.0 * math.pi))
+        if off >= max_angle - 1e-9:
+            out.append(
+                (
+                    w.name,
+                    f"waypoint {w.name!r}: heading {math.degrees(w.theta):.0f}° is "
+                    f"{math.degrees(off):.0f}° from the direction of travel "
+                    f"({math.degrees(phi):.0f}°); the path will loop to meet it "
+                    "(degrees without --degrees? every theta 0?)",
+                )
+            )
+    return tuple(out)
+
+
+def read_route_text(path: str | Path, what: str = "file") -> str:
+    """The text of a waypoint or marker file, read safely.
+
+    Only a regular file of at most 8 MiB is read (``O_NONBLOCK``, ``fstat``: a FIFO or a
+    device such as ``/dev/zero`` is refused at once and never blocks); see
+    :func:`comfort_planner.io.read_input_text`.
+
+    Raises
+    ------
+    WaypointError
+        ``row`` is ``None``: missing file, not a regular file, too large, not UTF-8.
+    """
+    from comfort_planner.io import InputError, read_input_text
+
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise WaypointError(str(path), None, f"cannot read file: {exc.strerror or exc}") from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
+        return read_input_text(path, what=what)
+    except InputError as exc:
+        prefix = f"{path}: "
+        text = str(exc)
         raise WaypointError(
-            str(path),
-            None,
-            f"not UTF-8 text: invalid byte 0x{data[exc.start]:02x} at offset {exc.start}",
+            str(path), None, text[len(prefix) :] if text.startswith(prefix) else text
         ) from None
+
+
+_read_text = read_route_text
 
 
 def load_route(path: str | Path, degrees: bool = False) -> Route:
