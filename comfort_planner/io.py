@@ -28,8 +28,9 @@ Output (:class:`AtomicOutputs`, :func:`check_outputs`)
       be, or become, a regular file) is replaced. A hard-linked destination is replaced
       by a new file (the other names keep the old content), like every atomic writer.
     * An existing destination keeps its permission bits; a new one gets ``0666 & ~umask``
-      like :func:`open`. A destination that exists but is not writable by the user
-      (e.g. mode 0444) is refused, although its folder would allow the rename.
+      like :func:`open`. A destination that exists but is not writable by the user, or
+      has no write bit at all (mode 0444, even for root), is refused, although its
+      folder would allow the rename.
     * :func:`check_outputs` refuses, before any work, an output that names an input
       file or another output (same file after resolving links, or the same inode).
 """
@@ -256,7 +257,8 @@ def _check_destination(dest: Path, option: str = "output") -> Path:
             raise OutputError(
                 f"{option} {dest}: it is {_kind(st.st_mode)}; outputs only replace regular files"
             )
-        if not os.access(real, os.W_OK):
+        # Mode bits too: root may write anything, but a 0444 file says "do not change me".
+        if not (st.st_mode & 0o222) or not os.access(real, os.W_OK):
             raise OutputError(f"{option} {dest}: the file is read-only; refusing to replace it")
     folder = real.parent
     if not folder.is_dir():

@@ -337,7 +337,16 @@ def verify_samples(
 
 
 def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
-    """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`."""
+    """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`.
+
+    Raises
+    ------
+    comfort_planner.sizing.SizeError
+        If the trip needs more than :data:`~comfort_planner.sizing.MAX_SAMPLES` samples.
+    """
+    from .sizing import check_samples
+
+    check_samples(trajectory.duration, dt, f"the {trajectory.method} trajectory")
     smp = trajectory.sample(dt)
     return verify_samples(
         smp.t,

@@ -1,0 +1,473 @@
+"""Inputs that cannot exhaust or block, outputs that cannot hurt (comfort_planner.io, sizing).
+
+Every CLI case checks the exit code, that stderr is one line, and that nothing was
+written or changed. Devices are never created in the real /dev: a FIFO (``os.mkfifo``)
+stands in for them, and one test makes a real character device inside a private mount
+namespace (``unshare -m`` with a tmpfs), skipped where that is not allowed.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import stat
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from comfort_planner import Limits, sizing
+from comfort_planner import io as cio
+from comfort_planner._cli import UsageError, run_main, write_outputs
+from comfort_planner.cli import main as plan_main
+from comfort_planner.footprint import ObstacleFileError, load_obstacles
+from waypoints import HeadingWarning, WaypointError, bundled, load_route, parse_route
+
+AL = str(bundled("AL.csv"))
+SHORT = "name,x,y,theta\nA,0,0,0\nB,5,0,0\n"
+
+
+def _plan(argv, capsys):
+    code = plan_main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def _listing(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file() and not p.is_fifo()}
+
+
+@pytest.fixture
+def route(tmp_path) -> Path:
+    p = tmp_path / "short.csv"
+    p.write_text(SHORT)
+    return p
+
+
+def _in_time(fn, seconds=10.0):
+    """Run ``fn`` in a thread; fail (instead of hanging) if it does not return in time."""
+    box = {}
+
+    def target():
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # noqa: BLE001
+            box["error"] = exc
+
+    th = threading.Thread(target=target, daemon=True)
+    th.start()
+    th.join(seconds)
+    assert not th.is_alive(), "blocked"
+    if "error" in box:
+        raise box["error"]
+    return box.get("value")
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def test_fifo_inputs_are_refused_without_blocking(tmp_path, route):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(WaypointError, match="it is a FIFO, not a regular file"):
+        _in_time(lambda: load_route(fifo))
+    with pytest.raises(ObstacleFileError, match="it is a FIFO"):
+        _in_time(lambda: load_obstacles(fifo))
+    with pytest.raises(cio.InputError, match="FIFO"):
+        _in_time(lambda: cio.read_input_text(fifo, what="trajectory"))
+
+
+def test_fifo_as_waypoints_or_obstacles_exits_2(tmp_path, route, capsys):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for argv in ([fifo], [route, "--obstacles", fifo]):
+        code, _, err = _in_time(lambda argv=argv: _plan(argv, capsys))
+        assert code == 2 and "FIFO" in _one_line(err)
+
+
+def test_oversized_and_non_utf8_files_are_refused(tmp_path):
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as f:  # sparse: no 9 MiB actually written
+        f.truncate(sizing.MAX_INPUT_BYTES + 1)
+    t0 = time.monotonic()
+    with pytest.raises(WaypointError, match=f"more than the maximum {sizing.MAX_INPUT_BYTES}"):
+        load_route(big)
+    assert time.monotonic() - t0 < 5.0
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"name,x,y,theta\nA,0,0,\xff\n")
+    with pytest.raises(WaypointError, match="not UTF-8 text: invalid byte 0xff"):
+        load_route(bad)
+    with pytest.raises(cio.InputError, match="more than the maximum 10"):
+        cio.read_input_text(bad, max_bytes=10)
+    with pytest.raises(WaypointError, match="is a folder|Is a directory"):
+        load_route(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("1.5", 1.5), ("-2e-3", -0.002), ("+.5", 0.5), ("7.", 7.0), (" 3 ", 3.0), ("1E2", 100.0)],
+)
+def test_number_grammar_accepts_plain_decimals(text, value):
+    assert cio.parse_number(text) == value
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["1_5", "1_000", "١", "٣.٥", "１", "0x10", "nan", "-inf", "Infinity", "1e400", "", "1,5", "½"],
+)
+def test_number_grammar_refuses_the_rest(text):
+    with pytest.raises(ValueError) as err:
+        cio.parse_number(text)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("bad", ["1_0", "١", "1e999", "nan"])
+def test_one_grammar_for_files_and_options(tmp_path, capsys, bad):
+    f = tmp_path / "r.csv"
+    f.write_text(f"name,x,y,theta\nA,0,0,0\nB,{bad},0,0\n")
+    code, _, err = _plan([f], capsys)
+    assert code == 2 and "column 'x'" in _one_line(err)
+    g = tmp_path / "ok.csv"
+    g.write_text(SHORT)
+    code, _, err = _plan([g, "--v-max", bad], capsys)
+    assert code == 2 and "--v-max" in _one_line(err)
+
+
+def test_coordinates_coarser_than_the_resolution_are_refused():
+    lim = sizing.MAX_ABS_COORDINATE_M
+    assert float(__import__("numpy").spacing(lim)) <= sizing.COORDINATE_RESOLUTION_M * 2
+    parse_route(f"name,x,y,theta\nA,{lim - 10},0,0\nB,{lim - 5},0,0\n")
+    for text in (
+        "name,x,y,theta\nA,1e12,0,0\nB,1000000000005,0,0\n",  # a 5 m route offset by 1e12 m
+        "name,x,y,theta\nA,0,0,0\nB,0,-1e308,0\n",
+    ):
+        with pytest.raises(WaypointError, match="too large.*local origin"):
+            parse_route(text)
+
+
+def test_too_many_waypoints_is_refused_quickly():
+    text = "name,x,y,theta\n" + "".join(f"W{i},{i},0,0\n" for i in range(10_000))
+    t0 = time.monotonic()
+    with pytest.raises(WaypointError, match="more than the maximum 1000 waypoints"):
+        parse_route(text)
+    assert time.monotonic() - t0 < 2.0
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("aw_max", 1e300),
+        ("v_max", 1e-5),
+        ("a_max", 0.0),
+        ("jerk_max", float("nan")),
+        ("k_factor", 1e308),
+    ],
+)
+def test_limits_out_of_range_are_refused(field, value):
+    with pytest.raises(ValueError, match=f"{field} must be between"):
+        Limits(**{field: value})
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--aw-max", "1e300"], "aw_max must be between"),
+        (["--v-max", "1e-5"], "v_max must be between"),
+        (["--v-max=-1e308"], "v_max must be between"),
+        (["--jerk-max", "1e308"], "jerk_max must be between"),
+    ],
+)
+def test_extreme_options_exit_2_in_one_line(route, capsys, argv, needle):
+    code, _, err = _plan([route, *argv], capsys)
+    assert code == 2 and needle in _one_line(err)
+
+
+def test_long_routes_and_slow_trips_are_sized_before_planning(tmp_path, capsys):
+    far = tmp_path / "far.csv"
+    far.write_text("name,x,y,theta\nA,0,0,0\nB,100000,0,0\n")  # 100 km
+    t0 = time.monotonic()
+    code, _, err = _plan([far], capsys)
+    line = _one_line(err)
+    assert code == 2 and "4e+05 intervals" in line and "--ds 5" in line
+    assert time.monotonic() - t0 < 20.0
+    slow = tmp_path / "slow.csv"
+    slow.write_text("name,x,y,theta\nA,0,0,0\nB,200,0,0\n")
+    code, _, err = _plan([slow, "--v-max", "0.001", "--ds", "1"], capsys)
+    line = _one_line(err)
+    assert code == 2 and "samples" in line and "--v-max" in line
+
+
+def test_sizing_messages_name_the_figure_and_the_fix():
+    with pytest.raises(sizing.SizeError, match=r"use --ds 0\.5 or more"):
+        sizing.check_grid(10_000.0, 0.25)
+    assert sizing.check_grid(10.0, 0.25) == 40
+    with pytest.raises(sizing.SizeError, match="use --dt"):
+        sizing.check_samples(1e9, 0.01)
+    with pytest.raises(sizing.SizeError, match="obstacle vertices"):
+        sizing.check_vertices(sizing.MAX_OBSTACLE_VERTICES + 1, "map.wkt")
+
+
+def test_nested_and_far_obstacles_exit_2(tmp_path, route, capsys):
+    cases = {
+        "deep.json": "[" * 100_000 + "]" * 100_000,
+        "deep.wkt": "GEOMETRYCOLLECTION(" * 5000 + "POINT(0 0)" + ")" * 5000,
+        "far.wkt": "POLYGON((1e300 0, 2e300 1, 1e300 2, 1e300 0))\n",
+    }
+    for name, text in cases.items():
+        f = tmp_path / name
+        f.write_text(text)
+        t0 = time.monotonic()
+        code, _, err = _plan([route, "--obstacles", f], capsys)
+        line = _one_line(err)
+        assert code == 2, line
+        assert ("nested more than" in line) if "deep" in name else ("too large" in line)
+        assert time.monotonic() - t0 < 20.0
+
+
+def test_headings_against_the_travel_direction_warn():
+    with pytest.warns(HeadingWarning, match=r"<string>:4: waypoint 'C': heading 0° is 90°"):
+        parse_route("name,x,y,theta\nA,0,0,0\nB,5,0,0\nC,5,5,0\n")  # an L, every theta 0
+    with pytest.warns(HeadingWarning, match="waypoint 'B'"):
+        parse_route("name,x,y,theta\nA,0,0,0\nB,5,0,3.1\nC,10,0,0\n")  # B backwards
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", HeadingWarning)
+        load_route(AL)  # the bundled route has none
+
+
+def test_a_heading_warning_is_one_line_on_the_command_line(tmp_path, capsys):
+    f = tmp_path / "L.csv"
+    f.write_text("name,x,y,theta\nA,0,0,0\nB,5,0,0\nC,5,5,0\n")
+    code, _, err = _plan([f], capsys)
+    assert code in (0, 5)
+    line = _one_line(err) if code == 0 else err.strip().splitlines()[0]
+    assert line.startswith("plan: warning: ") and "waypoint 'C'" in line
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+def test_output_naming_an_input_is_refused_before_any_work(route, capsys):
+    before = route.read_bytes()
+    code, out, err = _plan([route, "-o", route], capsys)
+    assert code == 2 and "is the input file" in _one_line(err)
+    assert out == "" and route.read_bytes() == before
+    # Through a symbolic link, too.
+    link = route.with_name("alias.csv")
+    link.symlink_to(route.name)
+    code, _, err = _plan([route, "--report", link], capsys)
+    assert code == 2 and "is the input file" in _one_line(err)
+    assert route.read_bytes() == before
+
+
+def test_two_outputs_on_one_path_are_refused(tmp_path, route, capsys):
+    target = tmp_path / "a.out"
+    code, out, err = _plan([route, "-o", target, "--report", target], capsys)
+    assert code == 2 and "the same file as -o" in _one_line(err)
+    assert out == "" and not target.exists()
+
+
+def test_fifo_output_is_refused_and_kept(tmp_path, route, capsys):
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    code, _, err = _in_time(lambda: _plan([route, "-o", fifo], capsys))
+    assert code == 2 and "it is a FIFO; outputs only replace regular files" in _one_line(err)
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")] == []
+
+
+_UNSHARE = shutil.which("unshare")
+
+
+@pytest.mark.skipif(_UNSHARE is None or os.geteuid() != 0, reason="needs unshare -m as root")
+def test_device_output_is_refused_in_a_private_mount_namespace(tmp_path, route):
+    """A real character device (1, 3: null) on a tmpfs that only the child process sees."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    script = (
+        f"mount -t tmpfs none {mnt} && mknod {mnt}/null c 1 3 && "
+        f"{sys.executable} -m comfort_planner.cli {route} -o {mnt}/null; rc=$?; "
+        f"test -c {mnt}/null && echo still-a-device; ls -a {mnt}; exit $rc"
+    )
+    try:
+        res = subprocess.run(
+            [_UNSHARE, "-m", "--propagation", "private", "sh", "-c", script],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    except subprocess.TimeoutExpired:  # pragma: no cover
+        pytest.fail("plan blocked on a device")
+    if "mount:" in res.stderr or "unshare:" in res.stderr:
+        pytest.skip(f"no private mount namespace here: {res.stderr.strip()[:80]}")
+    assert res.returncode == 2, res.stderr
+    assert "it is a character device" in res.stderr
+    assert "still-a-device" in res.stdout
+    assert ".tmp" not in res.stdout
+    assert not any(mnt.iterdir())  # the tmpfs lived only in the namespace
+
+
+def test_symlink_output_is_written_through(tmp_path, route, capsys):
+    target = tmp_path / "real.json"
+    target.write_text("old")
+    link = tmp_path / "link.json"
+    link.symlink_to(target.name)
+    code, _, err = _plan([route, "--report", link], capsys)
+    assert code == 0, err
+    assert link.is_symlink() and os.readlink(link) == target.name
+    assert target.read_text().startswith("{")
+    # A dangling link creates its target.
+    dangling = tmp_path / "dangling.csv"
+    dangling.symlink_to("made.csv")
+    assert _plan([route, "-o", dangling], capsys)[0] == 0
+    assert dangling.is_symlink() and (tmp_path / "made.csv").read_text().startswith("t,s,x")
+
+
+def test_existing_files_keep_their_permissions(tmp_path, route, capsys):
+    out = tmp_path / "private.csv"
+    out.write_text("old")
+    out.chmod(0o600)
+    assert _plan([route, "-o", out], capsys)[0] == 0
+    assert stat.S_IMODE(out.stat().st_mode) == 0o600
+    assert out.read_text().startswith("t,s,x")
+    new = tmp_path / "new.csv"
+    umask = os.umask(0o022)
+    try:
+        assert _plan([route, "-o", new], capsys)[0] == 0
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(new.stat().st_mode) == 0o644
+
+
+def test_read_only_targets_are_refused(tmp_path, route, capsys):
+    out = tmp_path / "ro.csv"
+    out.write_text("keep")
+    out.chmod(0o444)
+    code, _, err = _plan([route, "-o", out], capsys)
+    assert code == 2 and "read-only" in _one_line(err)
+    assert out.read_text() == "keep" and stat.S_IMODE(out.stat().st_mode) == 0o444
+
+
+def test_a_254_character_name_works(tmp_path, route, capsys):
+    out = tmp_path / ("x" * 250 + ".csv")
+    assert len(out.name) == 254
+    code, _, err = _plan([route, "-o", out], capsys)
+    assert code == 0, err
+    assert out.read_text().startswith("t,s,x")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([route.name, out.name])
+
+
+def test_commit_is_all_or_nothing_when_a_rename_fails(tmp_path, monkeypatch):
+    a, b = tmp_path / "a.txt", tmp_path / "b.txt"
+    a.write_text("old a")
+    b.write_text("old b")
+    real_replace = os.replace
+    calls = []
+
+    def flaky(src, dst):
+        calls.append((str(src), str(dst)))
+        if str(dst) == str(b):
+            raise PermissionError(13, "simulated failure", str(dst))
+        return real_replace(src, dst)
+
+    outs = cio.AtomicOutputs()
+    outs.add(a, lambda f: f.write_text("new a"))
+    outs.add(b, lambda f: f.write_text("new b"))
+    monkeypatch.setattr(cio.os, "replace", flaky)
+    with pytest.raises(PermissionError):
+        outs.commit()
+    monkeypatch.undo()
+    assert a.read_text() == "old a" and b.read_text() == "old b"  # a was restored
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]  # no tmp, no bak
+
+
+def test_a_failing_writer_leaves_nothing(tmp_path):
+    a = tmp_path / "a.txt"
+
+    def boom(f):
+        f.write_text("half")
+        raise RuntimeError("writer failed")
+
+    with pytest.raises(RuntimeError):
+        write_outputs("plan", [(str(a), lambda f: f.write_text("ok")), (str(tmp_path / "b"), boom)])
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_cleans_up_like_sigint(tmp_path):
+    def writer(f):
+        f.write_text("partial")
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the signal interrupts this
+        f.write_text("never")
+
+    with pytest.raises(KeyboardInterrupt):
+        write_outputs(
+            "plan",
+            [
+                (str(tmp_path / "a.txt"), lambda f: f.write_text("a")),
+                (str(tmp_path / "b.txt"), writer),
+            ],
+        )
+    assert list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handler restored
+
+    def run(args):
+        write_outputs("plan", [(str(tmp_path / "c.txt"), writer)])
+        return 0
+
+    class _P:
+        def parse_args(self, argv):
+            return None
+
+    assert run_main("plan", _P, run, []) == 130
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_in_a_real_plan_process(tmp_path):
+    """A plan process killed with SIGTERM while it works leaves no temporary file."""
+    out = tmp_path / "t.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "comfort_planner.cli", AL, "-o", str(out), "--method", "all"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGTERM)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # pragma: no cover
+        proc.kill()
+        pytest.fail("plan ignored SIGTERM")
+    assert proc.returncode in (0, 130, -signal.SIGTERM), err
+    if proc.returncode == 130:
+        assert "interrupted" in err
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.endswith((".tmp", ".bak"))]
+    assert leftovers == []
+
+
+def test_check_outputs_library_function(tmp_path):
+    src = tmp_path / "in.csv"
+    src.write_text(SHORT)
+    hard = tmp_path / "hard.csv"
+    os.link(src, hard)
+    with pytest.raises(cio.OutputError, match="is the input file"):
+        cio.check_outputs([("-o", hard)], [src])  # a hard link to the input
+    with pytest.raises(cio.OutputError, match="no such folder"):
+        cio.check_outputs([("-o", tmp_path / "none" / "x.csv")])
+    cio.check_outputs([("-o", tmp_path / "fresh.csv"), ("--report", tmp_path / "r.json")], [src])
+    with pytest.raises(UsageError):
+        from comfort_planner._cli import check_outputs
+
+        check_outputs("plan", [("-o", src)], [src])
