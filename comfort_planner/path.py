@@ -1327,8 +1327,8 @@ def curvature_extremes(path: Any, s_edges: Any) -> CurvatureExtremes:
     samples: next to a waypoint whose κ and κ' are imposed as 0 (an inflection or a
     straight neighbour), a short segment with headings far from its chord must bring
     its curvature back to 0 within millimetres, and κ' peaks there (measured on
-    random routes: 100–1200 1/m² within 0.5–2 mm of the waypoint, while 9 samples per
-    0.25 m interval saw < 10 % of it; issue 9). Each interval is sampled uniformly
+    random routes: 75–1240 1/m², most within 0.5–2 mm of the waypoint, of which 9
+    samples per 0.25 m interval saw as little as 80 %; issue 9). Each interval is sampled uniformly
     (17 points), plus geometrically towards every waypoint (down to 2^-30 of the
     segment length), and every extreme is then refined by zooming six times around its
     best sample. This is adaptive sampling, not a proof: a feature narrower than the
