@@ -28,7 +28,7 @@ from .pipeline import Case, CaseResult, RouteText, Status, TimingOptions, run_ca
 from .profile import TimeProfile
 from .timing import METHODS, PlanningError, TimeParameterizer, get_method
 from .trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
-from .verify import Verification, verify
+from .verification import Verification, verify
 
 __all__ = [
     "plan",
@@ -91,6 +91,8 @@ def time_parameterize(
     start: PathState = REST,
     end: PathState | None = REST,
     stops=(),
+    *,
+    certify: bool = True,
 ) -> Trajectory:
     """Time the motion along a path built by any planner.
 
@@ -112,24 +114,45 @@ def time_parameterize(
         (:data:`REST`); ``end=None`` leaves the end free (a planning horizon).
     stops : sequence of Stop, optional
         Waypoints where the chair comes to rest, each with a dwell (s).
+    certify : bool
+        Certified or refused (default): the trajectory is checked by the independent
+        :func:`verify` (from its sampled t, x, y at 10 ms) and returned only if every
+        limit holds. ``False`` returns it whatever the verdict, flagged:
+        ``info["certified"]`` is then ``False`` and ``info["verification"]`` lists the
+        checks (a baseline such as toppra, which cannot bound jerk, needs this).
 
     Returns
     -------
     Trajectory
+        With ``info["certified"]`` (bool) and ``info["verification"]`` (the checks).
 
     Raises
     ------
     PlanningError
-        If the method finds no trajectory within the limits, or (status
-        ``"infeasible_boundary"``) a boundary state cannot be met (the reason is named).
+        If the method finds no trajectory within the limits; (status
+        ``"infeasible_boundary"``) a boundary state cannot be met (the reason is named);
+        or (``certify=True``, status ``"limits"``) the trajectory found fails the
+        verification: the message names every limit that failed, its value and the
+        segment where it peaks.
     comfort_planner.path.PathError
         If the path's tangent has a kink.
     """
+    import dataclasses
+
     from .stops import parameterize_with_stops
 
     limits = Limits() if limits is None else limits
     method = get_method("casadi") if method is None else method
-    return parameterize_with_stops(path, limits, method, start, end, tuple(stops))
+    traj = parameterize_with_stops(path, limits, method, start, end, tuple(stops))
+    checked = verify(traj)
+    if certify and not checked.ok:
+        raise PlanningError(
+            f"{traj.method}: the trajectory fails the independent verification: "
+            f"{checked.describe()}",
+            status="limits",
+        )
+    info = {**traj.info, "certified": checked.ok, "verification": checked.as_dict()}
+    return dataclasses.replace(traj, info=info)
 
 
 def replan(trajectory, t, path=None, limits=None, method=None, **options):

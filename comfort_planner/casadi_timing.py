@@ -61,6 +61,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import sizing as _sizing
 from .boundary import REST, EndBounds, PathState, require_feasible, start_zone
 from .geometry import PathLike
 from .limits import Limits
@@ -289,6 +290,7 @@ class CasadiTiming:
             ``"infeasible_boundary"``) if ``start``/``end`` cannot be met.
         """
         t_start = time.perf_counter()
+        _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond 20,000 intervals
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
         graded = (start.v == 0.0, end is not None and end.v == 0.0)  # rest ends only
         grid = Grid.for_path(
