@@ -1,0 +1,258 @@
+"""Trajectory CSV files: write a planned trajectory, read any trajectory table.
+
+The planner writes the columns of :data:`~comfort_planner.trajectory.CSV_COLUMNS`
+(``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment``; SI units, radians). Floats are
+written in their shortest round-trip form (Python's ``repr``), so reading the file back
+gives the sampled values bit for bit and finite differences of the file reproduce the
+trajectory's derivatives.
+
+:func:`read_trajectory_csv` reads any such table — the planner's or another tool's —
+as long as it has the columns asked for (``t, x, y`` by default). A UTF-8 BOM, CRLF
+line ends, blank lines and ``#`` comment lines are accepted; column order is free.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from .trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
+
+__all__ = [
+    "TrajectoryCSVError",
+    "TrajectoryTable",
+    "format_float",
+    "read_trajectory_csv",
+    "write_samples_csv",
+    "write_trajectory_csv",
+]
+
+#: Columns a trajectory table needs at least: time (s) and position (m).
+MINIMAL_COLUMNS = ("t", "x", "y")
+
+
+class TrajectoryCSVError(ValueError):
+    """A trajectory CSV that cannot be used; ``str`` is one line naming file and row.
+
+    Parameters
+    ----------
+    file : str or os.PathLike
+        The file read.
+    message : str
+        What is wrong.
+    row : int, optional
+        1-based line number in the file, if the problem is on one line.
+
+    Attributes
+    ----------
+    file : str
+        The file read.
+    row : int or None
+        1-based line number, or ``None``.
+    """
+
+    def __init__(self, file: str | os.PathLike, message: str, row: int | None = None) -> None:
+        self.file = str(file)
+        self.row = row
+        where = f"{self.file}:{row}" if row is not None else self.file
+        super().__init__(f"{where}: {message}")
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryTable:
+    """The numeric columns of a trajectory CSV (read-only arrays of equal length).
+
+    Parameters
+    ----------
+    source : str
+        The file the table was read from.
+    columns : Mapping[str, numpy.ndarray]
+        Column name to values, in file order. Units are those of the file; the
+        planner's are SI (s, m, rad, m/s, rad/s, m/s², m/s³).
+    lines : numpy.ndarray of int
+        1-based file line of every row, for messages.
+    """
+
+    source: str
+    columns: Mapping[str, np.ndarray]
+    lines: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.lines.size)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.columns
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Column names in file order."""
+        return tuple(self.columns)
+
+
+def format_float(value: float) -> str:
+    """Shortest text that reads back as exactly ``value`` (Python's ``repr`` of a float).
+
+    Parameters
+    ----------
+    value : float
+        Any finite float (numpy scalars included).
+
+    Returns
+    -------
+    str
+        E.g. ``"0.7"`` rather than ``"0.69999999999999996"``.
+    """
+    return repr(float(value))
+
+
+def write_samples_csv(samples: TrajectorySamples, path: str | os.PathLike) -> None:
+    """Write sampled trajectory ``samples`` with the columns of ``CSV_COLUMNS``.
+
+    Parameters
+    ----------
+    samples : TrajectorySamples
+        The samples (SI units, radians).
+    path : str or os.PathLike
+        Destination file; overwritten.
+    """
+    cols = [np.asarray(samples.column(c), dtype=float) for c in CSV_COLUMNS[:-1]]
+    table = np.column_stack(cols)
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(",".join(CSV_COLUMNS) + "\n")
+        for row, seg in zip(table.tolist(), samples.segment.tolist(), strict=True):
+            f.write(",".join(map(repr, row)) + f",{int(seg)}\n")
+
+
+def write_trajectory_csv(traj: Trajectory, path: str | os.PathLike, dt: float = 0.01) -> None:
+    """Write ``traj`` sampled every ``dt`` seconds (and at its final instant) as CSV.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    path : str or os.PathLike
+        Destination file; overwritten.
+    dt : float
+        Sample period, s.
+
+    Raises
+    ------
+    ValueError
+        If ``dt`` is not positive.
+    """
+    write_samples_csv(traj.sample(dt), path)
+
+
+def read_trajectory_csv(
+    path: str | os.PathLike, required: Sequence[str] = MINIMAL_COLUMNS
+) -> TrajectoryTable:
+    """Read a trajectory CSV into a :class:`TrajectoryTable`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file: a header line, then one row per sample.
+    required : sequence of str
+        Columns that must be present and hold finite numbers in every row (default
+        ``t, x, y``). ``t`` (s), if required, must increase strictly.
+
+    Returns
+    -------
+    TrajectoryTable
+        The required columns and every other column whose values are all numbers.
+
+    Raises
+    ------
+    TrajectoryCSVError
+        One line naming the file and row: missing file or column, a value that is not
+        a finite number, a wrong field count, fewer than two rows, times that do not
+        increase.
+    """
+    p = Path(path)
+    numbered = _read_rows(p)
+    if not numbered:
+        raise TrajectoryCSVError(p, f"empty file, expected a header with {','.join(required)}")
+    header_line, header = numbered[0]
+    names = [h.strip() for h in header]
+    missing = [c for c in required if c not in names]
+    if missing:
+        raise TrajectoryCSVError(
+            p, f"missing column(s) {', '.join(missing)} in the header", header_line
+        )
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise TrajectoryCSVError(p, f"duplicate column(s) {', '.join(dup)}", header_line)
+    body = numbered[1:]
+    for line, row in body:
+        if len(row) != len(names):
+            raise TrajectoryCSVError(p, f"expected {len(names)} fields, found {len(row)}", line)
+    if len(body) < 2:
+        raise TrajectoryCSVError(p, f"needs at least 2 data rows, found {len(body)}")
+    columns: dict[str, np.ndarray] = {}
+    for j, name in enumerate(names):
+        values = _column(p, name, ((line, row[j]) for line, row in body), strict=name in required)
+        if values is not None:
+            values.setflags(write=False)
+            columns[name] = values
+    lines = np.array([line for line, _ in body], dtype=int)
+    lines.setflags(write=False)
+    if "t" in required:
+        t = columns["t"]
+        bad = np.flatnonzero(~(np.diff(t) > 0.0))
+        if bad.size:
+            i = int(bad[0]) + 1
+            msg = f"time {float(t[i])!r} does not increase (previous {float(t[i - 1])!r})"
+            raise TrajectoryCSVError(p, msg, int(lines[i]))
+    return TrajectoryTable(source=str(p), columns=MappingProxyType(columns), lines=lines)
+
+
+def _read_rows(p: Path) -> list[tuple[int, list[str]]]:
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as f:
+            rows = list(csv.reader(f))
+    except FileNotFoundError:
+        raise TrajectoryCSVError(p, "no such file") from None
+    except IsADirectoryError:
+        raise TrajectoryCSVError(p, "is a directory, not a CSV file") from None
+    except UnicodeDecodeError:
+        raise TrajectoryCSVError(p, "not a text (UTF-8) file") from None
+    except OSError as exc:
+        raise TrajectoryCSVError(p, f"cannot read: {exc.strerror or exc}") from None
+    except csv.Error as exc:
+        raise TrajectoryCSVError(p, f"malformed CSV: {exc}") from None
+    return [
+        (i + 1, r)
+        for i, r in enumerate(rows)
+        if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")
+    ]
+
+
+def _column(
+    p: Path, name: str, cells: Iterable[tuple[int, str]], strict: bool
+) -> np.ndarray | None:
+    """The column as floats; ``None`` for a non-numeric optional column."""
+    out = []
+    for line, cell in cells:
+        text = cell.strip()
+        try:
+            value = float(text)
+        except ValueError:
+            if strict:
+                raise TrajectoryCSVError(
+                    p, f"column {name}: {text!r} is not a number", line
+                ) from None
+            return None
+        if strict and not math.isfinite(value):
+            raise TrajectoryCSVError(p, f"column {name}: {text!r} is not finite", line)
+        out.append(value)
+    return np.asarray(out, dtype=float)
