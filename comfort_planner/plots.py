@@ -1,49 +1,361 @@
 """Figures of a plan: the path (Fig. 4), profiles (Fig. 5), per-segment a_w (Fig. 6).
 
-Every function takes a :class:`matplotlib.axes.Axes` to draw into, so notebooks can
-compose them; :func:`plan_figure` and :func:`comparison_figure` make the CLI's PNGs.
-Import is headless-safe: the CLI selects the Agg backend before importing pyplot.
+Every ``plot_*`` function takes a :class:`matplotlib.axes.Axes` to draw into, so
+notebooks can compose them; :func:`plan_figure` and :func:`comparison_figure` make the
+CLI's figures and :func:`save_figure` writes one in the format its file name says
+(``.png``, ``.svg`` or ``.pdf``; :func:`figure_format` refuses others up front).
+
+Readability rules, for 2 to a few hundred waypoints and long names:
+
+- legends sit outside the axes, so they never cover data;
+- segment names on the a_w bars are rotated when long or many and thinned to every
+  k-th when they would still touch (the axis label says so);
+- waypoint and clearance labels in the path panel that would overlap one already
+  placed are left out (first and last waypoint always labelled);
+- a panel draws what its title says: a method whose tangential jerk is unbounded
+  (acceleration jumps, toppra) is not drawn as a jerk curve but its jump instants are
+  marked, and the title says so.
+
+No pyplot state is used: figures are :class:`matplotlib.figure.Figure` objects with an
+Agg canvas, safe without a display.
 """
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-from .comfort import SegmentComfort, segment_comfort
+from .comfort import ACCELERATION_JUMP_TOL, SegmentComfort, segment_comfort
 from .trajectory import Trajectory
 
 __all__ = [
+    "FIGURE_FORMATS",
+    "FigureFormatError",
+    "figure_format",
+    "save_figure",
+    "save_stacked",
     "plot_path",
+    "plot_obstacles",
     "plot_profiles",
     "plot_segment_aw",
+    "plot_jerk",
+    "declutter",
     "plan_figure",
     "comparison_figure",
 ]
 
+#: File-name suffixes a figure can be written as, and the matplotlib format of each.
+FIGURE_FORMATS: Mapping[str, str] = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
-def plot_path(ax, traj: Trajectory, waypoints=None, ds: float = 0.02) -> None:
-    """Path in the plane with the waypoints as labelled circles (Fig. 4)."""
+# Metadata left out so an unchanged figure is rewritten byte for byte.
+_NO_STAMP = {"png": {"Software": None}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
+_LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}
+
+
+class FigureFormatError(ValueError):
+    """A figure file name whose suffix is not one of :data:`FIGURE_FORMATS`."""
+
+
+def figure_format(path: str | os.PathLike) -> str:
+    """The matplotlib format for a figure file name, from its suffix.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The destination, e.g. ``"plan.svg"``.
+
+    Returns
+    -------
+    str
+        ``"png"``, ``"svg"`` or ``"pdf"``.
+
+    Raises
+    ------
+    FigureFormatError
+        If the suffix (case-insensitive) is none of ``.png``, ``.svg``, ``.pdf``.
+    """
+    suffix = Path(path).suffix.lower()
+    try:
+        return FIGURE_FORMATS[suffix]
+    except KeyError:
+        got = f"'{suffix}'" if suffix else "no suffix"
+        raise FigureFormatError(
+            f"{os.fspath(path)}: cannot write a figure with {got}; use .png, .svg or .pdf"
+        ) from None
+
+
+def save_figure(
+    fig: Figure, path: str | os.PathLike, fmt: str | None = None, dpi: float = 110
+) -> None:
+    """Write ``fig`` to ``path`` in ``fmt`` (default: the format ``path``'s suffix says).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or os.PathLike
+        Destination file; overwritten.
+    fmt : str, optional
+        ``"png"``, ``"svg"`` or ``"pdf"``; pass it when ``path`` is a temporary file
+        whose suffix is not the destination's.
+    dpi : float
+        Resolution of raster output (PNG, and images inside SVG/PDF), dots per inch.
+
+    Raises
+    ------
+    FigureFormatError
+        If ``fmt`` is not given and ``path`` has no figure suffix, or ``fmt`` is unknown.
+    """
+    fmt = figure_format(path) if fmt is None else _checked(fmt)
+    fig.savefig(path, format=fmt, dpi=dpi, metadata=_NO_STAMP[fmt])
+
+
+def save_stacked(
+    figs: Sequence[Figure], path: str | os.PathLike, fmt: str | None = None, dpi: float = 110
+) -> None:
+    """Write several figures into one file, one below the other.
+
+    PNG: the rendered images stacked (padded to the widest); SVG: the vector drawings
+    nested in one document, stacked; PDF: one page per figure.
+
+    Parameters
+    ----------
+    figs : sequence of matplotlib.figure.Figure
+        The figures, top first.
+    path : str or os.PathLike
+        Destination file; overwritten.
+    fmt : str, optional
+        ``"png"``, ``"svg"`` or ``"pdf"`` (default from ``path``'s suffix).
+    dpi : float
+        Resolution of raster output, dots per inch.
+    """
+    fmt = figure_format(path) if fmt is None else _checked(fmt)
+    if fmt == "pdf":
+        from matplotlib.backends.backend_pdf import PdfPages
+
+        with PdfPages(path, metadata=_NO_STAMP["pdf"]) as pdf:
+            for f in figs:
+                pdf.savefig(f, dpi=dpi)
+    elif fmt == "png":
+        import matplotlib.image
+
+        parts = []
+        for f in figs:
+            f.set_dpi(dpi)
+            canvas = FigureCanvasAgg(f) if not isinstance(f.canvas, FigureCanvasAgg) else f.canvas
+            canvas.draw()
+            parts.append(np.asarray(canvas.buffer_rgba()))
+        width = max(p.shape[1] for p in parts)
+        padded = [
+            np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0)), constant_values=255) for p in parts
+        ]
+        matplotlib.image.imsave(path, np.vstack(padded), format="png", metadata=_NO_STAMP["png"])
+    else:
+        _stack_svg(figs, path, dpi)
+
+
+def _checked(fmt: str) -> str:
+    if fmt not in _NO_STAMP:
+        raise FigureFormatError(f"unknown figure format {fmt!r}; use png, svg or pdf")
+    return fmt
+
+
+def _stack_svg(figs: Sequence[Figure], path: str | os.PathLike, dpi: float) -> None:
+    """One SVG document with each figure's SVG nested below the previous one."""
+    import io
+    import xml.etree.ElementTree as ET
+
+    ns = "http://www.w3.org/2000/svg"
+    ET.register_namespace("", ns)
+    ET.register_namespace("xlink", "http://www.w3.org/1999/xlink")
+    parts, y, width = [], 0.0, 0.0
+    for f in figs:
+        buf = io.BytesIO()
+        f.savefig(buf, format="svg", dpi=dpi, metadata=_NO_STAMP["svg"])
+        root = ET.fromstring(buf.getvalue())
+        w, h = (float(root.get(k).removesuffix("pt")) for k in ("width", "height"))
+        root.set("x", f"{0.0:g}pt")
+        root.set("y", f"{y:g}pt")
+        parts.append(root)
+        y += h
+        width = max(width, w)
+    outer = ET.Element(
+        f"{{{ns}}}svg",
+        {"width": f"{width:g}pt", "height": f"{y:g}pt", "viewBox": f"0 0 {width:g} {y:g}"},
+    )
+    outer.extend(parts)
+    ET.ElementTree(outer).write(path, encoding="utf-8", xml_declaration=True)
+
+
+# ---------------------------------------------------------------------------------------
+# Panels
+# ---------------------------------------------------------------------------------------
+
+
+def plot_path(ax, traj: Trajectory, waypoints=None, ds: float = 0.02, sweep=None) -> None:
+    """Path in the plane with the waypoints as labelled circles (Fig. 4).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    traj : Trajectory
+        The trajectory whose path is drawn.
+    waypoints : waypoints.Route, optional
+        The route (``names``, ``xy`` in m); without it the segment ends are circled.
+    ds : float
+        Arc-length step of the drawn path, m.
+    sweep : comfort_planner.footprint.SweepResult, optional
+        With it, the obstacles, the swept footprint, the minimum-clearance place of
+        every segment and the first contact (if any) are drawn too
+        (:func:`plot_obstacles`).
+    """
     s = np.arange(0.0, traj.length + ds, ds)
     g = traj.path.evaluate(np.minimum(s, traj.length))
-    ax.plot(g.x, g.y, "-", lw=1.5, label="smooth path")
+    if sweep is not None:
+        plot_obstacles(ax, sweep)
+    ax.plot(g.x, g.y, "-", color="C0", lw=1.2, label="smooth path", zorder=3)
     if waypoints is not None:
-        ax.plot(waypoints.xy[:, 0], waypoints.xy[:, 1], "o", ms=11, mfc="none", mec="C3")
-        for name, (x, y) in zip(waypoints.names, waypoints.xy, strict=True):
-            ax.annotate(name, (x, y), xytext=(6, 6), textcoords="offset points", color="C3")
+        xy, names = np.asarray(waypoints.xy, dtype=float), list(waypoints.names)
     else:
         b = traj.path.evaluate(np.asarray(traj.path.segment_bounds))
-        ax.plot(b.x, b.y, "o", ms=9, mfc="none", mec="C3")
+        xy, names = np.column_stack([b.x, b.y]), []
+    n = len(xy)
+    ms = float(np.clip(11.0 * math.sqrt(12.0 / max(n, 1)), 3.0, 11.0))
+    ax.plot(xy[:, 0], xy[:, 1], "o", ms=ms, mfc="none", mec="C3", label="waypoints", zorder=4)
+    for i, (name, (x, y)) in enumerate(zip(names, xy, strict=False)):  # no names: none
+        t = ax.annotate(
+            name, (x, y), xytext=(4, 4), textcoords="offset points", color="C3", fontsize=8
+        )
+        t._cp_priority = 0 if i in (0, n - 1) else 1  # declutter keeps the ends first
+        t._cp_declutter = True
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("Path (cf. Fig. 4)")
+    if sweep is None:
+        ax.set_title("Path (cf. Fig. 4)")
+    else:
+        verdict = (
+            "CONTACT" if sweep.collides else f"clear, min clearance {sweep.min_clearance_m:.2f} m"
+        )
+        ax.set_title(f"Path, obstacles, swept footprint ({verdict})")
     ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, **_LEGEND)
+
+
+def plot_obstacles(ax, sweep) -> None:
+    """Obstacles, swept footprint, per-segment minimum clearance and first contact.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    sweep : comfort_planner.footprint.SweepResult
+        The footprint swept along the trajectory against its obstacle map.
+    """
+    from shapely.plotting import plot_polygon
+
+    for i, geom in enumerate(sweep.obstacles.geometries):
+        _plot_area(
+            ax, geom, facecolor="0.7", edgecolor="0.3", label="obstacles" if i == 0 else None
+        )
+    swept = sweep.swept
+    if swept.geom_type in ("Polygon", "MultiPolygon") and not swept.is_empty:
+        plot_polygon(
+            swept,
+            ax=ax,
+            add_points=False,
+            facecolor="C0",
+            edgecolor="C0",
+            alpha=0.25,
+            lw=0.5,
+            label="swept footprint",
+        )
+    first = True
+    for i, sc in enumerate(sweep.segments):
+        if not math.isfinite(sc.min_clearance_m) or sc.collides:
+            continue
+        (x0, y0), (x1, y1) = sc.obstacle_xy, _nearest_on(sweep.segment_swept(i), sc.obstacle_xy)
+        ax.plot(
+            [x0, x1],
+            [y0, y1],
+            "-",
+            color="C2",
+            lw=1.0,
+            marker="o",
+            ms=3,
+            zorder=5,
+            label="min clearance per segment" if first else None,
+        )
+        first = False
+        t = ax.annotate(
+            f"{sc.name} {sc.min_clearance_m:.2f} m",
+            ((x0 + x1) / 2, (y0 + y1) / 2),
+            xytext=(3, -9),
+            textcoords="offset points",
+            color="C2",
+            fontsize=7,
+        )
+        t._cp_priority = 2
+        t._cp_declutter = True
+    c = sweep.first_collision
+    if c is not None:
+        hit = sweep.footprint.polygon_at(c.x, c.y, c.theta)
+        plot_polygon(
+            hit,
+            ax=ax,
+            add_points=False,
+            facecolor="none",
+            edgecolor="C3",
+            lw=1.5,
+            label=f"first contact, t = {c.t:.2f} s ({c.segment_name})",
+        )
+        ax.plot(*c.contact_xy, "X", color="C3", ms=11, mec="k", zorder=6, label="contact point")
+
+
+def _plot_area(ax, geom, **kw) -> None:
+    from shapely.plotting import plot_line, plot_polygon
+
+    if geom.geom_type in ("Polygon", "MultiPolygon"):
+        plot_polygon(geom, ax=ax, add_points=False, **kw)
+    elif geom.geom_type in ("LineString", "MultiLineString", "LinearRing"):
+        plot_line(geom, ax=ax, add_points=False, color=kw.get("edgecolor"), label=kw.get("label"))
+    elif geom.geom_type == "GeometryCollection":
+        for i, part in enumerate(geom.geoms):
+            _plot_area(ax, part, **(kw if i == 0 else {**kw, "label": None}))
+    else:  # points
+        xy = np.asarray([(p.x, p.y) for p in getattr(geom, "geoms", [geom])])
+        ax.plot(xy[:, 0], xy[:, 1], "s", color=kw.get("edgecolor"), label=kw.get("label"))
+
+
+def _nearest_on(geom, xy) -> tuple[float, float]:
+    from shapely import Point
+    from shapely.ops import nearest_points
+
+    p = nearest_points(geom, Point(xy))[0]
+    return float(p.x), float(p.y)
 
 
 def plot_profiles(ax_v, ax_a, traj: Trajectory, dt: float = 0.01, label: str = "") -> None:
-    """v and ω on ``ax_v``, a_t and a_n on ``ax_a``, against time (Fig. 5)."""
+    """v and ω on ``ax_v``, a_t and a_n on ``ax_a``, against time (Fig. 5).
+
+    Parameters
+    ----------
+    ax_v, ax_a : matplotlib.axes.Axes
+        Axes for the velocities and for the accelerations.
+    traj : Trajectory
+        The trajectory.
+    dt : float
+        Sample period, s.
+    label : str
+        Appended to every legend entry (e.g. the method name).
+    """
     smp = traj.sample(dt)
     sfx = f" {label}" if label else ""
     ax_v.plot(smp.t, smp.v, label=f"v [m/s]{sfx}")
@@ -54,7 +366,7 @@ def plot_profiles(ax_v, ax_a, traj: Trajectory, dt: float = 0.01, label: str = "
         ax.set_xlabel("t [s]")
         ax.set_title(title)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, **_LEGEND)
 
 
 def plot_segment_aw(
@@ -62,53 +374,230 @@ def plot_segment_aw(
     segments: Mapping[str, Sequence[SegmentComfort]],
     aw_max: float,
 ) -> None:
-    """Per-segment a_w bars for one or more methods, with the bound (Fig. 6)."""
+    """Per-segment a_w bars for one or more methods, with the bound (Fig. 6).
+
+    Names are rotated when there are many or they are long; :func:`declutter` (called
+    by :func:`plan_figure` and :func:`comparison_figure`) thins them to every k-th if
+    they would still touch.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    segments : Mapping[str, Sequence[SegmentComfort]]
+        Legend label to the per-segment figures of one method (same segments each).
+    aw_max : float
+        The a_w bound drawn as a dashed line, m/s².
+    """
     names = [s.name for s in next(iter(segments.values()))]
     x = np.arange(len(names))
     width = 0.8 / len(segments)
     for i, (label, segs) in enumerate(segments.items()):
         ax.bar(x + (i - (len(segments) - 1) / 2) * width, [s.a_w for s in segs], width, label=label)
     ax.axhline(aw_max, color="k", ls="--", lw=1, label=f"bound {aw_max:g} m/s²")
-    ax.set_xticks(x, names)
+    many = len(names) > 12 or max(map(len, names), default=0) > 4
+    ax.set_xticks(x, names, rotation=90 if many else 0, fontsize=8 if many else None)
+    ax.set_xlim(-0.6, len(names) - 0.4)
+    ax.set_xlabel("segment")
     ax.set_ylabel("a_w [m/s²]")
     ax.set_title("r.m.s. acceleration per segment (cf. Fig. 6)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, **_LEGEND)
     ax.grid(True, axis="y", alpha=0.3)
+    ax._cp_segment_ticks = len(names)
 
 
-def plan_figure(traj: Trajectory, waypoints=None):
-    """One figure with Figs. 4–6 for a single plan."""
-    import matplotlib.pyplot as plt
+def plot_jerk(ax, trajs: Mapping[str, Trajectory], dt: float = 0.01) -> None:
+    """Tangential jerk against time of several methods.
 
-    fig, axes = plt.subplots(2, 2, figsize=(12, 9), constrained_layout=True)
-    plot_path(axes[0, 0], traj, waypoints)
-    plot_segment_aw(axes[0, 1], {traj.method: segment_comfort(traj)}, traj.limits.aw_max)
-    plot_profiles(axes[1, 0], axes[1, 1], traj)
-    fig.suptitle(f"{traj.method}: {traj.duration:.2f} s over {traj.length:.2f} m")
+    A method whose tangential acceleration jumps has an unbounded jerk: it is not drawn
+    as a curve (its sampled jerk is 0 between jumps, which would read as "no jerk");
+    its jump instants are marked on the bottom edge instead, and the title says so.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    trajs : Mapping[str, Trajectory]
+        Method name to trajectory.
+    dt : float
+        Sample period, s.
+    """
+    unbounded = []
+    jerk_max = None
+    for name, traj in trajs.items():
+        jerk_max = traj.limits.jerk_max
+        times = _jump_times(traj)
+        if times.size:
+            unbounded.append(name)
+            ax.plot(
+                times,
+                np.zeros_like(times),
+                "|",
+                ms=14,
+                mew=1.5,
+                transform=ax.get_xaxis_transform(),
+                label=f"{name}: a_t jumps (jerk unbounded)",
+                clip_on=False,
+            )
+        else:
+            smp = traj.sample(dt)
+            ax.plot(smp.t, smp.jerk, lw=0.8, label=name)
+    if jerk_max is not None:
+        ax.axhline(jerk_max, color="k", ls="--", lw=0.8, label=f"±{jerk_max:g} m/s³")
+        ax.axhline(-jerk_max, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tangential jerk [m/s³]")
+    title = "Tangential jerk"
+    if unbounded:
+        title += f" ({', '.join(unbounded)}: unbounded, jump instants marked)"
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, **_LEGEND)
+
+
+def _jump_times(traj: Trajectory) -> np.ndarray:
+    """Times at which the tangential acceleration jumps (ends included), s."""
+    p = traj.profile
+    a_left = p.a + p.jerk * np.diff(p.t)
+    jump = np.concatenate([[p.a[0]], p.a[1:] - a_left[:-1], [a_left[-1]]])
+    return p.t[np.abs(jump) > ACCELERATION_JUMP_TOL]
+
+
+# ---------------------------------------------------------------------------------------
+# Decluttering
+# ---------------------------------------------------------------------------------------
+
+
+def declutter(fig: Figure, pad_px: float = 2.0) -> None:
+    """Make the labels of ``fig``'s panels readable at its final layout.
+
+    Segment tick labels (from :func:`plot_segment_aw`) are thinned to every k-th, the
+    smallest k for which no two shown labels touch (the axis label then says
+    ``"every k-th of n labelled"``); waypoint and clearance labels (from
+    :func:`plot_path`) that would overlap one already shown are hidden, the first and
+    last waypoint first. Call it once the figure is complete.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    pad_px : float
+        Gap kept between labels, pixels.
+    """
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)
+    fig.draw_without_rendering()  # final layout, nothing rasterised
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        n = getattr(ax, "_cp_segment_ticks", None)
+        if n:
+            _thin_ticks(ax, n, renderer, pad_px)
+        texts = [t for t in ax.texts if getattr(t, "_cp_declutter", False)]
+        if texts:
+            _hide_overlapping(texts, renderer, pad_px)
+
+
+def _thin_ticks(ax, n: int, renderer, pad_px: float) -> None:
+    labels = ax.get_xticklabels()
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    for k in range(1, n + 1):
+        shown = boxes[::k]
+        if all(
+            a.x1 + pad_px <= b.x0 or b.x1 + pad_px <= a.x0
+            for a, b in zip(shown[:-1], shown[1:], strict=True)
+        ):
+            break
+    if k > 1:
+        ticks = np.arange(0, n, k)
+        ax.set_xticks(ticks, [labels[i].get_text() for i in ticks])
+        ax.set_xlabel(f"segment (every {_ordinal(k)} of {n} labelled)")
+
+
+def _ordinal(k: int) -> str:
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
+
+
+def _hide_overlapping(texts, renderer, pad_px: float) -> None:
+    kept = []
+    for t in sorted(texts, key=lambda t: getattr(t, "_cp_priority", 1)):
+        box = t.get_window_extent(renderer).padded(pad_px / 2)
+        if any(box.overlaps(k) for k in kept):
+            t.set_visible(False)
+        else:
+            kept.append(box)
+
+
+# ---------------------------------------------------------------------------------------
+# Figures
+# ---------------------------------------------------------------------------------------
+
+
+def _figure(figsize) -> Figure:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
     return fig
 
 
-def comparison_figure(trajs: Mapping[str, Trajectory], waypoints=None):
-    """Speed profiles and per-segment a_w of several methods on the same path."""
-    import matplotlib.pyplot as plt
+def plan_figure(traj: Trajectory, waypoints=None, sweep=None) -> Figure:
+    """One figure with Figs. 4–6 for a single plan.
 
-    fig, axes = plt.subplots(2, 2, figsize=(13, 9), constrained_layout=True)
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    waypoints : waypoints.Route, optional
+        The route, for labelled waypoints.
+    sweep : comfort_planner.footprint.SweepResult, optional
+        The swept footprint against obstacles, drawn in the path panel.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = _figure((13, 9))
+    axes = fig.subplots(2, 2)
+    plot_path(axes[0, 0], traj, waypoints, sweep=sweep)
+    plot_segment_aw(axes[0, 1], {traj.method: segment_comfort(traj)}, traj.limits.aw_max)
+    plot_profiles(axes[1, 0], axes[1, 1], traj)
+    fig.suptitle(f"{traj.method}: {traj.duration:.2f} s over {traj.length:.2f} m")
+    declutter(fig)
+    return fig
+
+
+def comparison_figure(trajs: Mapping[str, Trajectory], waypoints=None, sweep=None) -> Figure:
+    """Path, per-segment a_w, speed and tangential jerk of several methods on one path.
+
+    Parameters
+    ----------
+    trajs : Mapping[str, Trajectory]
+        Method name to trajectory, all on the same path.
+    waypoints : waypoints.Route, optional
+        The route, for labelled waypoints.
+    sweep : comfort_planner.footprint.SweepResult, optional
+        The swept footprint of the *first* method, drawn in the path panel.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = _figure((14, 9))
+    axes = fig.subplots(2, 2)
     first = next(iter(trajs.values()))
-    plot_path(axes[0, 0], first, waypoints)
+    plot_path(axes[0, 0], first, waypoints, sweep=sweep)
+    if sweep is not None:
+        axes[0, 0].set_title(axes[0, 0].get_title() + f" — {next(iter(trajs))}")
     plot_segment_aw(
         axes[0, 1], {k: segment_comfort(t) for k, t in trajs.items()}, first.limits.aw_max
     )
     for name, traj in trajs.items():
         smp = traj.sample(0.01)
         axes[1, 0].plot(smp.s, smp.v, label=f"{name} ({traj.duration:.1f} s)")
-        axes[1, 1].plot(smp.t, smp.jerk, label=name, lw=0.8)
     axes[1, 0].set_xlabel("s [m]")
     axes[1, 0].set_ylabel("v [m/s]")
     axes[1, 0].set_title("Speed along the path")
-    axes[1, 1].set_xlabel("t [s]")
-    axes[1, 1].set_ylabel("tangential jerk [m/s³]")
-    axes[1, 1].set_title("Tangential jerk (toppra: acceleration jumps, not drawn)")
-    for ax in axes[1]:
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+    axes[1, 0].grid(True, alpha=0.3)
+    axes[1, 0].legend(fontsize=8, **_LEGEND)
+    plot_jerk(axes[1, 1], trajs)
+    declutter(fig)
     return fig
