@@ -1,7 +1,9 @@
 """Every notebook under notebooks/ runs top to bottom and leaves the figures it promises.
 
-Each notebook is executed with nbclient in a fresh ``python3`` kernel, with the
-notebook's own folder as working directory (as Jupyter does). A notebook promises its
+Each notebook is executed with nbclient in a fresh ``python3`` kernel started in an
+empty temporary folder (the notebooks must not depend on the working directory), with
+``COMFORT_PLANNER_FIGURES`` pointing at ``docs/`` so the run refreshes the README's
+figures (without it a notebook writes next to itself). A notebook promises its
 figures in its metadata, ``"docs_figures": ["fig04_path.png", ...]`` (file names under
 ``docs/``); a notebook without that key promises the ``.png`` file names that appear as
 string literals in its code cells. Every promised file must exist after the run, have
@@ -11,7 +13,9 @@ without software/date metadata, so an unchanged run rewrites them byte for byte.
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -58,16 +62,49 @@ def test_there_are_notebooks():
     assert NOTEBOOKS, "no notebooks found under notebooks/"
 
 
+def _setup_cell(path: Path) -> str:
+    nb = nbformat.read(path, as_version=4)
+    src = next(c.source for c in nb.cells if c.cell_type == "code")
+    return "\n".join(line for line in src.splitlines() if not line.startswith("%"))
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs_and_writes_its_figures(path: Path, kernel: str):
+def test_figure_folder_is_where_the_user_says(path: Path, tmp_path: Path):
+    """The setup cell alone: env var first, then the notebook's folder, then the cwd."""
+    code = _setup_cell(path) + "\nprint(FIGURES)"
+    env = {k: v for k, v in os.environ.items() if k not in ("COMFORT_PLANNER_FIGURES",)}
+    env["MPLBACKEND"] = "Agg"
+
+    def folder(**extra) -> Path:
+        out = subprocess.run(
+            [sys.executable, "-c", code],
+            cwd=tmp_path,
+            env={**env, **extra},
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return Path(out.stdout.strip())
+
+    assert folder(JPY_SESSION_NAME="") == tmp_path
+    assert folder(JPY_SESSION_NAME=str(path)) == path.parent
+    target = tmp_path / "figs" / "here"
+    assert folder(COMFORT_PLANNER_FIGURES=str(target), JPY_SESSION_NAME=str(path)) == target
+    assert target.is_dir()  # created
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebook_runs_and_writes_its_figures(path: Path, kernel: str, tmp_path: Path, monkeypatch):
     nb = nbformat.read(path, as_version=4)
     figures = promised_figures(nb)
     assert figures, f"{path.name} promises no figures under docs/"
+    monkeypatch.setenv("COMFORT_PLANNER_FIGURES", str(DOCS))
+    monkeypatch.delenv("JPY_SESSION_NAME", raising=False)
     client = nbclient.NotebookClient(
         nb,
         timeout=CELL_TIMEOUT_S,
         kernel_name=kernel,
-        resources={"metadata": {"path": str(path.parent)}},
+        resources={"metadata": {"path": str(tmp_path)}},  # not the notebook's folder
     )
     started = time.time()
     try:
@@ -85,6 +122,7 @@ def test_notebook_runs_and_writes_its_figures(path: Path, kernel: str):
         if out.get("output_type") == "error"
     ]
     assert not errors, f"{path.name}: {errors[0].get('ename')}: {errors[0].get('evalue')}"
+    assert list(tmp_path.iterdir()) == [], "the notebook wrote into its working directory"
     for name in figures:
         png = DOCS / name
         assert png.is_file(), f"{path.name} did not write docs/{name}"
