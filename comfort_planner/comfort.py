@@ -15,7 +15,20 @@ import numpy as np
 from . import iso2631
 from .trajectory import Trajectory
 
-__all__ = ["SegmentComfort", "Peaks", "segment_comfort", "peaks", "weighted_aw", "plan_report"]
+__all__ = [
+    "SegmentComfort",
+    "Peaks",
+    "segment_comfort",
+    "peaks",
+    "acceleration_jump",
+    "weighted_aw",
+    "plan_report",
+    "ACCELERATION_JUMP_TOL",
+]
+
+#: A jump of the tangential acceleration larger than this (m/s²) at a profile knot, or
+#: from or to rest at the ends, makes the tangential jerk unbounded (a Dirac).
+ACCELERATION_JUMP_TOL = 1e-9
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(6)
 
@@ -31,9 +44,15 @@ class SegmentComfort:
     length_m, duration_s : float
         Arc length (m) and time spent in it (s).
     a_wx, a_wy : float
-        r.m.s. of the longitudinal a_t and lateral a_n accelerations over the segment, m/s².
+        Plain r.m.s. of the longitudinal a_t and lateral a_n accelerations over the
+        segment, m/s², *without* the k factor (ISO 2631-1's per-axis values).
     a_w : float
-        Overall value of eq. 15 with the trajectory's k factor, m/s².
+        Overall value of eq. 15 with the trajectory's k factor,
+        ``k·sqrt(a_wx² + a_wy²)``, m/s².
+    comfort : str
+        ISO 2631-1 reaction label for ``a_w``.
+    k_factor : float
+        The k factor of eq. 15 used for ``a_w`` (dimensionless).
     comfort : str
         ISO 2631-1 reaction label for ``a_w``.
     """
@@ -45,6 +64,17 @@ class SegmentComfort:
     a_wy: float
     a_w: float
     comfort: str
+    k_factor: float = 1.4
+
+    @property
+    def ka_wx(self) -> float:
+        """``k·a_wx``, m/s²: the x term of eq. 15, in the convention of ``a_w``."""
+        return self.k_factor * self.a_wx
+
+    @property
+    def ka_wy(self) -> float:
+        """``k·a_wy``, m/s²: the y term of eq. 15, in the convention of ``a_w``."""
+        return self.k_factor * self.a_wy
 
     def as_dict(self) -> dict:
         """Plain-JSON form (the report's ``segments`` entries)."""
@@ -61,22 +91,48 @@ class SegmentComfort:
 
 @dataclass(frozen=True)
 class Peaks:
-    """Largest magnitudes along a sampled trajectory (SI units)."""
+    """Largest magnitudes along a trajectory (SI units).
+
+    Attributes
+    ----------
+    v : float
+        Peak speed, m/s.
+    a_t, a_n : float
+        Peak |tangential| and |lateral| acceleration, m/s².
+    jerk_t : float or None
+        Peak |tangential jerk|, m/s³, from the exact profile; ``None`` when the
+        tangential acceleration jumps (the jerk is then unbounded, a Dirac).
+    jerk_n : float
+        Peak |lateral jerk| d(v²κ)/dt, m/s³ (bounded even where a_t jumps).
+    wheel_speed : float
+        Peak wheel angular speed, rad/s.
+    a_t_jump : float
+        Largest jump of a_t at a profile knot or from/to rest at the ends, m/s²
+        (0 for a jerk-limited profile).
+    """
 
     v: float
     a_t: float
     a_n: float
-    jerk_t: float
+    jerk_t: float | None
     jerk_n: float
     wheel_speed: float
+    a_t_jump: float = 0.0
+
+    @property
+    def jerk_t_bounded(self) -> bool:
+        """True when the tangential jerk is finite (no acceleration jump)."""
+        return self.jerk_t is not None
 
     def as_dict(self) -> dict:
-        """Plain-JSON form."""
+        """Plain-JSON form; ``jerk_t`` is ``null`` and ``jerk_t_bounded`` false on a jump."""
         return {
             "v": self.v,
             "a_t": self.a_t,
             "a_n": self.a_n,
             "jerk_t": self.jerk_t,
+            "jerk_t_bounded": self.jerk_t_bounded,
+            "a_t_jump": self.a_t_jump,
             "jerk_n": self.jerk_n,
             "wheel_speed": self.wheel_speed,
         }
@@ -96,7 +152,18 @@ def _integrate_sq(traj: Trajectory, t0: float, t1: float) -> tuple[float, float]
 
 
 def segment_comfort(traj: Trajectory) -> tuple[SegmentComfort, ...]:
-    """ISO 2631 a_w of every waypoint segment of ``traj`` (Fig. 6)."""
+    """ISO 2631 a_w of every waypoint segment of ``traj`` (Fig. 6).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+
+    Returns
+    -------
+    tuple of SegmentComfort
+        One entry per waypoint segment, in path order.
+    """
     bounds = np.asarray(traj.path.segment_bounds, dtype=float)
     times = traj.profile.time_at(bounds)
     times[0], times[-1] = 0.0, traj.duration
@@ -121,22 +188,69 @@ def segment_comfort(traj: Trajectory) -> tuple[SegmentComfort, ...]:
                 a_wy=float(a_wy),
                 a_w=float(a_w),
                 comfort=iso2631.comfort_class(a_w).label,
+                k_factor=float(k),
             )
         )
     return tuple(out)
 
 
+def acceleration_jump(traj: Trajectory) -> float:
+    """Largest jump of the tangential acceleration of ``traj``, m/s².
+
+    Measured at every interior knot of the time profile (left limit against right
+    value) and at both ends against rest (a = 0 before the start and after the end).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+
+    Returns
+    -------
+    float
+        ``max |a(t⁺) − a(t⁻)|`` over the knots and ends, m/s² (0 if a is continuous).
+    """
+    p = traj.profile
+    h = np.diff(p.t)
+    a_left = p.a + p.jerk * h  # value at the end of each interval
+    jumps = [abs(float(p.a[0])), abs(float(a_left[-1]))]
+    if p.jerk.size > 1:
+        jumps.append(float(np.max(np.abs(p.a[1:] - a_left[:-1]))))
+    return max(jumps)
+
+
 def peaks(traj: Trajectory, dt: float = 0.01) -> Peaks:
-    """Peak speed, accelerations, jerks and wheel speed of ``traj`` sampled at ``dt``."""
+    """Peak speed, accelerations, jerks and wheel speed of ``traj``.
+
+    Speed, accelerations, lateral jerk and wheel speed are maxima over the samples at
+    ``dt``; the tangential jerk is the exact maximum over the profile's pieces, or
+    ``None`` when the acceleration jumps (:func:`acceleration_jump` above
+    :data:`ACCELERATION_JUMP_TOL`).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    dt : float
+        Sample period, s.
+
+    Returns
+    -------
+    Peaks
+    """
     smp = traj.sample(dt)
     w_r, w_l = traj.limits.vehicle.wheel_speeds(smp.v, smp.omega)
+    jump = acceleration_jump(traj)
+    pieces = np.diff(traj.profile.t) > 0.0
+    jerk_t = float(np.max(np.abs(traj.profile.jerk[pieces]), initial=0.0))
     return Peaks(
         v=float(np.max(np.abs(smp.v))),
         a_t=float(np.max(np.abs(smp.a_t))),
         a_n=float(np.max(np.abs(smp.a_n))),
-        jerk_t=float(np.max(np.abs(smp.jerk))),
+        jerk_t=jerk_t if jump <= ACCELERATION_JUMP_TOL else None,
         jerk_n=float(np.max(np.abs(smp.jerk_n))),
         wheel_speed=float(np.max(np.maximum(np.abs(w_r), np.abs(w_l)))),
+        a_t_jump=jump,
     )
 
 
@@ -145,6 +259,18 @@ def weighted_aw(traj: Trajectory, fs_hz: float = 100.0) -> dict:
 
     Sampled at ``fs_hz``; the weighting filter starts from rest, which the trajectory
     does too, so there is no start transient to discard.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    fs_hz : float
+        Sample rate of the weighting filter, Hz.
+
+    Returns
+    -------
+    dict
+        :meth:`comfort_planner.iso2631.WeightedFigures.as_dict` of the trip.
     """
     # Uniform samples only: the filter assumes a fixed rate (no appended final instant).
     n = int(np.floor(traj.duration * fs_hz)) + 1
@@ -158,10 +284,31 @@ def plan_report(traj: Trajectory, verification=None, dt: float = 0.01) -> dict:
 
     Keys: ``method``, ``duration_s``, ``length_m``, ``planning_time_s``, ``limits``,
     ``segments`` (list of :meth:`SegmentComfort.as_dict`), ``worst_segment_a_w``,
-    ``frequency_weighted``, ``peaks``, ``solver`` (method diagnostics) and, if given,
-    ``verification``.
+    ``frequency_weighted``, ``peaks`` (:meth:`Peaks.as_dict`), ``solver`` (method
+    diagnostics) and, if given, ``verification``.
+
+    One truth per figure: where the tangential jerk is unbounded (an acceleration
+    jump), ``peaks.jerk_t`` is ``null`` with ``jerk_t_bounded: false``, and the
+    verification's tangential-jerk check says the same (``value: null``,
+    ``unbounded: true``, not held) instead of the finite-difference reading
+    ``jump / dt``, which depends on the sampling.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    verification : Verification, optional
+        Its independent verification (``comfort_planner.verify(traj)``).
+    dt : float
+        Sample period of the peaks, s.
+
+    Returns
+    -------
+    dict
+        Plain JSON values only.
     """
     segs = segment_comfort(traj)
+    pk = peaks(traj, dt)
     rep = {
         "method": traj.method,
         "duration_s": traj.duration,
@@ -171,9 +318,22 @@ def plan_report(traj: Trajectory, verification=None, dt: float = 0.01) -> dict:
         "segments": [s.as_dict() for s in segs],
         "worst_segment_a_w": max(s.a_w for s in segs),
         "frequency_weighted": weighted_aw(traj),
-        "peaks": peaks(traj, dt).as_dict(),
+        "peaks": pk.as_dict(),
         "solver": dict(traj.info),
     }
     if verification is not None:
-        rep["verification"] = verification.as_dict()
+        rep["verification"] = _consistent_verification(verification.as_dict(), pk)
     return rep
+
+
+def _consistent_verification(ver: dict, pk: Peaks) -> dict:
+    """``ver`` with the tangential-jerk check made to agree with ``pk``."""
+    from .verify import PEAK_TANGENTIAL_JERK
+
+    if pk.jerk_t_bounded:
+        return ver
+    for check in ver["checks"]:
+        if check["name"] == PEAK_TANGENTIAL_JERK:
+            check.update(value=None, unbounded=True, ok=False)
+    ver["ok"] = all(c["ok"] for c in ver["checks"])
+    return ver
