@@ -88,7 +88,13 @@ def time_parameterize(
     ------
     PlanningError
         If the method finds no trajectory within the limits.
+    comfort_planner.contract.PathContractError
+        If ``path`` does not keep the :class:`PathLike` contract (checked first, see
+        :func:`comfort_planner.contract.check_path_contract`).
     """
+    from .contract import check_path_contract
+
+    check_path_contract(path)
     limits = Limits() if limits is None else limits
     method = get_method("casadi") if method is None else method
     return method.parameterize(path, limits)

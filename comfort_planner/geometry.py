@@ -64,7 +64,24 @@ class PathLike(Protocol):
     segment_names: tuple[str, ...]
 
     def evaluate(self, s: np.ndarray) -> PathSample:
-        """Geometry at arc lengths ``s`` (m), clipped to ``[0, length]``."""
+        """Geometry at arc lengths ``s`` (m), clipped to ``[0, length]``.
+
+        Parameters
+        ----------
+        s : numpy.ndarray
+            Arc lengths, m, of any shape (timing methods pass 1-D arrays); values
+            outside ``[0, length]`` are clipped to it.
+
+        Returns
+        -------
+        PathSample
+            Every field a float array of the same shape as ``s``, finite:
+            ``s`` the clipped arc lengths (m); ``x, y`` the position (m); ``theta``
+            the heading of the tangent (rad, continuous, not wrapped); ``kappa`` the
+            signed curvature dθ/ds (1/m, positive turning left); ``dkappa`` its
+            arc-length derivative dκ/ds (1/m²).
+            :func:`comfort_planner.contract.check_path_contract` tests this.
+        """
         ...
 
 
