@@ -3,8 +3,9 @@
 Exit codes: 0 success; 2 bad input (one line naming the file, row and problem);
 3 the timing method failed (with its diagnosis); 4 the swept footprint hits an
 obstacle; 5 the plan is outside its limits (the independent verification failed) or
-the tracked run never settles. On 2, 3 and 4 nothing is written; on 0 and 5 the outputs
-(whose report carries the verdict) are written all together, atomically.
+the tracked run never settles. On 2 and 3 nothing is written; on 4 only the report and
+the figure (with the contact marked), so the user can see where it hits; on 0 and 5 all
+outputs (whose report carries the verdict) are written together, atomically.
 """
 
 from __future__ import annotations
@@ -14,14 +15,59 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from smc.cli import add_tracking_options, tracking_options
 
 from ._cli import Parser, UsageError, run_main, write_outputs
 from .timing import method_names
+from .trajectory_io import write_trajectory_csv  # moved there; re-exported for old callers
 
 __all__ = ["main", "write_trajectory_csv"]
+
+
+class _Unset:
+    """The default of an option that was not given (``str`` shows the default in --help)."""
+
+    __slots__ = ("value",)
+
+    def __init__(self, value) -> None:
+        self.value = value
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Every option's help ends with its default, unless the help already states it."""
+
+    def _get_help_string(self, action) -> str:
+        text = action.help or ""
+        default = action.default.value if isinstance(action.default, _Unset) else action.default
+        if (
+            not action.option_strings
+            or default in (None, False, argparse.SUPPRESS)
+            or "%(default)" in text
+            or "default" in text
+            or f"({default})" in text
+        ):
+            return text
+        return text + " (default: %(default)s)"
+
+
+def _given(args, dests) -> list[str]:
+    """Replace every :class:`_Unset` default in ``args`` by its value; return the
+    options among ``dests`` that were given on the command line, as ``--name``."""
+    given = []
+    for dest in dests:
+        value = getattr(args, dest, None)
+        if isinstance(value, _Unset):
+            setattr(args, dest, value.value)
+        elif hasattr(args, dest):
+            given.append("--" + dest.replace("_", "-"))
+    return given
+
+
+#: Options that only mean something for the CasADi method (their dests).
+_CASADI_ONLY = ("ds", "max_iter")
 
 # The exit code of each verdict is comfort_planner.pipeline.Status.exit_code; bad command
 # line or input exits with ._cli.EXIT_INPUT (2), an interrupt with 130.
@@ -32,16 +78,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = Parser(
         prog="plan",
         description="Plan a comfort-optimal (ISO 2631-1) trajectory through waypoints.",
+        formatter_class=_DefaultsFormatter,
     )
     p.add_argument("waypoints", help="CSV with columns name,x,y,theta (metres, radians)")
-    p.add_argument("-o", "--output", help="write the sampled trajectory CSV here")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="write the sampled trajectory CSV here; with --method all one file per "
+        "method, NAME.<method>.csv",
+    )
     p.add_argument("--report", help="write the JSON report here")
-    p.add_argument("--plot", help="write a PNG with the path, profiles and per-segment a_w")
+    p.add_argument(
+        "--plot",
+        metavar="FIG",
+        help="write the path (with obstacles, footprint, clearance), profiles and "
+        "per-segment a_w here; .png, .svg or .pdf",
+    )
     p.add_argument(
         "--method",
         choices=(*method_names(), "all"),
         default="casadi",
-        help="timing method, or 'all' to compare them (default casadi)",
+        help="timing method, or 'all' to compare them",
     )
     p.add_argument(
         "--obstacles",
@@ -49,8 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="WKT or GeoJSON polygons (m): check the swept footprint, exit 4 on contact",
     )
     p.add_argument("--degrees", action="store_true", help="theta column is in degrees")
-    p.add_argument("--dt", type=float, default=0.01, help="output sample period, s (0.01)")
-    p.add_argument("--ds", type=float, default=0.25, help="CasADi grid spacing, m (0.25)")
+    p.add_argument("--dt", type=float, default=0.01, help="output sample period, s")
+    p.add_argument("--ds", type=float, default=0.25, help="CasADi grid spacing, m")
     p.add_argument("--max-iter", type=int, default=3000, help="CasADi/IPOPT iteration limit")
     p.add_argument("--aw-max", type=float, default=0.31, help="per-segment a_w bound, m/s²")
     p.add_argument("--v-max", type=float, default=1.5, help="speed bound, m/s")
@@ -62,7 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--k-factor",
         type=float,
         default=1.4,
-        help="eq. 15 factor on x and y (1.4 as in the paper; ISO comfort uses 1.0)",
+        help="eq. 15 factor on x and y (the paper's 1.4; ISO comfort uses 1.0)",
     )
     t = p.add_argument_group("closed-loop verification (smc)")
     t.add_argument(
@@ -71,26 +128,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="verify the plan with the simulated SM-TT tracker; the report gains 'track'",
     )
     t.add_argument("--track-output", metavar="CSV", help="write the tracking time series here")
-    t.add_argument("--track-plot", metavar="PNG", help="write Figs. 9, 11, 12 of the tracking here")
+    t.add_argument(
+        "--track-plot",
+        metavar="FIG",
+        help="write Figs. 9, 11, 12 of the tracking here; .png, .svg or .pdf",
+    )
+    before = {a.dest for a in p._actions}
     add_tracking_options(t)
+    track_only = tuple(a.dest for a in p._actions if a.dest not in before)
+    # Options that need another one: their defaults are marked so run() can tell
+    # "not given" from "given the default value".
+    p.set_defaults(
+        _track_only=track_only,
+        **{d: _Unset(p.get_default(d)) for d in (*track_only, *_CASADI_ONLY)},
+    )
     return p
-
-
-def write_trajectory_csv(traj, path: Path, dt: float) -> None:
-    """Write ``traj`` sampled at ``dt`` with the columns of :data:`CSV_COLUMNS`.
-
-    Values are written with 17 significant digits so finite differences of the file
-    reproduce the trajectory's derivatives.
-    """
-    from .trajectory import CSV_COLUMNS
-
-    smp = traj.sample(dt)
-    cols = [smp.column(c) for c in CSV_COLUMNS[:-1]]
-    table = np.column_stack(cols)
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(",".join(CSV_COLUMNS) + "\n")
-        for row, seg in zip(table, smp.segment, strict=True):
-            f.write(",".join(f"{v:.17g}" for v in row) + f",{int(seg)}\n")
 
 
 def _limits(args):
@@ -119,13 +171,17 @@ def _timing(args):
 
 
 def _segment_table(report: dict) -> str:
+    k = report["limits"]["k_factor"]
+    width = max([8, *(len(s["name"]) for s in report["segments"])])
     rows = [
-        f"{'segment':>8} {'length m':>9} {'time s':>8} {'a_wx':>7} {'a_wy':>7} {'a_w':>7}  comfort"
+        f"{'segment':>{width}} {'length m':>9} {'time s':>8} {'k·a_wx':>7} {'k·a_wy':>7} "
+        f"{'a_w':>7}  comfort   (m/s², k = {k:g} on both axes: "
+        "a_w = √((k·a_wx)² + (k·a_wy)²))"
     ]
     for s in report["segments"]:
         rows.append(
-            f"{s['name']:>8} {s['length_m']:9.2f} {s['duration_s']:8.2f} {s['a_wx']:7.3f} "
-            f"{s['a_wy']:7.3f} {s['a_w']:7.3f}  {s['comfort']}"
+            f"{s['name']:>{width}} {s['length_m']:9.2f} {s['duration_s']:8.2f} "
+            f"{k * s['a_wx']:7.3f} {k * s['a_wy']:7.3f} {s['a_w']:7.3f}  {s['comfort']}"
         )
     fw = report["frequency_weighted"]
     bound = report["limits"]["aw_max"]
@@ -142,7 +198,7 @@ def _segment_table(report: dict) -> str:
 def _comparison_table(reports: dict) -> str:
     head = (
         f"{'method':>7} {'trip s':>8} {'ratio':>6} {'worst a_w':>9} {'Wd a_w':>7} {'|a_t|':>6} "
-        f"{'|a_n|':>6} {'jerk_t':>7} {'jerk_n':>7} {'plan ms':>8}  limits"
+        f"{'|a_n|':>6} {'jerk_t':>9} {'jerk_n':>7} {'plan ms':>8}  limits"
     )
     ref = reports.get("casadi", next(iter(reports.values())))["duration_s"]
     rows = [head]
@@ -151,7 +207,7 @@ def _comparison_table(reports: dict) -> str:
         rows.append(
             f"{name:>7} {r['duration_s']:8.2f} {r['duration_s'] / ref:6.3f} "
             f"{r['worst_segment_a_w']:9.3f} {r['frequency_weighted']['a_w']:7.3f} {pk['a_t']:6.3f} "
-            f"{pk['a_n']:6.3f} {_fmt_jerk(r):>7} {pk['jerk_n']:7.3f} "
+            f"{pk['a_n']:6.3f} {_fmt_jerk(r):>9} {pk['jerk_n']:7.3f} "
             f"{r['planning_time_s'] * 1e3:8.0f}  "
             + (
                 "hold"
@@ -164,20 +220,35 @@ def _comparison_table(reports: dict) -> str:
 
 
 def _fmt_jerk(report: dict) -> str:
+    """The report's tangential jerk peak; "unbounded" where it is null (a_t jumps)."""
     jt = report["peaks"]["jerk_t"]
-    return "inf" if report["solver"].get("jerk_bounded") is False else f"{jt:.3f}"
+    return "unbounded" if jt is None else f"{jt:.3f}"
 
 
 def cases(args) -> list:
     """The :class:`~comfort_planner.pipeline.Case` of each method ``plan`` runs."""
     from .pipeline import Case
+    from .plots import FigureFormatError, figure_format
 
+    track_only = _given(args, getattr(args, "_track_only", ()))
+    casadi_only = _given(args, _CASADI_ONLY)
     if not 1e-4 <= args.dt <= 1.0:
         raise UsageError(f"plan: --dt must be between 1e-4 and 1 s, got {args.dt}")
     if (args.track_output or args.track_plot) and not args.track:
         raise UsageError("plan: --track-output and --track-plot need --track")
-    if not args.track and (args.navigation != "odometry" or args.markers or args.trials != 1):
-        raise UsageError("plan: --navigation, --markers and --trials need --track")
+    if track_only and not args.track:
+        raise UsageError(f"plan: {', '.join(track_only)} need --track")
+    if casadi_only and args.method not in ("casadi", "all"):
+        raise UsageError(
+            f"plan: {', '.join(casadi_only)} only apply to --method casadi (or all), "
+            f"not {args.method}"
+        )
+    for fig in (args.plot, args.track_plot):
+        if fig:
+            try:
+                figure_format(fig)
+            except FigureFormatError as exc:
+                raise UsageError(f"plan: {exc}") from None
     limits = _limits(args)
     timing = _timing(args)
     try:
@@ -206,27 +277,35 @@ def cases(args) -> list:
 def run(args) -> int:
     """Run ``plan`` on parsed arguments; returns the exit code.
 
-    Each method is one :func:`~comfort_planner.pipeline.run_case`. Bad input (2), a
-    failed planner (3) or a collision (4) stops with one line on stderr and writes
-    nothing. A plan outside its limits or a tracked run that does not settle is printed
-    and written with its verdict, and exits 5 after one line on stderr saying why.
+    Each method is one :func:`~comfort_planner.pipeline.run_case`. Bad input (2) or a
+    failed planner (3) stops with one line on stderr and writes nothing. A collision (4)
+    writes only the report and the figure (contact marked). A plan outside its limits or
+    a tracked run that does not settle is printed and written with its verdict, and
+    exits 5 after one line on stderr saying why.
     """
     from .pipeline import Status, run_case, worst_status
+    from .plots import figure_format
+    from .progress import Progress
 
     results = {}
-    for case in cases(args):
-        result = run_case(case)
-        if result.status is Status.BAD_INPUT:
-            raise UsageError(f"plan: {result.error}")
-        if result.status in (Status.PLANNER_FAILED, Status.COLLISION):
-            print(f"plan: {result.error}", file=sys.stderr)
-            return result.status.exit_code
-        results[case.method_name] = result
+    all_cases = cases(args)
+    with Progress("plan", total=len(all_cases)) as progress:
+        for case in all_cases:
+            progress.advance(0, note=case.method_name)
+            result = run_case(case)
+            if result.status is Status.BAD_INPUT:
+                raise UsageError(f"plan: {result.error}")
+            if result.status is Status.PLANNER_FAILED:
+                print(f"plan: {result.error}", file=sys.stderr)
+                return result.status.exit_code
+            results[case.method_name] = result
+            progress.advance(note=case.method_name)
     names = list(results)
     trajs = {name: r.trajectory for name, r in results.items()}
     reports = {name: r.report for name, r in results.items()}
     tracks = {name: r.tracking for name, r in results.items() if r.tracking is not None}
     status = worst_status(r.status for r in results.values())
+    collided = status is Status.COLLISION
 
     if args.method == "all":
         print(_comparison_table(reports))
@@ -244,71 +323,86 @@ def run(args) -> int:
         clear = reports[names[0]]["obstacles"]["segments"]
         print(
             "min clearance m: "
-            + ", ".join(f"{c['name']} {c['min_clearance_m']:.2f}" for c in clear)
+            + ", ".join(
+                f"{c['name']} " + ("contact" if c["collides"] else f"{c['min_clearance_m']:.2f}")
+                for c in clear
+            )
         )
 
-    main_traj = trajs[names[0]]
     route = results[names[0]].route
+    sweep_main = results[names[0]].clearance
     track_main = None
     if tracks:
         from smc.cli import first_run
 
         track_main = first_run(tracks[names[0]])
     outputs = []
-    if args.output:
-        outputs.append((args.output, lambda f: write_trajectory_csv(main_traj, f, args.dt)))
+    csv_files = []
+    if args.output and not collided:
+        csv_files = _trajectory_files(args.output, names, args.method == "all")
+        for dest, name in zip(csv_files, names, strict=True):
+            outputs.append((dest, lambda f, t=trajs[name]: write_trajectory_csv(t, f, args.dt)))
     if args.report:
         outputs.append((args.report, lambda f: f.write_text(json.dumps(report, indent=2) + "\n")))
     if args.plot:
         # With --track and no --track-plot, the tracking figure goes below the plan's.
         stacked = track_main if tracks and not args.track_plot else None
-        outputs.append((args.plot, lambda f: _save_plot(trajs, route, f, stacked)))
-    if args.track_output:
+        fmt = figure_format(args.plot)
+        outputs.append((args.plot, lambda f: _save_plot(trajs, route, f, fmt, stacked, sweep_main)))
+    if args.track_output and track_main is not None:
         from smc.track import write_track_csv
 
         outputs.append((args.track_output, lambda f: write_track_csv(track_main, f)))
-    if args.track_plot:
-        from smc.plots import plot_tracking
-
-        outputs.append((args.track_plot, lambda f: plot_tracking(track_main, f)))
+    if args.track_plot and track_main is not None:
+        outputs.append(
+            (args.track_plot, lambda f: _save_track_plot(track_main, f, args.track_plot))
+        )
     write_outputs("plan", outputs)
+    if len(csv_files) > 1:
+        print("trajectories written: " + ", ".join(csv_files))
+    skipped = [o for o in (args.output, args.track_output, args.track_plot) if o]
+    note = f"; on a collision not written: {', '.join(skipped)}" if collided and skipped else ""
     for r in results.values():
         if not r.ok:
-            print(f"plan: {r.error}", file=sys.stderr)
+            extra = note if r.status is Status.COLLISION else ""
+            note = "" if extra else note
+            print(f"plan: {r.error}{extra}", file=sys.stderr)
     return status.exit_code
 
 
-def _save_plot(trajs: dict, route, path: Path, track=None) -> None:
-    """The plan figure; with ``track`` (a TrackResult) the tracking figure is stacked below."""
-    import matplotlib
+def _trajectory_files(output: str, names: list[str], per_method: bool) -> list[str]:
+    """``output`` itself, or with ``--method all`` ``out.<method>.csv`` for ``out.csv``."""
+    if not per_method:
+        return [output]
+    p = Path(output)
+    return [str(p.with_name(f"{p.stem}.{name}{p.suffix}")) for name in names]
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    from .plots import comparison_figure, plan_figure
+def _save_plot(trajs: dict, route, path: Path, fmt: str, track=None, sweep=None) -> None:
+    """The plan figure in ``fmt``; with ``track`` (a TrackResult) the tracking figure is
+    stacked below; with ``sweep`` the obstacles, footprint and clearance are drawn."""
+    from .plots import comparison_figure, plan_figure, save_figure, save_stacked
 
     fig = (
-        comparison_figure(trajs, route)
+        comparison_figure(trajs, route, sweep=sweep)
         if len(trajs) > 1
-        else plan_figure(next(iter(trajs.values())), route)
+        else plan_figure(next(iter(trajs.values())), route, sweep=sweep)
     )
     if track is None:
-        fig.savefig(path, format="png", dpi=110)
-        plt.close(fig)
+        save_figure(fig, path, fmt)
         return
     from smc.plots import tracking_figure
 
-    parts = []
-    for f in (fig, tracking_figure(track.simulation)):
-        f.set_dpi(110)
-        f.canvas.draw()
-        parts.append(np.asarray(f.canvas.buffer_rgba()))
-        plt.close(f)
-    width = max(p.shape[1] for p in parts)
-    padded = [
-        np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0)), constant_values=255) for p in parts
-    ]
-    plt.imsave(path, np.vstack(padded), format="png")
+    save_stacked([fig, tracking_figure(track.simulation)], path, fmt)
+
+
+def _save_track_plot(track, path: Path, dest: str) -> None:
+    """Figs. 9, 11, 12 of ``track`` in the format ``dest``'s suffix says."""
+    from smc.plots import tracking_figure
+
+    from .plots import figure_format, save_figure
+
+    save_figure(tracking_figure(track), path, figure_format(dest))
 
 
 def main(argv: list[str] | None = None) -> int:

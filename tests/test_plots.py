@@ -260,3 +260,50 @@ def test_contact_is_marked(al):
     )
     labels = [h.get_label() for h in ax.get_legend().legend_handles]
     assert any(lab.startswith("first contact, t = ") for lab in labels)
+
+
+# --- the plan CLI ------------------------------------------------------------------------
+
+
+def _plan(argv, capsys):
+    from comfort_planner.cli import main
+
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("name", ["p.jpg", "p", "p.png.bak"])
+def test_plan_refuses_other_figure_formats_up_front(name, tmp_path, capsys):
+    rep = tmp_path / "r.json"
+    code, out, err = _plan(
+        [str(bundled("AL.csv")), "--plot", str(tmp_path / name), "--report", str(rep)], capsys
+    )
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "use .png, .svg or .pdf" in err and out == ""  # refused before planning
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plan_writes_the_format_the_name_says(tmp_path, capsys):
+    fig = tmp_path / "plan.svg"
+    code, _, err = _plan([str(bundled("path1.csv")), "--plot", str(fig)], capsys)
+    assert code == 0, err
+    assert ET.parse(fig).getroot().tag == "{http://www.w3.org/2000/svg}svg"
+
+
+def test_collision_still_writes_report_and_figure_with_the_contact(tmp_path, capsys):
+    rep, fig, csv = tmp_path / "r.json", tmp_path / "hit.pdf", tmp_path / "t.csv"
+    argv = [str(bundled("AL.csv")), "--obstacles", str(DATA / "corridor_blocked.wkt")]
+    code, out, err = _plan(
+        [*argv, "--report", str(rep), "--plot", str(fig), "-o", str(csv)], capsys
+    )
+    assert code == 4
+    assert len(err.strip().splitlines()) == 1 and "segment AB" in err
+    assert f"not written: {csv}" in err
+    assert not csv.exists()  # the trajectory is not a usable output
+    report = __import__("json").loads(rep.read_text())
+    assert report["status"] == "collision" and report["obstacles"]["collides"]
+    hit = report["obstacles"]["first_collision"]
+    assert hit["segment_name"] == "AB"
+    assert fig.read_bytes().startswith(b"%PDF-")
+    assert "AB contact" in out
