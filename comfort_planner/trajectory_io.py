@@ -28,6 +28,9 @@ from .trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
 __all__ = [
     "TrajectoryCSVError",
     "TrajectoryTable",
+    "Segmentation",
+    "segments_from_column",
+    "segments_from_waypoints",
     "format_float",
     "read_trajectory_csv",
     "write_samples_csv",
@@ -256,3 +259,155 @@ def _column(
             raise TrajectoryCSVError(p, f"column {name}: {text!r} is not finite", line)
         out.append(value)
     return np.asarray(out, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class Segmentation:
+    """Which waypoint segment every row of a trajectory table belongs to.
+
+    Parameters
+    ----------
+    index : numpy.ndarray of int
+        0-based segment of every row, non-decreasing (read-only).
+    names : tuple of str
+        One name per segment.
+    source : str
+        How it was found (e.g. ``"column segment"``, ``"waypoints W.csv"``).
+    """
+
+    index: np.ndarray
+    names: tuple[str, ...]
+    source: str
+
+
+def _readonly_int(a) -> np.ndarray:
+    a = np.asarray(a, dtype=int)
+    a.setflags(write=False)
+    return a
+
+
+def segments_from_column(table: TrajectoryTable, column: str = "segment") -> Segmentation:
+    """Segments given by an integer column of ``table`` (the planner writes ``segment``).
+
+    Each distinct value must form one contiguous run of rows; the runs are numbered in
+    order and named ``"segment <value>"``.
+
+    Parameters
+    ----------
+    table : TrajectoryTable
+        The trajectory.
+    column : str
+        Name of the column holding the segment of every row.
+
+    Returns
+    -------
+    Segmentation
+
+    Raises
+    ------
+    TrajectoryCSVError
+        If the column is missing, not integer or a segment's rows are not contiguous.
+    """
+    if column not in table:
+        raise TrajectoryCSVError(table.source, f"no numeric column {column!r} for the segments")
+    values = table[column]
+    bad = np.flatnonzero(~np.isfinite(values) | (values != np.round(values)))
+    if bad.size:
+        raise TrajectoryCSVError(
+            table.source,
+            f"column {column}: {values[bad[0]]!r} is not a segment number",
+            int(table.lines[bad[0]]),
+        )
+    v = values.astype(int)
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(v) != 0) + 1])
+    run_values = v[starts]
+    seen: set[int] = set()
+    for i, val in zip(starts, run_values, strict=True):
+        if int(val) in seen:
+            raise TrajectoryCSVError(
+                table.source,
+                f"column {column}: segment {int(val)} comes back after another one",
+                int(table.lines[i]),
+            )
+        seen.add(int(val))
+    index = np.repeat(np.arange(starts.size), np.diff(np.append(starts, v.size)))
+    names = tuple(f"segment {int(val)}" for val in run_values)
+    return Segmentation(_readonly_int(index), names, f"column {column}")
+
+
+def segments_from_waypoints(
+    table: TrajectoryTable,
+    xy: np.ndarray,
+    names: Sequence[str],
+    tol_m: float = 0.1,
+    waypoint_names: Sequence[str] | None = None,
+) -> Segmentation:
+    """Segments between the waypoints the trajectory passes, in order.
+
+    The trajectory must start within ``tol_m`` of the first waypoint, end within
+    ``tol_m`` of the last, and pass every interior waypoint within ``tol_m``, in order;
+    the row closest to waypoint k (on the first approach after waypoint k - 1) starts
+    segment k.
+
+    Parameters
+    ----------
+    table : TrajectoryTable
+        The trajectory (columns ``x``, ``y`` in m; ``t`` in s for messages).
+    xy : numpy.ndarray
+        Waypoint positions, shape ``(n, 2)``, m.
+    names : sequence of str
+        The ``n - 1`` segment names (e.g. ``Route.segment_names``).
+    tol_m : float
+        Largest distance at which a waypoint counts as passed, m.
+    waypoint_names : sequence of str, optional
+        The ``n`` waypoint names, for messages (default ``"1"``, ``"2"``, ...).
+
+    Returns
+    -------
+    Segmentation
+
+    Raises
+    ------
+    TrajectoryCSVError
+        Naming the first waypoint not passed within ``tol_m`` and the closest approach.
+    ValueError
+        If ``names`` does not have ``n - 1`` entries.
+    """
+    xy = np.asarray(xy, dtype=float)
+    x, y = table["x"], table["y"]
+    t = table["t"] if "t" in table else np.arange(len(table), dtype=float)
+    if len(names) != len(xy) - 1:
+        raise ValueError(f"{len(names)} segment names for {len(xy)} waypoints")
+    labels = (
+        list(waypoint_names) if waypoint_names is not None else [str(i + 1) for i in range(len(xy))]
+    )
+
+    def check(k: int, rows: slice, role: str) -> np.ndarray:
+        d = np.hypot(x[rows] - xy[k, 0], y[rows] - xy[k, 1])
+        if not np.any(d <= tol_m):
+            i = int(np.argmin(d))
+            first = rows.start or 0
+            raise TrajectoryCSVError(
+                table.source,
+                f"the trajectory {role} waypoint {labels[k]} ({xy[k, 0]:g}, {xy[k, 1]:g}) m "
+                f"within {tol_m:g} m (closest {d[i]:.3g} m at t = {t[first + i]:.6g} s)",
+            )
+        return d
+
+    n = len(x)
+    check(0, slice(0, 1), "does not start at")
+    check(len(xy) - 1, slice(n - 1, n), "does not end at")
+    starts = [0]
+    for k in range(1, len(xy) - 1):
+        lo = starts[-1]
+        d = check(k, slice(lo, n), "does not pass")
+        first = int(np.flatnonzero(d <= tol_m)[0])
+        last = first
+        while last + 1 < d.size and d[last + 1] <= tol_m:
+            last += 1
+        i = first + int(np.argmin(d[first : last + 1]))
+        starts.append(lo + max(i, 1))
+    index = np.zeros(n, dtype=int)
+    for k, st in enumerate(starts[1:], start=1):
+        index[st:] = k
+    return Segmentation(_readonly_int(index), tuple(names), "waypoints")
