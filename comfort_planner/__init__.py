@@ -62,7 +62,15 @@ __all__ = [
 
 
 def smooth_path(route, options=None):
-    """G3 η³-spline path through ``route`` (see :func:`comfort_planner.path.smooth_path`)."""
+    """G3 η³-spline path through ``route`` (see :func:`comfort_planner.path.smooth_path`).
+
+    Parameters
+    ----------
+    route : waypoints.Route
+        The validated waypoints (m, rad).
+    options : comfort_planner.path.PathOptions, optional
+        Shape choices (default the module's defaults).
+    """
     from . import path as _path
 
     return _path.smooth_path(route) if options is None else _path.smooth_path(route, options)
@@ -72,6 +80,11 @@ def path_from_polyline(xy, **options):
     """A G3 path through a polyline built elsewhere.
 
     See :func:`comfort_planner.polyline.path_from_polyline` for the options.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray or shapely.LineString
+        Polyline vertices, shape ``(n, 2)``, m, or a LineString.
     """
     from . import polyline as _polyline
 

@@ -98,6 +98,17 @@ class Grid:
         ``ds/2, ds/4, ...`` from the ends): starting and stopping with bounded jerk covers
         only centimetres, and a uniform grid would force one constant jerk over the whole
         first interval, which converges slowly in the trip time.
+
+        Parameters
+        ----------
+        path : PathLike
+            The path.
+        ds : float
+            Target spacing, m.
+        min_per_segment : int
+            Fewest intervals in any segment.
+        grading : int
+            Extra geometrically graded nodes at each end.
         """
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]
@@ -225,6 +236,13 @@ class CasadiTiming:
         checked densely against the *nominal* limits; if any is exceeded (between nodes,
         or by the solver's tolerance) the margin grows by the excess and the NLP is
         solved again from the previous solution, up to ``max_rounds`` times.
+
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
 
         Raises
         ------

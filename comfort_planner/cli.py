@@ -406,7 +406,13 @@ def _save_track_plot(track, path: Path, dest: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``plan`` console script."""
+    """Entry point of the ``plan`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+    """
     return run_main("plan", build_parser, run, argv)
 
 

@@ -189,7 +189,15 @@ class Footprint:
         return shapely.polygons(self.corners(x, y, theta))
 
     def polygon_at(self, x: float, y: float, theta: float) -> Polygon:
-        """The rectangle with the axle centre at ``(x, y)`` m and heading ``theta`` rad."""
+        """The rectangle with the axle centre at ``(x, y)`` m and heading ``theta`` rad.
+
+        Parameters
+        ----------
+        x, y : float
+            Axle-centre position, m.
+        theta : float
+            Heading, rad.
+        """
         return Polygon(self.corners(float(x), float(y), float(theta)))
 
 
@@ -204,6 +212,13 @@ DEFAULT_FOOTPRINT = Footprint()
 
 class ObstacleFileError(ValueError):
     """An obstacle map that cannot be used; ``str()`` is one line naming the file.
+
+    Parameters
+    ----------
+    file : str
+        The file (or source label).
+    problem : str
+        What is wrong with it.
 
     Attributes
     ----------
@@ -604,7 +619,13 @@ class SweepResult:
         return dist
 
     def segment_swept(self, segment: int) -> BaseGeometry:
-        """Union of the pieces of one segment (0-based index)."""
+        """Union of the pieces of one segment (0-based index).
+
+        Parameters
+        ----------
+        segment : int
+            0-based segment index.
+        """
         return shapely.union_all(self.pieces[self.piece_segment == segment])
 
     def as_dict(self) -> dict:

@@ -36,6 +36,13 @@ class AtomicOutputs:
     def add(self, destination: str | os.PathLike, writer: Callable[[Path], None]) -> None:
         """Write one output to a temporary file next to ``destination``.
 
+        Parameters
+        ----------
+        destination : str or os.PathLike
+            Where the file goes on :meth:`commit`.
+        writer : callable
+            Called at once with the temporary :class:`pathlib.Path` to write.
+
         Raises
         ------
         OSError

@@ -386,6 +386,13 @@ def dropped_corners(weighting: Weighting, fs_hz: float) -> tuple[str, ...]:
     """Descriptions of the analogue roots :func:`weighting_filter` drops at ``fs_hz``.
 
     Empty when every corner lies below the Nyquist frequency (``fs_hz > 200`` Hz).
+
+    Parameters
+    ----------
+    weighting : Weighting
+        The frequency weighting.
+    fs_hz : float
+        Sample rate, Hz.
     """
     return _design(_as_weighting(weighting), _check_fs(fs_hz))[1]
 
@@ -603,6 +610,11 @@ def comfort_bands(
 
     Each class holds ``lower ≤ a_w < upper``; the first lower bound is 0 and the last
     upper bound ``math.inf``.
+
+    Parameters
+    ----------
+    scheme : ComfortScheme
+        The class boundaries to use.
     """
     if not isinstance(scheme, ComfortScheme):
         raise TypeError(f"scheme must be a ComfortScheme, got {scheme!r}")
@@ -616,6 +628,13 @@ def comfort_class(a_w: float, scheme: ComfortScheme = ComfortScheme.PAPER) -> Co
     Boundaries 0.315 / 0.63 / 1.0 / 1.6 / 2.5 m/s² (:attr:`ComfortScheme.PAPER`, default)
     or 0.315 / 0.63 / 1.0 / 1.6 / 2.0 m/s² (:attr:`ComfortScheme.ISO`); a value on a
     boundary belongs to the higher class.
+
+    Parameters
+    ----------
+    a_w : float
+        Overall r.m.s. acceleration, m/s².
+    scheme : ComfortScheme
+        The class boundaries to use.
 
     Raises
     ------
@@ -703,7 +722,19 @@ def mtvv(
     tau: float = 1.0,
     method: RunningRmsMethod = RunningRmsMethod.LINEAR,
 ) -> float:
-    """Maximum transient vibration value: the largest running r.m.s. (ISO 2631-1 §6.3.1), m/s²."""
+    """Maximum transient vibration value: the largest running r.m.s. (ISO 2631-1 §6.3.1), m/s².
+
+    Parameters
+    ----------
+    signal : array_like
+        Frequency-weighted acceleration, m/s², uniformly sampled.
+    fs_hz : float
+        Sample rate, Hz.
+    tau : float
+        Integration time of the running r.m.s., s.
+    method : RunningRmsMethod
+        Linear or exponential running r.m.s.
+    """
     return float(np.max(running_rms(signal, fs_hz, tau, method)))
 
 
@@ -713,6 +744,13 @@ def vdv(signal, fs_hz: float) -> float:
     The integral is the rectangle rule ``Σa⁴/fs``: each of the N samples stands for one
     sampling interval, so the record lasts ``N/fs`` seconds, as for :func:`rms` without ``t``
     and for :func:`running_rms`.
+
+    Parameters
+    ----------
+    signal : array_like
+        Frequency-weighted acceleration, m/s², uniformly sampled.
+    fs_hz : float
+        Sample rate, Hz.
     """
     fs = _check_fs(fs_hz)
     x = _as_signal(signal)
@@ -721,6 +759,11 @@ def vdv(signal, fs_hz: float) -> float:
 
 def crest_factor(signal) -> float:
     """Crest factor: peak ``|a|`` over r.m.s. (ISO 2631-1 §6.2.1), dimensionless.
+
+    Parameters
+    ----------
+    signal : array_like
+        Frequency-weighted acceleration, m/s².
 
     Raises
     ------

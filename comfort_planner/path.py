@@ -1150,11 +1150,21 @@ class SmoothPath:
         """Index of the segment containing each arc length ``s`` (m), clipped to the path.
 
         A waypoint belongs to the segment it starts; ``s = length`` to the last one.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths, m, any shape.
         """
         return segment_index(s, self.segment_bounds, self.length)
 
     def evaluate(self, s: Any) -> PathSample:
         """Geometry at arc lengths ``s`` (m, any shape), clipped to ``[0, length]``.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths, m, any shape.
 
         Returns
         -------
@@ -1208,6 +1218,11 @@ class SmoothPath:
         """The path as a shapely LineString with vertices at most ``ds`` (m) apart.
 
         Every waypoint is a vertex (exactly at its position).
+
+        Parameters
+        ----------
+        ds : float
+            Largest vertex spacing, m.
         """
         if not (math.isfinite(ds) and ds > 0.0):
             raise ValueError(f"ds must be a positive number of metres, got {ds!r}")

@@ -108,7 +108,13 @@ _SEVERITY = (
 
 def worst_status(statuses) -> Status:
     """The most severe of ``statuses`` (bad input > planner failed > collision > limits
-    violated > tracking failed > ok); :attr:`Status.OK` for none."""
+    violated > tracking failed > ok); :attr:`Status.OK` for none.
+
+    Parameters
+    ----------
+    statuses : iterable of Status
+        The verdicts to combine.
+    """
     found = set(statuses)
     return next(s for s in _SEVERITY if s in found or s is Status.OK)
 

@@ -349,11 +349,21 @@ class PolylinePath:
         """Index of the segment containing each arc length ``s`` (m), clipped to the path.
 
         A segment end belongs to the segment it starts; ``s = length`` to the last one.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths, m, any shape.
         """
         return segment_index(s, self.segment_bounds, self.length)
 
     def evaluate(self, s: Any) -> PathSample:
         """Geometry at arc lengths ``s`` (m, any shape), clipped to ``[0, length]``.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths, m, any shape.
 
         Returns
         -------
@@ -409,6 +419,11 @@ class PolylinePath:
         Found on a 1 cm polyline of the curve (:meth:`shapely.LineString.project`),
         then polished by Newton steps on ``(p(s) − q) · t(s) = 0``; exact to ~1e-10 m
         where the nearest point is unique and not at an end.
+
+        Parameters
+        ----------
+        points : array_like
+            Points, shape ``(n, 2)`` or ``(2,)``, m.
         """
         q = np.asarray(points, dtype=float)
         single = q.ndim == 1
@@ -428,7 +443,13 @@ class PolylinePath:
         return s[0] if single else s
 
     def to_linestring(self, ds: float = 0.05) -> shapely.LineString:
-        """The smooth curve as a shapely LineString with vertices at most ``ds`` (m) apart."""
+        """The smooth curve as a shapely LineString with vertices at most ``ds`` (m) apart.
+
+        Parameters
+        ----------
+        ds : float
+            Largest vertex spacing, m.
+        """
         if not (math.isfinite(ds) and ds > 0.0):
             raise ValueError(f"ds must be a positive number of metres, got {ds!r}")
         n = max(int(math.ceil(self.length / ds)), 1)

@@ -27,7 +27,17 @@ def _frozen(a) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ProfileSample:
-    """Values of a :class:`TimeProfile` at given times (SI units)."""
+    """Values of a :class:`TimeProfile` at given times (SI units).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times, s (clipped to the profile).
+    s, v, a, jerk : numpy.ndarray
+        Arc length (m), speed (m/s), acceleration (m/s²), jerk (m/s³).
+    interval : numpy.ndarray of int
+        Index of the profile interval of each time.
+    """
 
     t: np.ndarray
     s: np.ndarray
@@ -75,6 +85,15 @@ class TimeProfile:
 
         Only the start-of-interval values are kept; the end states are implied by the
         jerk. Use this for jerk-continuous methods.
+
+        Parameters
+        ----------
+        t : array_like, shape (n + 1,)
+            Knot times, s, from 0, strictly increasing.
+        s, v, a : array_like, shape (n + 1,)
+            Arc length (m), speed (m/s) and acceleration (m/s²) at the knots.
+        jerk : array_like, shape (n,)
+            Constant jerk on each interval, m/s³.
         """
         return cls(np.asarray(t), np.asarray(s)[:-1], np.asarray(v)[:-1], np.asarray(a)[:-1], jerk)
 
@@ -95,7 +114,13 @@ class TimeProfile:
         )
 
     def evaluate(self, t) -> ProfileSample:
-        """Exact state at times ``t`` (s), clipped to ``[0, duration]``."""
+        """Exact state at times ``t`` (s), clipped to ``[0, duration]``.
+
+        Parameters
+        ----------
+        t : array_like
+            Times, s, any shape.
+        """
         tt = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
         k = np.clip(np.searchsorted(self.t, tt, side="right") - 1, 0, self.jerk.size - 1)
         tau = tt - self.t[k]
@@ -110,6 +135,11 @@ class TimeProfile:
 
         Assumes a non-decreasing s(t) (v >= 0), which every planner here produces.
         Solved per query with Brent's method on the knot interval that brackets it.
+
+        Parameters
+        ----------
+        s_query : array_like
+            Arc lengths, m.
         """
         from scipy.optimize import brentq
 

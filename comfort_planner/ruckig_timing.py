@@ -62,6 +62,15 @@ def scurve_distance(v1: float, v2: float, accel: float, jerk: float) -> float:
     The jerk-limited S-curve (jerk ``jerk`` m/s³, acceleration ``accel`` m/s²) is point
     symmetric about its midpoint, so its distance is the mean speed times its duration
     ``Δv/A + A/J`` (or ``2·sqrt(Δv/J)`` when A is not reached).
+
+    Parameters
+    ----------
+    v1, v2 : float
+        Start and end speed, m/s.
+    accel : float
+        Acceleration bound, m/s².
+    jerk : float
+        Jerk bound, m/s³.
     """
     dv = abs(v2 - v1)
     if dv >= accel**2 / jerk:
@@ -76,6 +85,19 @@ def reachable_speed(v1: float, distance: float, cap: float, accel: float, jerk: 
 
     Zero acceleration at both ends; the same value bounds a deceleration *to* ``v1``
     over ``distance`` (the S-curve is time-reversible).
+
+    Parameters
+    ----------
+    v1 : float
+        Start speed, m/s.
+    distance : float
+        Distance available, m.
+    cap : float
+        Largest speed of interest, m/s.
+    accel : float
+        Acceleration bound, m/s².
+    jerk : float
+        Jerk bound, m/s³.
     """
     if cap <= v1:
         return cap
@@ -162,6 +184,13 @@ class RuckigTiming(TunedBaseline):
 
     def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
         """Time ``path`` within ``limits``; see the module docstring for the method.
+
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
 
         Raises
         ------

@@ -50,6 +50,13 @@ class TimeParameterizer(Protocol):
     def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
         """Time the motion along ``path`` within ``limits``.
 
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
+
         Raises
         ------
         PlanningError
@@ -63,7 +70,13 @@ METHODS: dict[str, Callable[[], TimeParameterizer]] = {}
 
 
 def register(name: str):
-    """Class decorator registering a method under ``name`` (its default constructor)."""
+    """Class decorator registering a method under ``name`` (its default constructor).
+
+    Parameters
+    ----------
+    name : str
+        The name ``get_method`` and ``plan --method`` use.
+    """
 
     def deco(cls):
         METHODS[name] = cls
@@ -74,6 +87,11 @@ def register(name: str):
 
 def get_method(name: str) -> TimeParameterizer:
     """A default-constructed method by registered name.
+
+    Parameters
+    ----------
+    name : str
+        Registered method name, e.g. ``"toppra"``.
 
     Raises
     ------

@@ -146,6 +146,13 @@ class ToppraTiming(TunedBaseline):
     def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
         """Time ``path`` within ``limits``; see the module docstring for the method.
 
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
+
         Raises
         ------
         PlanningError

@@ -62,7 +62,13 @@ class TrajectorySamples:
         return int(self.t.size)
 
     def column(self, name: str) -> np.ndarray:
-        """One column by its CSV name."""
+        """One column by its CSV name.
+
+        Parameters
+        ----------
+        name : str
+            A name of :data:`CSV_COLUMNS` (or any attribute).
+        """
         return getattr(self, name)
 
 
@@ -105,7 +111,13 @@ class Trajectory:
         return float(self.path.length)
 
     def at(self, t) -> TrajectorySamples:
-        """Exact state at times ``t`` (s)."""
+        """Exact state at times ``t`` (s).
+
+        Parameters
+        ----------
+        t : array_like
+            Times, s, clipped to ``[0, duration]``.
+        """
         p = self.profile.evaluate(t)
         s = np.clip(p.s, 0.0, self.path.length)
         g = self.path.evaluate(s)
@@ -134,7 +146,13 @@ class Trajectory:
         )
 
     def sample(self, dt: float = 0.01) -> TrajectorySamples:
-        """Sample every ``dt`` seconds plus the final instant."""
+        """Sample every ``dt`` seconds plus the final instant.
+
+        Parameters
+        ----------
+        dt : float
+            Sample period, s (positive).
+        """
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         n = int(np.floor(self.duration / dt + 1e-9))

@@ -116,7 +116,13 @@ class Verification:
         return tuple(c for c in self.checks if not c.ok)
 
     def get(self, name: str) -> Check:
-        """The check called ``name``."""
+        """The check called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Check name, e.g. ``"peak speed"`` or ``"a_w AB"``.
+        """
         for c in self.checks:
             if c.name == name:
                 return c
@@ -287,7 +293,17 @@ def verify_samples(
 
 
 def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
-    """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`."""
+    """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The trajectory to check against its own ``limits``.
+    dt : float
+        Sample period, s (the tolerances are set for 10 ms).
+    rtol : float
+        Relative tolerance on every bound.
+    """
     smp = trajectory.sample(dt)
     return verify_samples(
         smp.t,

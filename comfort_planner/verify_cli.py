@@ -130,7 +130,13 @@ def _table(result, seg, durations, limits) -> str:
 
 
 def run(args) -> int:
-    """Run ``verify`` on parsed arguments; returns the exit code."""
+    """Run ``verify`` on parsed arguments; returns the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed :func:`build_parser` arguments.
+    """
     import numpy as np
 
     from .trajectory_io import TrajectoryCSVError, read_trajectory_csv
@@ -203,7 +209,13 @@ def run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``verify`` console script."""
+    """Entry point of the ``verify`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+    """
     return run_main("verify", build_parser, run, argv)
 
 

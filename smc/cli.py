@@ -56,7 +56,13 @@ def _triple(text: str) -> tuple[float, float, float]:
 
 
 def add_tracking_options(p: argparse.ArgumentParser) -> None:
-    """The closed-loop options shared by ``track`` and ``plan --track``."""
+    """The closed-loop options shared by ``track`` and ``plan --track``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser or argument group
+        Where to add them.
+    """
     p.add_argument(
         "--init-error",
         type=_triple,
@@ -135,6 +141,15 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     ``--navigation markers`` and no ``--markers``, the markers are read from
     ``<route>_markers.csv`` next to it. The number of trials is ``args.trials``
     (:func:`run_tracking`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    prog : str
+        Program name for error messages.
+    route_path : str or os.PathLike, optional
+        The route or trajectory file (for the default markers).
     """
     import dataclasses
 
@@ -198,7 +213,17 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
 
 def run_tracking(reference, options, trials: int = 1):
     """One :class:`~smc.track.TrackResult` (``trials == 1``) or a
-    :class:`~smc.navigation.TrialsResult` with seeds ``options.seed + i``."""
+    :class:`~smc.navigation.TrialsResult` with seeds ``options.seed + i``.
+
+    Parameters
+    ----------
+    reference : smc.reference.Reference
+        The trajectory to track.
+    options : smc.track.TrackOptions
+        Tracker and simulation options.
+    trials : int
+        Number of trials (seeds ``options.seed + i``).
+    """
     from .navigation import run_trials
     from .track import track_trajectory
 
@@ -208,7 +233,13 @@ def run_tracking(reference, options, trials: int = 1):
 
 
 def first_run(result):
-    """The :class:`~smc.track.TrackResult` of a run, or of the first trial."""
+    """The :class:`~smc.track.TrackResult` of a run, or of the first trial.
+
+    Parameters
+    ----------
+    result : TrackResult or TrialsResult
+        One run or a set of trials.
+    """
     from .navigation import TrialsResult
 
     return result.results[0] if isinstance(result, TrialsResult) else result
@@ -216,13 +247,25 @@ def first_run(result):
 
 def tracking_report(result) -> dict:
     """Plain-JSON report: ``TrackResult.report()`` for one run, ``{"trials": [...],
-    "average": {...}}`` for trials."""
+    "average": {...}}`` for trials.
+
+    Parameters
+    ----------
+    result : TrackResult or TrialsResult
+        One run or a set of trials.
+    """
     return result.report()
 
 
 def tracking_text(result) -> str:
     """What the CLIs print: the Table-2 line (plus a navigation line with markers) for one
-    run, the Table-3 table for trials."""
+    run, the Table-3 table for trials.
+
+    Parameters
+    ----------
+    result : TrackResult or TrialsResult
+        One run or a set of trials.
+    """
     from .navigation import TrialsResult
     from .track import table2_line
 
@@ -288,7 +331,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point of ``track``; returns the exit code."""
+    """Console entry point of ``track``; returns the exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+    """
     from .reference import TrajectoryFileError
 
     try:

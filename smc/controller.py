@@ -233,12 +233,26 @@ class KanayamaGains:
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angle wrapped to (−π, π], rad."""
+    """Angle wrapped to (−π, π], rad.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Angles, rad.
+    """
     return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
 
 
 def sat(s: np.ndarray, width: float) -> np.ndarray:
-    """Saturation sat(s/Φ): s/Φ clipped to [−1, 1] (the boundary-layer sgn)."""
+    """Saturation sat(s/Φ): s/Φ clipped to [−1, 1] (the boundary-layer sgn).
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        Sliding-surface values.
+    width : float
+        Boundary-layer half width Φ.
+    """
     return _clip(np.asarray(s, dtype=float) / width, -1.0, 1.0)
 
 
@@ -285,7 +299,13 @@ class Controller(Protocol):
     period: float
 
     def reset(self, batch: int) -> None:
-        """Forget all state; the B chairs start at rest."""
+        """Forget all state; the B chairs start at rest.
+
+        Parameters
+        ----------
+        batch : int
+            Number of chairs simulated at once (B).
+        """
         ...
 
     def step(
@@ -348,7 +368,15 @@ class SMTTController:
         self.last_surfaces: tuple[np.ndarray, np.ndarray] = (np.zeros(1), np.zeros(1))
 
     def reset(self, batch: int, v0: float | np.ndarray = 0.0) -> None:
-        """Set v_c = ``v0`` (m/s; default 0, at rest) for ``batch`` chairs."""
+        """Set v_c = ``v0`` (m/s; default 0, at rest) for ``batch`` chairs.
+
+        Parameters
+        ----------
+        batch : int
+            Number of chairs simulated at once (B).
+        v0 : float or numpy.ndarray
+            Initial commanded speed, m/s (scalar or (B,)).
+        """
         self._v_c = np.broadcast_to(np.asarray(v0, dtype=float), (int(batch),)).copy()
         self.last_surfaces = (np.zeros(int(batch)), np.zeros(int(batch)))
 
@@ -363,7 +391,17 @@ class SMTTController:
     def step(
         self, ref: ReferencePoint, pose: np.ndarray, v_r: np.ndarray, omega_r: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One period of eq. 13; see :meth:`Controller.step`."""
+        """One period of eq. 13; see :meth:`Controller.step`.
+
+        Parameters
+        ----------
+        ref : smc.reference.ReferencePoint
+            The desired state at this instant.
+        pose : numpy.ndarray
+            Estimated poses (B, 3): x, y (m), θ (rad).
+        v_r, omega_r : numpy.ndarray
+            Measured body speed (m/s) and yaw rate (rad/s), (B,).
+        """
         g = self.gains
         vd, wd = float(ref.v), float(ref.omega)
         vd_dot, wd_dot = float(ref.v_dot), float(ref.omega_dot)
@@ -420,12 +458,28 @@ class KanayamaController:
         self.period = float(period)
 
     def reset(self, batch: int) -> None:
-        """Stateless: nothing to reset."""
+        """Stateless: nothing to reset.
+
+        Parameters
+        ----------
+        batch : int
+            Number of chairs simulated at once (B).
+        """
 
     def step(
         self, ref: ReferencePoint, pose: np.ndarray, v_r: np.ndarray, omega_r: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One period; see :meth:`Controller.step` (``v_r``, ``omega_r`` are unused)."""
+        """One period; see :meth:`Controller.step` (``v_r``, ``omega_r`` are unused).
+
+        Parameters
+        ----------
+        ref : smc.reference.ReferencePoint
+            The desired state at this instant.
+        pose : numpy.ndarray
+            Estimated poses (B, 3): x, y (m), θ (rad).
+        v_r, omega_r : numpy.ndarray
+            Measured body speed (m/s) and yaw rate (rad/s), (B,).
+        """
         g = self.gains
         pose = np.asarray(pose, dtype=float)
         th = pose[:, 2]

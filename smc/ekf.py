@@ -146,6 +146,15 @@ def arc_step_input_jacobian(theta: np.ndarray, ds: np.ndarray, dtheta: np.ndarra
     With chord = ds·g(dθ/2), g(u) = sin u/u and mid = θ + dθ/2:
     ∂x'/∂ds = g cos(mid), ∂y'/∂ds = g sin(mid), ∂x'/∂dθ = (ds g'/2) cos(mid) −
     (chord/2) sin(mid), ∂y'/∂dθ = (ds g'/2) sin(mid) + (chord/2) cos(mid), ∂θ'/∂dθ = 1.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        Start headings (B,), rad.
+    ds : numpy.ndarray
+        Travelled distances (B,), m.
+    dtheta : numpy.ndarray
+        Heading changes (B,), rad.
     """
     theta, ds, dtheta = np.broadcast_arrays(
         np.asarray(theta, float), np.asarray(ds, float), np.asarray(dtheta, float)
@@ -265,7 +274,13 @@ class DetectionLog:
         return self.truth == FALSE_MARKER
 
     def counts(self, run: int | None = None) -> dict:
-        """Accepted / rejected detections split by ground truth (one chair or all)."""
+        """Accepted / rejected detections split by ground truth (one chair or all).
+
+        Parameters
+        ----------
+        run : int or None
+            One chair of the batch, or all (None).
+        """
         sel = np.ones(len(self), dtype=bool) if run is None else self.run == run
         acc, fal = self.accepted[sel], self.is_false[sel]
         return {
@@ -327,7 +342,13 @@ class MarkerEKF:
 
     # ---------------------------------------------------------------- protocol
     def reset(self, pose0: np.ndarray) -> None:
-        """Start from ``pose0`` (B, 3) with covariance diag(initial_std²)."""
+        """Start from ``pose0`` (B, 3) with covariance diag(initial_std²).
+
+        Parameters
+        ----------
+        pose0 : numpy.ndarray
+            Initial poses (B, 3): x, y (m), θ (rad).
+        """
         pose0 = np.asarray(pose0, dtype=float)
         if pose0.ndim != 2 or pose0.shape[1] != 3:
             raise ValueError(f"pose0 must have shape (B, 3), got {pose0.shape}")
@@ -342,7 +363,13 @@ class MarkerEKF:
         self._events: list[tuple] = []
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
-        """Propagate state and covariance by the wheel travels (B,), m."""
+        """Propagate state and covariance by the wheel travels (B,), m.
+
+        Parameters
+        ----------
+        d_right, d_left : numpy.ndarray
+            Right and left wheel travel since the last call, (B,), m.
+        """
         d_right = np.asarray(d_right, dtype=float)
         d_left = np.asarray(d_left, dtype=float)
         ds = 0.5 * (d_right + d_left)
@@ -365,7 +392,17 @@ class MarkerEKF:
         self._ds, self._dth = ds, dth
 
     def observe(self, t: float, true_pose: np.ndarray, rng: np.random.Generator) -> None:
-        """Simulate the ruler over ``true_pose`` at time ``t`` and fuse its detections."""
+        """Simulate the ruler over ``true_pose`` at time ``t`` and fuse its detections.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        true_pose : numpy.ndarray
+            True poses (B, 3) of the plant, m, m, rad.
+        rng : numpy.random.Generator
+            Source of the simulated sensor noise.
+        """
         if self._rng is None:
             self._rng = rng.spawn(1)[0]
         self.update(self.sensor.sense(t, true_pose, self._rng))
@@ -386,6 +423,11 @@ class MarkerEKF:
 
         Only ``lateral``, ``age``, ``age_resolution`` and ``valid`` are used;
         ``truth`` is copied to :attr:`log`.
+
+        Parameters
+        ----------
+        reading : smc.msr.RulerReading
+            One report of the magnetic ruler.
         """
         t = float(reading.t)
         dt = None if self._t_prev is None else t - self._t_prev
@@ -487,7 +529,13 @@ class MarkerEKF:
 
     def summary(self, run: int = 0) -> dict:
         """Plain-JSON navigation summary of one chair: detections by outcome, sensor
-        misses, final position standard deviation."""
+        misses, final position standard deviation.
+
+        Parameters
+        ----------
+        run : int
+            Which chair of the batch.
+        """
         log = self.log
         counts = log.counts(run)
         p = self._P[run]

@@ -208,7 +208,13 @@ def tracking_metrics(
 
 def position_error(result: SimulationResult) -> np.ndarray:
     """‖(x_true, y_true) − (x_est, y_est)‖ of every run at every controller instant,
-    m, shape (B, n)."""
+    m, shape (B, n).
+
+    Parameters
+    ----------
+    result : smc.simulation.SimulationResult
+        The batched run.
+    """
     return np.hypot(result.x_true - result.x_est, result.y_true - result.y_est)
 
 

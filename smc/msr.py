@@ -226,7 +226,13 @@ class MagneticRulerSensor:
         self.reset(np.zeros((1, 3)))
 
     def reset(self, pose0: np.ndarray) -> None:
-        """Start a new run at ``pose0`` (B, 3); the first :meth:`sense` only records."""
+        """Start a new run at ``pose0`` (B, 3); the first :meth:`sense` only records.
+
+        Parameters
+        ----------
+        pose0 : numpy.ndarray
+            Initial poses (B, 3): x, y (m), θ (rad).
+        """
         pose0 = np.asarray(pose0, dtype=float)
         if pose0.ndim != 2 or pose0.shape[1] != 3:
             raise ValueError(f"pose0 must have shape (B, 3), got {pose0.shape}")
@@ -238,7 +244,17 @@ class MagneticRulerSensor:
         self.false_reported = np.zeros(b, dtype=int)
 
     def sense(self, t: float, true_pose: np.ndarray, rng: np.random.Generator) -> RulerReading:
-        """The ruler's report at time ``t`` (s) for true poses ``true_pose`` (B, 3)."""
+        """The ruler's report at time ``t`` (s) for true poses ``true_pose`` (B, 3).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        true_pose : numpy.ndarray
+            True poses (B, 3) of the plant, m, m, rad.
+        rng : numpy.random.Generator
+            Source of the simulated sensor noise.
+        """
         r = self.ruler
         pose = np.asarray(true_pose, dtype=float)
         b = pose.shape[0]

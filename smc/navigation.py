@@ -100,7 +100,21 @@ def with_navigation(
     ruler: MagneticRuler | None = None,
     params: EKFParameters | None = None,
 ) -> TrackOptions:
-    """``options`` with the estimator of ``mode`` (markers required for MARKERS)."""
+    """``options`` with the estimator of ``mode`` (markers required for MARKERS).
+
+    Parameters
+    ----------
+    options : smc.track.TrackOptions
+        The options to extend.
+    mode : NavigationMode
+        Odometry only or markers (EKF).
+    markers : sequence of waypoints.Marker, optional
+        Marker positions, m (required for markers).
+    ruler : smc.msr.MagneticRuler, optional
+        The sensing ruler's model (default the RobChair's).
+    params : smc.ekf.EKFParams, optional
+        EKF noise parameters (default values).
+    """
     mode = NavigationMode(mode)
     if mode is NavigationMode.ODOMETRY:
         return dataclasses.replace(options, estimator=None)
@@ -230,7 +244,13 @@ class TrialsResult:
 
     def table(self, title: str = "") -> str:
         """Text table: one line per trial and the average, Table 3's columns plus the
-        true errors (and detections accepted/rejected with markers)."""
+        true errors (and detections accepted/rejected with markers).
+
+        Parameters
+        ----------
+        title : str
+            Printed above the table.
+        """
         markers = self.mode is NavigationMode.MARKERS
         head = (
             f"{'trial':>7} {'seed':>5} {'Max xe':>7} {'RMS xe':>7} {'Max ye':>7} {'RMS ye':>7} "

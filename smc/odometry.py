@@ -60,6 +60,15 @@ def arc_step_jacobian(theta: np.ndarray, ds: np.ndarray, dtheta: np.ndarray) -> 
 
     Only the heading enters the Jacobian: ∂x'/∂θ = −chord·sin(θ + dθ/2),
     ∂y'/∂θ = chord·cos(θ + dθ/2).
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        Start headings (B,), rad.
+    ds : numpy.ndarray
+        Travelled distances (B,), m.
+    dtheta : numpy.ndarray
+        Heading changes (B,), rad.
     """
     theta = np.asarray(theta, dtype=float)
     chord = ds * _sinc_half(dtheta)
@@ -76,15 +85,37 @@ class Estimator(Protocol):
     """A pose estimator for a batch of B chairs (see the module notes for the call order)."""
 
     def reset(self, pose0: np.ndarray) -> None:
-        """Start from the known initial poses ``pose0`` (B, 3), m, m, rad."""
+        """Start from the known initial poses ``pose0`` (B, 3), m, m, rad.
+
+        Parameters
+        ----------
+        pose0 : numpy.ndarray
+            Initial poses (B, 3): x, y (m), θ (rad).
+        """
         ...
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
-        """Dead-reckon the wheel travels (B,), m, since the last call."""
+        """Dead-reckon the wheel travels (B,), m, since the last call.
+
+        Parameters
+        ----------
+        d_right, d_left : numpy.ndarray
+            Right and left wheel travel since the last call, (B,), m.
+        """
         ...
 
     def observe(self, t: float, true_pose: np.ndarray, rng: np.random.Generator) -> None:
-        """Absolute-sensor hook at time ``t`` (s); ``true_pose`` (B, 3) is the plant's pose."""
+        """Absolute-sensor hook at time ``t`` (s); ``true_pose`` (B, 3) is the plant's pose.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        true_pose : numpy.ndarray
+            True poses (B, 3) of the plant, m, m, rad.
+        rng : numpy.random.Generator
+            Source of the simulated sensor noise.
+        """
         ...
 
     @property
@@ -117,21 +148,43 @@ class Odometry:
         self._pose = np.zeros((1, 3))
 
     def reset(self, pose0: np.ndarray) -> None:
-        """Start from ``pose0`` (B, 3)."""
+        """Start from ``pose0`` (B, 3).
+
+        Parameters
+        ----------
+        pose0 : numpy.ndarray
+            Initial poses (B, 3): x, y (m), θ (rad).
+        """
         pose0 = np.asarray(pose0, dtype=float)
         if pose0.ndim != 2 or pose0.shape[1] != 3:
             raise ValueError(f"pose0 must have shape (B, 3), got {pose0.shape}")
         self._pose = pose0.copy()
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
-        """Dead-reckon one period."""
+        """Dead-reckon one period.
+
+        Parameters
+        ----------
+        d_right, d_left : numpy.ndarray
+            Right and left wheel travel since the last call, (B,), m.
+        """
         ds = 0.5 * (d_right + d_left)
         dth = (d_right - d_left) / self.track_m
         x, y, th = arc_step(self._pose[:, 0], self._pose[:, 1], self._pose[:, 2], ds, dth)
         self._pose = np.stack([x, y, th], axis=1)
 
     def observe(self, t: float, true_pose: np.ndarray, rng: np.random.Generator) -> None:
-        """No absolute sensor: nothing to do."""
+        """No absolute sensor: nothing to do.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        true_pose : numpy.ndarray
+            True poses (B, 3) of the plant, m, m, rad.
+        rng : numpy.random.Generator
+            Source of the simulated sensor noise.
+        """
 
     @property
     def pose(self) -> np.ndarray:

@@ -292,6 +292,17 @@ class BlockRecord:
 
     Arrays have shape ``(steps, B)``: body speed v (m/s), yaw rate ω (rad/s),
     longitudinal acceleration dv/dt (m/s²), wheel speeds (rad/s) and PWM voltages (V).
+
+    Attributes
+    ----------
+    v, omega : numpy.ndarray
+        Body speed (m/s) and yaw rate (rad/s), (steps, B).
+    a_long : numpy.ndarray
+        Longitudinal acceleration dv/dt, m/s², (steps, B).
+    wheel_right, wheel_left : numpy.ndarray
+        Wheel speeds, rad/s, (steps, B).
+    volt_right, volt_left : numpy.ndarray
+        PWM voltages, V, (steps, B).
     """
 
     v: np.ndarray
@@ -371,7 +382,13 @@ class WheelchairPlant:
 
     # ------------------------------------------------------------------ state
     def reset(self, pose0: np.ndarray) -> None:
-        """Put the chairs at rest at ``pose0`` (B, 3), PI integrators empty."""
+        """Put the chairs at rest at ``pose0`` (B, 3), PI integrators empty.
+
+        Parameters
+        ----------
+        pose0 : numpy.ndarray
+            Initial poses (B, 3): x, y (m), θ (rad).
+        """
         pose0 = np.asarray(pose0, dtype=float)
         if pose0.shape != (self.batch, 3):
             raise ValueError(f"pose0 must have shape ({self.batch}, 3), got {pose0.shape}")
@@ -439,6 +456,13 @@ class WheelchairPlant:
         Each cycle: read the encoders, PI on the speed measured from the count
         increment over the last cycle, clip the PWM voltage to ±V, evaluate rolling
         resistance, then advance the exact ZOH discretisation of the drives.
+
+        Parameters
+        ----------
+        wheel_ref : numpy.ndarray
+            Wheel-speed set-points (B, 2), rad/s.
+        steps : int
+            Number of Tc cycles.
 
         Returns
         -------

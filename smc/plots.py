@@ -135,7 +135,19 @@ def plot_tracking(
     title: str | None = None,
 ) -> None:
     """Write :func:`tracking_figure` as a PNG to ``path`` (format fixed to PNG, so a
-    temporary file name without the extension works)."""
+    temporary file name without the extension works).
+
+    Parameters
+    ----------
+    result : SimulationResult or TrackResult
+        The run.
+    path : str or os.PathLike
+        Destination PNG.
+    run : int
+        Which run of the batch.
+    title : str, optional
+        Figure title.
+    """
     fig = tracking_figure(result, run=run, title=title)
     fig.savefig(path, format="png", dpi=110)
 
@@ -152,7 +164,15 @@ def markers_paths_figure(
     results: Sequence[TrackResult], titles: Sequence[str] | None = None
 ) -> Figure:
     """Fig. 10: one panel per run with the desired, real (true) and estimated paths, the
-    markers (circles) and the rejected detections (crosses)."""
+    markers (circles) and the rejected detections (crosses).
+
+    Parameters
+    ----------
+    results : sequence of TrackResult
+        Marker-navigation runs, one panel each.
+    titles : sequence of str, optional
+        Panel titles.
+    """
     fig = Figure(figsize=(7.5, 3.6 * len(results)), layout="constrained")
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(len(results), 1))
@@ -179,7 +199,17 @@ def marker_errors_figure(
 ) -> Figure:
     """Fig. 13: longitudinal x_e and lateral y_e (the controller's, from the estimated
     pose) against time, one panel per run; dotted lines mark accepted detections (the
-    correction jumps), dashed curves the true-pose errors if ``truth``."""
+    correction jumps), dashed curves the true-pose errors if ``truth``.
+
+    Parameters
+    ----------
+    results : sequence of TrackResult
+        Marker-navigation runs, one panel each.
+    titles : sequence of str, optional
+        Panel titles.
+    truth : bool
+        Also draw the true-pose errors.
+    """
     fig = Figure(figsize=(9, 3.2 * len(results)), layout="constrained")
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(len(results), 1))
@@ -210,7 +240,15 @@ def marker_errors_figure(
 def drift_figure(results: Mapping[str, TrackResult], title: str | None = None) -> Figure:
     """‖true − estimated position‖ against the distance driven, one curve per labelled
     run (e.g. ``{"odometry": r1, "markers (EKF)": r2}``): dead-reckoning drift against
-    the bounded error of the marker EKF."""
+    the bounded error of the marker EKF.
+
+    Parameters
+    ----------
+    results : Mapping[str, TrackResult]
+        Label to run.
+    title : str, optional
+        Figure title.
+    """
     fig = Figure(figsize=(8, 4), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()

@@ -40,6 +40,15 @@ class TrajectoryFileError(ValueError):
     ``str(error)`` is one line naming the file and, where it applies, the row
     (1-based line number in the file, header = line 1).
 
+    Parameters
+    ----------
+    file : str or os.PathLike
+        The file.
+    message : str
+        What is wrong.
+    row : int, optional
+        1-based line number of the offending row.
+
     Attributes
     ----------
     file : str
@@ -64,7 +73,19 @@ def _frozen(a) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ReferencePoint:
-    """The reference at a set of times (arrays of one shape, SI units)."""
+    """The reference at a set of times (arrays of one shape, SI units).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times, s.
+    x, y, theta : numpy.ndarray
+        Desired pose, m, m, rad.
+    v, omega : numpy.ndarray
+        Desired speed (m/s) and yaw rate (rad/s).
+    v_dot, omega_dot : numpy.ndarray
+        Their time derivatives, m/s², rad/s².
+    """
 
     t: np.ndarray
     x: np.ndarray
@@ -128,7 +149,13 @@ class Reference:
     @classmethod
     def from_samples(cls, samples) -> Reference:
         """Wrap a :class:`comfort_planner.trajectory.TrajectorySamples` (uses its exact
-        ``a_t`` as v̇_d and ``omega_dot`` as ω̇_d)."""
+        ``a_t`` as v̇_d and ``omega_dot`` as ω̇_d).
+
+        Parameters
+        ----------
+        samples : comfort_planner.trajectory.TrajectorySamples
+            The sampled trajectory.
+        """
         return cls(
             t=samples.t,
             x=samples.x,
@@ -170,7 +197,13 @@ class Reference:
 
     # ------------------------------------------------------------------ evaluation
     def at(self, t) -> ReferencePoint:
-        """The reference at times ``t`` (s), see the class notes for the interpolation."""
+        """The reference at times ``t`` (s), see the class notes for the interpolation.
+
+        Parameters
+        ----------
+        t : array_like
+            Times, s.
+        """
         tq = np.asarray(t, dtype=float)
         tc = np.clip(tq, self.t[0], self.t[-1])
         splines = self._splines()
@@ -233,6 +266,11 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
     derivative of ``omega`` (cubic spline, see :func:`_derivative`). ``theta`` may be
     wrapped; it is unwrapped. A UTF-8 BOM, CRLF line ends, blank lines and ``#`` comment
     lines are accepted.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
 
     Raises
     ------

@@ -102,6 +102,8 @@ class SimulationResult:
         Ts and Tc, s.
     seed : int
         The random seed.
+    info : dict
+        Run diagnostics (plain JSON values).
     """
 
     t: np.ndarray

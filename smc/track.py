@@ -124,7 +124,13 @@ class TrackOptions:
 
 
 def make_controller(options: TrackOptions) -> Controller:
-    """The controller ``options`` ask for."""
+    """The controller ``options`` ask for.
+
+    Parameters
+    ----------
+    options : TrackOptions
+        The tracking options.
+    """
     if options.controller is ControllerKind.KANAYAMA:
         return KanayamaController(options.kanayama_gains, period=options.period)
     surface = (
@@ -312,6 +318,13 @@ def write_track_csv(result: TrackResult, path: str | os.PathLike) -> None:
     ``xe, ye, theta_e`` are the controller's (estimated-pose) errors; ``*_true`` those
     of the true pose; ``v_r, omega_r`` and ``wheel_*`` are true values; ``wheel_ref_*``
     the PI set-points (rad/s).
+
+    Parameters
+    ----------
+    result : TrackResult
+        The run.
+    path : str or os.PathLike
+        Destination CSV.
     """
     sim = result.simulation
     cols = [sim.t] + [getattr(sim, c)[0] for c in TRACK_CSV_COLUMNS[1:]]
@@ -324,7 +337,13 @@ def write_track_csv(result: TrackResult, path: str | os.PathLike) -> None:
 
 def table2_line(result: TrackResult) -> str:
     """A one-line Table-2 summary of :attr:`TrackResult.table_metrics` (after settling
-    when the run starts with an error and settles, else the whole run)."""
+    when the run starts with an error and settles, else the whole run).
+
+    Parameters
+    ----------
+    result : TrackResult
+        The run.
+    """
     o = result.options
     name = o.controller.value
     if o.controller is not ControllerKind.KANAYAMA:

@@ -510,6 +510,13 @@ def format_route(route: Route, comment: str | None = None) -> str:
 def parse_markers(text: str, source: str = "<string>") -> tuple[Marker, ...]:
     """Parse marker CSV text (columns ``name,x,y``, metres), same rules as routes.
 
+    Parameters
+    ----------
+    text : str
+        The file content.
+    source : str
+        File name used in messages.
+
     Raises
     ------
     WaypointError
@@ -530,6 +537,11 @@ def parse_markers(text: str, source: str = "<string>") -> tuple[Marker, ...]:
 def load_markers(path: str | Path) -> tuple[Marker, ...]:
     """Read and validate a marker CSV file (``name,x,y``, metres).
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The marker CSV file.
+
     Raises
     ------
     WaypointError
@@ -539,7 +551,13 @@ def load_markers(path: str | Path) -> tuple[Marker, ...]:
 
 
 def markers_path_for(route_path: str | Path) -> Path:
-    """The marker file that goes with a route: ``<stem>_markers.csv`` in the same folder."""
+    """The marker file that goes with a route: ``<stem>_markers.csv`` in the same folder.
+
+    Parameters
+    ----------
+    route_path : str or pathlib.Path
+        The route CSV file.
+    """
     p = Path(route_path)
     return p.with_name(f"{p.stem}_markers.csv")
 
@@ -551,6 +569,11 @@ atexit.register(_EXTRACTED.close)
 
 def bundled(name: str) -> Path:
     """Filesystem path of a CSV file shipped with this package, e.g. ``bundled("AL.csv")``.
+
+    Parameters
+    ----------
+    name : str
+        File name, e.g. ``"AL.csv"``.
 
     Raises
     ------
