@@ -31,6 +31,7 @@ At that instant the marker was on the bar: its ruler-frame coordinates (see
 
     ∂(ℓ, λ)/∂q_c = [[−cos θ_c, −sin θ_c,  λ      ],
                     [ sin θ_c, −cos θ_c, −(ℓ + d)]],
+
     H = ∂h/∂q = ∂(ℓ, λ)/∂q_c · ∂q_c/∂q        (∂q_c/∂q = arc_step_jacobian(θ, −b ds, −b dθ)).
 
 The longitudinal pseudo-measurement ℓ = 0 is what corrects the along-track error

@@ -23,7 +23,7 @@ Called once per controller period with the true pose, the simulated ruler
   within the bar;
 * drops it with probability ``miss_rate`` (a missed detection);
 * reports the lateral position along the bar, ``pitch·round((λ + n)/pitch)`` with
-  n ~ N(0, ``noise_std``²): the position of the strongest sensor after interpolation
+  n ~ N(0, ``noise_std**2``): the position of the strongest sensor after interpolation
   noise, clipped to the bar;
 * reports the *age* of the crossing, the time since the ruler saw it, on the ruler's
   own sampling grid (``sample_period``, the 5 ms bus cycle): the crossing happened

@@ -1,0 +1,148 @@
+"""Sphinx configuration of the comfort-planner API reference.
+
+Build (no network, notebooks rendered from their stored form, never executed)::
+
+    python -m sphinx -W --keep-going -b html docs/sphinx docs/_build/html
+
+The test suite runs the same build (tests/test_sphinx.py) with warnings as errors.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+project = "comfort-planner"
+author = "comfort-planner developers"
+copyright = "comfort-planner developers"  # noqa: A001 - Sphinx's name
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_nb",
+]
+
+# Notebooks: rendered as stored, never executed at build time.
+nb_execution_mode = "off"
+myst_enable_extensions = ["dollarmath"]
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
+exclude_patterns = ["_build", "**.ipynb_checkpoints"]
+
+# API: numpydoc renders the sections; no autosummary stubs, no member tables.
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+autodoc_default_options: dict[str, object] = {}
+autodoc_member_order = "bysource"
+autodoc_typehints = "none"  # the numpydoc sections carry the types and units
+
+html_theme = "alabaster"
+html_static_path: list[str] = []
+# No network at build time: no intersphinx, no remote images.
+suppress_warnings = ["myst.header"]
+
+PACKAGES = ("comfort_planner", "smc", "waypoints")
+
+
+def _modules() -> list[str]:
+    """Every public module of the packages (no leading underscore), package first."""
+    out = []
+    for pkg_name in PACKAGES:
+        pkg = importlib.import_module(pkg_name)
+        out.append(pkg_name)
+        out += [
+            f"{pkg_name}.{m.name}"
+            for m in pkgutil.iter_modules(pkg.__path__)
+            if not m.name.startswith("_")
+        ]
+    return out
+
+
+def _own(mod) -> list[str]:
+    """The names of ``mod.__all__`` that ``mod`` itself defines (functions and classes by
+    their ``__module__``, constants by an assignment in its source): re-exports are
+    documented once, where they are defined."""
+    import inspect
+
+    try:
+        source = inspect.getsource(mod)
+    except (OSError, TypeError):
+        source = ""
+    out = []
+    for n in getattr(mod, "__all__", ()):
+        obj = getattr(mod, n, None)
+        owner = getattr(obj, "__module__", None)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            if owner == mod.__name__:
+                out.append(n)
+        elif re.search(rf"^{re.escape(n)}\s*[:=]", source, re.MULTILINE):
+            out.append(n)
+    return out
+
+
+def _api_page() -> str:
+    """reST for every module, each public name documented once, where it is defined."""
+    import inspect
+
+    parts = []
+    for name in _modules():
+        importlib.import_module(name)
+        mod = sys.modules[name]
+        parent, _, leaf = name.rpartition(".")
+        shadowed = bool(parent) and getattr(sys.modules[parent], leaf, None) is not mod
+        own = _own(mod)
+        parts += [name, "-" * len(name), ""]
+        if not shadowed:
+            parts.append(f".. automodule:: {name}")
+            parts.append(f"   :members: {', '.join(own)}" if own else "   :no-members:")
+            parts.append("")
+            continue
+        # A function of the package hides this module's name (``comfort_planner.verify``
+        # until its rename): document the module and its members one by one.
+        parts += [f".. py:module:: {name}", "", inspect.cleandoc(mod.__doc__ or ""), ""]
+        for n in own:
+            obj = getattr(mod, n)
+            kind = (
+                "autoclass"
+                if inspect.isclass(obj)
+                else "autofunction"
+                if inspect.isfunction(obj)
+                else "autodata"
+            )
+            parts += [f".. {kind}:: {name}.{n}", ""]
+    return "\n".join(parts)
+
+
+_LITERAL = re.compile(r"(``.*?``)")
+
+
+def _escape_bars(app, what, name, obj, options, lines) -> None:
+    """Docstrings write |x| for magnitudes; reST would read a substitution. Escape the
+    bars outside ``literals`` (and leave reST table rows alone)."""
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        table_row = stripped.startswith("|") and stripped.endswith("|") and line.count("|") > 2
+        if "|" not in line or table_row or stripped.startswith(("| ", "+-", "+=")):
+            continue
+        parts = _LITERAL.split(line)
+        lines[i] = "".join(
+            p if p.startswith("``") else re.sub(r"(?<!\\)\|", r"\\|", p) for p in parts
+        )
+
+
+def _fill_api(app, docname, source) -> None:
+    if docname == "api":
+        source[0] = source[0].replace(".. cp-api-modules::", _api_page())
+
+
+def setup(app):
+    app.connect("source-read", _fill_api)
+    app.connect("autodoc-process-docstring", _escape_bars, priority=100)
+    return {"parallel_read_safe": True}
