@@ -301,6 +301,8 @@ def plot_obstacles(ax, sweep) -> None:
             textcoords="offset points",
             color="C2",
             fontsize=7,
+            bbox={"boxstyle": "round,pad=0.1", "fc": "white", "alpha": 0.8, "lw": 0},
+            zorder=7,
         )
         t._cp_priority = 2
         t._cp_declutter = True
