@@ -16,7 +16,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -32,6 +32,7 @@ __all__ = [
     "segments_from_column",
     "segments_from_waypoints",
     "format_float",
+    "MAX_ROWS",
     "read_trajectory_csv",
     "write_samples_csv",
     "write_trajectory_csv",
@@ -156,8 +157,15 @@ def write_trajectory_csv(traj: Trajectory, path: str | os.PathLike, dt: float = 
     write_samples_csv(traj.sample(dt), path)
 
 
+#: Most data rows :func:`read_trajectory_csv` reads by default (2.8 h at 100 Hz); the
+#: table is sized before it is read, so no file can exhaust the memory.
+MAX_ROWS = 1_000_000
+
+
 def read_trajectory_csv(
-    path: str | os.PathLike, required: Sequence[str] = MINIMAL_COLUMNS
+    path: str | os.PathLike,
+    required: Sequence[str] = MINIMAL_COLUMNS,
+    max_rows: int = MAX_ROWS,
 ) -> TrajectoryTable:
     """Read a trajectory CSV into a :class:`TrajectoryTable`.
 
@@ -168,6 +176,9 @@ def read_trajectory_csv(
     required : sequence of str
         Columns that must be present and hold finite numbers in every row (default
         ``t, x, y``). ``t`` (s), if required, must increase strictly.
+    max_rows : int
+        Refuse files with more data rows than this (read as a stream, refused as soon
+        as the count is passed).
 
     Returns
     -------
@@ -178,37 +189,23 @@ def read_trajectory_csv(
     ------
     TrajectoryCSVError
         One line naming the file and row: missing file or column, a value that is not
-        a finite number, a wrong field count, fewer than two rows, times that do not
-        increase.
+        a finite number, a wrong field count, fewer than two or more than ``max_rows``
+        rows, times that do not increase.
     """
     p = Path(path)
-    numbered = _read_rows(p)
-    if not numbered:
-        raise TrajectoryCSVError(p, f"empty file, expected a header with {','.join(required)}")
-    header_line, header = numbered[0]
-    names = [h.strip() for h in header]
-    missing = [c for c in required if c not in names]
-    if missing:
-        raise TrajectoryCSVError(
-            p, f"missing column(s) {', '.join(missing)} in the header", header_line
-        )
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise TrajectoryCSVError(p, f"duplicate column(s) {', '.join(dup)}", header_line)
-    body = numbered[1:]
-    for line, row in body:
-        if len(row) != len(names):
-            raise TrajectoryCSVError(p, f"expected {len(names)} fields, found {len(row)}", line)
-    if len(body) < 2:
-        raise TrajectoryCSVError(p, f"needs at least 2 data rows, found {len(body)}")
-    columns: dict[str, np.ndarray] = {}
-    for j, name in enumerate(names):
-        values = _column(p, name, ((line, row[j]) for line, row in body), strict=name in required)
-        if values is not None:
-            values.setflags(write=False)
-            columns[name] = values
-    lines = np.array([line for line, _ in body], dtype=int)
-    lines.setflags(write=False)
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as f:
+            columns, lines = _parse(p, csv.reader(f), tuple(required), max_rows)
+    except FileNotFoundError:
+        raise TrajectoryCSVError(p, "no such file") from None
+    except IsADirectoryError:
+        raise TrajectoryCSVError(p, "is a directory, not a CSV file") from None
+    except UnicodeDecodeError:
+        raise TrajectoryCSVError(p, "not a text (UTF-8) file") from None
+    except csv.Error as exc:
+        raise TrajectoryCSVError(p, f"malformed CSV: {exc}") from None
+    except OSError as exc:
+        raise TrajectoryCSVError(p, f"cannot read: {exc.strerror or exc}") from None
     if "t" in required:
         t = columns["t"]
         bad = np.flatnonzero(~(np.diff(t) > 0.0))
@@ -219,46 +216,63 @@ def read_trajectory_csv(
     return TrajectoryTable(source=str(p), columns=MappingProxyType(columns), lines=lines)
 
 
-def _read_rows(p: Path) -> list[tuple[int, list[str]]]:
-    try:
-        with p.open(newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
-    except FileNotFoundError:
-        raise TrajectoryCSVError(p, "no such file") from None
-    except IsADirectoryError:
-        raise TrajectoryCSVError(p, "is a directory, not a CSV file") from None
-    except UnicodeDecodeError:
-        raise TrajectoryCSVError(p, "not a text (UTF-8) file") from None
-    except OSError as exc:
-        raise TrajectoryCSVError(p, f"cannot read: {exc.strerror or exc}") from None
-    except csv.Error as exc:
-        raise TrajectoryCSVError(p, f"malformed CSV: {exc}") from None
-    return [
-        (i + 1, r)
-        for i, r in enumerate(rows)
-        if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")
-    ]
-
-
-def _column(
-    p: Path, name: str, cells: Iterable[tuple[int, str]], strict: bool
-) -> np.ndarray | None:
-    """The column as floats; ``None`` for a non-numeric optional column."""
-    out = []
-    for line, cell in cells:
-        text = cell.strip()
-        try:
-            value = float(text)
-        except ValueError:
-            if strict:
+def _parse(p: Path, reader, required: tuple[str, ...], max_rows: int):
+    """Stream the rows: floats per column (optional columns dropped at their first
+    non-number), the file line of every row."""
+    header: list[str] | None = None
+    values: list[list[float] | None] = []
+    lines: list[int] = []
+    for number, row in enumerate(reader, start=1):
+        if not row or not any(c.strip() for c in row) or row[0].lstrip().startswith("#"):
+            continue
+        if header is None:
+            header = [h.strip() for h in row]
+            missing = [c for c in required if c not in header]
+            if missing:
                 raise TrajectoryCSVError(
-                    p, f"column {name}: {text!r} is not a number", line
-                ) from None
-            return None
-        if strict and not math.isfinite(value):
-            raise TrajectoryCSVError(p, f"column {name}: {text!r} is not finite", line)
-        out.append(value)
-    return np.asarray(out, dtype=float)
+                    p, f"missing column(s) {', '.join(missing)} in the header", number
+                )
+            dup = sorted({n for n in header if header.count(n) > 1})
+            if dup:
+                raise TrajectoryCSVError(p, f"duplicate column(s) {', '.join(dup)}", number)
+            strict = [n in required for n in header]
+            values = [[] for _ in header]
+            continue
+        if len(row) != len(header):
+            raise TrajectoryCSVError(p, f"expected {len(header)} fields, found {len(row)}", number)
+        if len(lines) >= max_rows:
+            raise TrajectoryCSVError(p, f"more than {max_rows} data rows", number)
+        lines.append(number)
+        for j, cell in enumerate(row):
+            col = values[j]
+            if col is None:
+                continue
+            text = cell.strip()
+            try:
+                value = float(text)
+            except ValueError:
+                if strict[j]:
+                    raise TrajectoryCSVError(
+                        p, f"column {header[j]}: {text!r} is not a number", number
+                    ) from None
+                values[j] = None
+                continue
+            if strict[j] and not math.isfinite(value):
+                raise TrajectoryCSVError(p, f"column {header[j]}: {text!r} is not finite", number)
+            col.append(value)
+    if header is None:
+        raise TrajectoryCSVError(p, f"empty file, expected a header with {','.join(required)}")
+    if len(lines) < 2:
+        raise TrajectoryCSVError(p, f"needs at least 2 data rows, found {len(lines)}")
+    columns: dict[str, np.ndarray] = {}
+    for name, col in zip(header, values, strict=True):
+        if col is not None:
+            arr = np.asarray(col, dtype=float)
+            arr.setflags(write=False)
+            columns[name] = arr
+    line_arr = np.asarray(lines, dtype=int)
+    line_arr.setflags(write=False)
+    return columns, line_arr
 
 
 @dataclass(frozen=True, eq=False)

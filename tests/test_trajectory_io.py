@@ -112,3 +112,12 @@ def test_required_columns_are_configurable(tmp_path):
     f.write_text("t,x,y\n0,0,0\n1,1,0\n")
     with pytest.raises(TrajectoryCSVError, match="missing column.*theta"):
         read_trajectory_csv(f, required=("t", "x", "y", "theta"))
+
+
+def test_row_limit_is_checked_while_reading(tmp_path):
+    f = tmp_path / "long.csv"
+    f.write_text("t,x,y\n" + "".join(f"{i},{i},0\n" for i in range(50)))
+    assert len(read_trajectory_csv(f, max_rows=50)) == 50
+    with pytest.raises(TrajectoryCSVError, match="more than 10 data rows") as info:
+        read_trajectory_csv(f, max_rows=10)
+    assert info.value.row == 12  # the 11th data row, line 12
