@@ -354,9 +354,16 @@ def run_case(case: Case) -> CaseResult:
                 )
         except Exception as exc:  # noqa: BLE001
             track_failure = f"{source}: {name}: tracking: unexpected {type(exc).__name__}: {exc}"
-    if not verification.ok:
+    # The report's verification is the one truth (an unbounded jerk is "unbounded" there,
+    # not the sampling-dependent jump / dt of the finite differences).
+    checked = report["verification"]
+    if not checked["ok"]:
         failed = ", ".join(
-            f"{c.name} {c.value:.4g} (limit {c.limit:.4g})" for c in verification.failures()
+            f"{c['name']} "
+            + ("unbounded" if c.get("unbounded") else f"{c['value']:.4g}")
+            + f" (limit {c['limit']:.4g})"
+            for c in checked["checks"]
+            if not c["ok"]
         )
         return done(Status.LIMITS_VIOLATED, f"{source}: {name}: limits violated: {failed}")
     if track_failure is not None:

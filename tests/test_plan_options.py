@@ -95,4 +95,5 @@ def test_method_all_writes_one_csv_per_method_and_says_so(tmp_path, capsys):
     row = next(line for line in out.splitlines() if line.split()[0] == "casadi")
     assert f"{casadi['peaks']['jerk_t']:.3f}" in row
     assert code == 5 and "toppra" in err  # the baseline violates its jerk bound
+    assert "peak tangential jerk unbounded (limit 1)" in err  # the same truth on stderr
     assert not re.search(r"\r", err)  # no progress line off a terminal
