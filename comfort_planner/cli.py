@@ -290,8 +290,7 @@ def run(args) -> int:
     results = {}
     all_cases = cases(args)
     with Progress("plan", total=len(all_cases)) as progress:
-        for case in all_cases:
-            progress.advance(0, note=case.method_name)
+        for i, case in enumerate(all_cases):
             result = run_case(case)
             if result.status is Status.BAD_INPUT:
                 raise UsageError(f"plan: {result.error}")
@@ -299,7 +298,10 @@ def run(args) -> int:
                 print(f"plan: {result.error}", file=sys.stderr)
                 return result.status.exit_code
             results[case.method_name] = result
-            progress.advance(note=case.method_name)
+            following = all_cases[i + 1].method_name if i + 1 < len(all_cases) else ""
+            progress.advance(
+                note=f"{case.method_name} done" + (f", {following} running" if following else "")
+            )
     names = list(results)
     trajs = {name: r.trajectory for name, r in results.items()}
     reports = {name: r.report for name, r in results.items()}
