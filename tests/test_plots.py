@@ -134,10 +134,8 @@ def test_stacked_figures_in_every_format(al, al_fig, tmp_path):
     assert len(inner) == 2 and float(inner[1].get("y").removesuffix("pt")) > 0
     save_stacked(figs, tmp_path / "s.pdf")
     pdf = (tmp_path / "s.pdf").read_bytes()
-    assert (
-        pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") + pdf.count(b"/Type /Page>") == 2
-        or pdf.count(b"/Type /Page") - pdf.count(b"/Type /Pages") == 2
-    )
+    assert pdf.startswith(b"%PDF-")
+    assert pdf.count(b"/Type /Page") - pdf.count(b"/Type /Pages") == 2  # two pages
 
 
 # --- readable from 2 to 200 waypoints ----------------------------------------------------
