@@ -11,6 +11,8 @@ from itertools import combinations
 import matplotlib.image
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import comfort_planner as cp
 from comfort_planner.footprint import load_obstacles, sweep
@@ -305,3 +307,18 @@ def test_collision_still_writes_report_and_figure_with_the_contact(tmp_path, cap
     assert hit["segment_name"] == "AB"
     assert fig.read_bytes().startswith(b"%PDF-")
     assert "AB contact" in out
+
+
+@settings(max_examples=4, deadline=None)
+@given(n=st.integers(2, 80), prefix=st.text("abcdefgh-_", min_size=1, max_size=18))
+def test_random_routes_stay_readable(n, prefix):
+    route = serpentine(n, prefix=prefix)
+    traj = trapezoid(cp.smooth_path(route))
+    fig = plan_figure(traj, route)
+    renderer = _render(fig)
+    ax_path, ax_aw = fig.axes[0], fig.axes[1]
+    ticks = [t for t in ax_aw.get_xticklabels() if t.get_visible() and t.get_text()]
+    assert ticks and not _overlaps([t.get_window_extent(renderer) for t in ticks])
+    shown = [t for t in ax_path.texts if t.get_visible()]
+    assert not _overlaps([t.get_window_extent(renderer) for t in shown])
+    assert {f"{prefix}0", f"{prefix}{n - 1}"} <= {t.get_text() for t in shown}
