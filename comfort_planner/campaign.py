@@ -179,7 +179,15 @@ class TrackGrid:
     @staticmethod
     def options(values: dict, markers=None):
         """The :class:`smc.track.TrackOptions` of one combination (``markers``: the
-        marker map, a tuple of :class:`waypoints.Marker`, for marker navigation)."""
+        marker map, a tuple of :class:`waypoints.Marker`, for marker navigation).
+
+        Parameters
+        ----------
+        values : dict
+            One combination of the grid's options (name to value).
+        markers : tuple of waypoints.Marker, optional
+            The marker map, for marker navigation.
+        """
         from smc.controller import ReachingLaw
         from smc.navigation import NavigationMode, with_navigation
         from smc.plant import OdometryErrors, PlantParameters
@@ -231,7 +239,31 @@ class RouteEntry:
 
 @dataclass(frozen=True)
 class Spec:
-    """A validated campaign spec (see :func:`parse_spec`)."""
+    """A validated campaign spec (see :func:`parse_spec`).
+
+    Attributes
+    ----------
+    source : str
+        The spec file.
+    routes : tuple of RouteEntry
+        The routes to plan.
+    methods : tuple of str
+        Timing method names.
+    limits : tuple of (str, tuple of float)
+        Limit field to the values swept (SI units).
+    timing : TimingOptions
+        CasADi grid and iteration limit.
+    dt : float
+        Sample period, s.
+    degrees : bool
+        Route headings are in degrees.
+    obstacles : str or None
+        Obstacle map file (WKT or GeoJSON), if any.
+    obstacles_digest : str or None
+        Content digest of that file (part of the case ids).
+    track : TrackGrid or None
+        Closed-loop tracking grid, if any.
+    """
 
     source: str
     routes: tuple[RouteEntry, ...]
@@ -268,7 +300,23 @@ class Spec:
 
 @dataclass(frozen=True)
 class CampaignCase:
-    """One case of a campaign (route, method, limits, tracking combination)."""
+    """One case of a campaign (route, method, limits, tracking combination).
+
+    Attributes
+    ----------
+    index : int
+        Position in the campaign.
+    route : RouteEntry
+        The route.
+    method : str
+        Timing method name.
+    limits : Limits
+        The limits of this case.
+    spec : Spec
+        The campaign it belongs to.
+    track : dict or None
+        The tracking combination, if tracked.
+    """
 
     index: int
     route: RouteEntry
@@ -318,7 +366,13 @@ class CampaignCase:
 
     def pipeline_case(self, obstacles=None) -> Case:
         """The :class:`~comfort_planner.pipeline.Case` this campaign case runs (reads the
-        obstacle and marker files if the spec names them and ``obstacles`` is None)."""
+        obstacle and marker files if the spec names them and ``obstacles`` is None).
+
+        Parameters
+        ----------
+        obstacles : comfort_planner.footprint.Obstacles, optional
+            An already loaded obstacle map.
+        """
         s = self.spec
         if obstacles is None and s.obstacles is not None:
             from .footprint import load_obstacles
@@ -367,6 +421,13 @@ def _route_arg(route: RouteEntry):
 def load_spec(path: str | os.PathLike, max_cases: int = MAX_CASES) -> Spec:
     """Read and validate a campaign spec file (see :func:`parse_spec`).
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The spec file (TOML).
+    max_cases : int
+        Refuse specs that expand to more cases.
+
     Raises
     ------
     SpecError
@@ -390,6 +451,15 @@ def parse_spec(text: str, path: Path, max_cases: int = MAX_CASES) -> Spec:
     ``init_error_grid = {xe = [...], ye = [...], theta_e = [...]}``, ``seeds``,
     ``controller``, ``reaching``, ``extra_time``, ``odometry_errors``, ``navigation`` —
     ``odometry`` and/or ``markers`` — and ``markers``, the marker file).
+
+    Parameters
+    ----------
+    text : str
+        The spec's TOML text.
+    path : pathlib.Path
+        The spec file (relative paths start there).
+    max_cases : int
+        Refuse specs that expand to more cases.
 
     Raises
     ------
@@ -749,7 +819,13 @@ def _table(rows: list[dict]):
 
 
 def read_results(out: str | os.PathLike) -> list[dict]:
-    """Every committed row in ``out/parts`` (first occurrence of each case id)."""
+    """Every committed row in ``out/parts`` (first occurrence of each case id).
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+    """
     import pyarrow.parquet as pq
 
     parts = sorted(Path(out, "parts").glob("part-*.parquet"))
@@ -772,6 +848,13 @@ def compact_parts(out: str | os.PathLike, rows: list[dict] | None = None) -> Non
 
     The merged part is written (atomically) before the old ones are removed; a crash in
     between leaves duplicates that :func:`read_results` drops, never a loss.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+    rows : list of dict, optional
+        The committed rows, if already read (:func:`read_results`).
     """
     import pyarrow.parquet as pq
 

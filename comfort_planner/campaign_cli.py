@@ -155,7 +155,13 @@ def run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``campaign`` console script."""
+    """Entry point of the ``campaign`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+    """
     return run_main("campaign", build_parser, run, argv)
 
 

@@ -125,6 +125,13 @@ class SiteMap:
 def parse_map(text: str, source: str = "<map>") -> SiteMap:
     """A :class:`SiteMap` from TOML text (format in the module docstring).
 
+    Parameters
+    ----------
+    text : str
+        The map's TOML text.
+    source : str
+        File name used in messages.
+
     Raises
     ------
     MapError
@@ -187,6 +194,11 @@ def parse_map(text: str, source: str = "<map>") -> SiteMap:
 
 def load_map(path: str | Path) -> SiteMap:
     """Read a map file (see :func:`parse_map`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The map file (TOML).
 
     Raises
     ------
