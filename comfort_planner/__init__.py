@@ -68,7 +68,15 @@ __all__ = [
 
 
 def smooth_path(route, options=None):
-    """G3 η³-spline path through ``route`` (see :func:`comfort_planner.path.smooth_path`)."""
+    """G3 η³-spline path through ``route`` (see :func:`comfort_planner.path.smooth_path`).
+
+    Parameters
+    ----------
+    route : waypoints.Route
+        The validated waypoints (m, rad).
+    options : comfort_planner.path.PathOptions, optional
+        Shape choices (default the module's defaults).
+    """
     from . import path as _path
 
     return _path.smooth_path(route) if options is None else _path.smooth_path(route, options)
@@ -78,6 +86,11 @@ def path_from_polyline(xy, **options):
     """A G3 path through a polyline built elsewhere.
 
     See :func:`comfort_planner.polyline.path_from_polyline` for the options.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray or shapely.LineString
+        Polyline vertices, shape ``(n, 2)``, m, or a LineString.
     """
     from . import polyline as _polyline
 
@@ -136,10 +149,16 @@ def time_parameterize(
         segment where it peaks.
     comfort_planner.path.PathError
         If the path's tangent has a kink.
+    comfort_planner.contract.PathContractError
+        If ``path`` does not keep the :class:`PathLike` contract (checked first, see
+        :func:`comfort_planner.contract.check_path_contract`).
     """
     import dataclasses
 
+    from .contract import check_path_contract
     from .stops import parameterize_with_stops
+
+    check_path_contract(path)
 
     limits = Limits() if limits is None else limits
     method = get_method("casadi") if method is None else method

@@ -109,10 +109,22 @@ class Grid:
         only centimetres, and a uniform grid would force one constant jerk over the whole
         first interval, which converges slowly in the trip time.
 
-        ``per_segment`` fixes the number of intervals of every segment instead (a layout
-        that does not depend on the segment lengths, for re-planning horizons);
-        ``graded`` says which ends are graded (only a rest end needs it: a moving end
-        would get intervals too short to cross).
+        Parameters
+        ----------
+        path : PathLike
+            The path.
+        ds : float
+            Target spacing, m.
+        min_per_segment : int
+            Fewest intervals in any segment.
+        grading : int
+            Extra geometrically graded nodes at each end.
+        per_segment : int, optional
+            Fixes the number of intervals of every segment instead (a layout that does
+            not depend on the segment lengths, for re-planning horizons).
+        graded : tuple of bool
+            Which ends are graded (only a rest end needs it: a moving end would get
+            intervals too short to cross).
         """
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]
@@ -281,6 +293,13 @@ class CasadiTiming:
         checked densely against the *nominal* limits; if any is exceeded (between nodes,
         or by the solver's tolerance) the margin grows by the excess and the NLP is
         solved again from the previous solution, up to ``max_rounds`` times.
+
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
 
         Raises
         ------

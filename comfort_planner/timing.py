@@ -62,6 +62,17 @@ class TimeParameterizer(Protocol):
         default; ``end=None``: free). A method that cannot honour part of them says so
         in ``Trajectory.info["ignored"]``.
 
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
+        start : PathState
+            Speed (m/s) and tangential acceleration (m/s²) at the start (default rest).
+        end : PathState or None
+            The same at the end (default rest); ``None`` leaves the end speed free.
+
         Raises
         ------
         PlanningError
@@ -75,7 +86,13 @@ METHODS: dict[str, Callable[[], TimeParameterizer]] = {}
 
 
 def register(name: str):
-    """Class decorator registering a method under ``name`` (its default constructor)."""
+    """Class decorator registering a method under ``name`` (its default constructor).
+
+    Parameters
+    ----------
+    name : str
+        The name ``get_method`` and ``plan --method`` use.
+    """
 
     def deco(cls):
         METHODS[name] = cls
@@ -86,6 +103,11 @@ def register(name: str):
 
 def get_method(name: str) -> TimeParameterizer:
     """A default-constructed method by registered name.
+
+    Parameters
+    ----------
+    name : str
+        Registered method name, e.g. ``"toppra"``.
 
     Raises
     ------

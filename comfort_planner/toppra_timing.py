@@ -160,6 +160,17 @@ class ToppraTiming(TunedBaseline):
         speed the tuned acceleration reaches under the caps (a forward pass) — both
         listed in ``info["ignored"]``.
 
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
+        start : PathState
+            Speed (m/s) and tangential acceleration (m/s²) at the start (default rest).
+        end : PathState or None
+            The same at the end (default rest); ``None`` leaves the end speed free.
+
         Raises
         ------
         PlanningError

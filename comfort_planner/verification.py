@@ -143,7 +143,13 @@ class Verification:
         return "; ".join(c.describe() for c in bad)
 
     def get(self, name: str) -> Check:
-        """The check called ``name``."""
+        """The check called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Check name, e.g. ``"peak speed"`` or ``"a_w AB"``.
+        """
         for c in self.checks:
             if c.name == name:
                 return c
@@ -368,6 +374,15 @@ def verify_samples(
 
 def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
     """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The trajectory to check against its own ``limits``.
+    dt : float
+        Sample period, s (the tolerances are set for 10 ms).
+    rtol : float
+        Relative tolerance on every bound.
 
     Raises
     ------
