@@ -59,7 +59,7 @@ def _warm_imports():
     import importlib
 
     for name in ("comfort_planner.campaign", "comfort_planner.casadi_timing",
-                 "comfort_planner.comfort", "comfort_planner.verify", "smc.navigation",
+                 "comfort_planner.comfort", "comfort_planner.verification", "smc.navigation",
                  "smc.track"):  # fmt: skip
         importlib.import_module(name)
 

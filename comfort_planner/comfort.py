@@ -328,7 +328,7 @@ def plan_report(traj: Trajectory, verification=None, dt: float = 0.01) -> dict:
 
 def _consistent_verification(ver: dict, pk: Peaks) -> dict:
     """``ver`` with the tangential-jerk check made to agree with ``pk``."""
-    from .verify import PEAK_TANGENTIAL_JERK
+    from .verification import PEAK_TANGENTIAL_JERK
 
     if pk.jerk_t_bounded:
         return ver

@@ -140,7 +140,7 @@ def run(args) -> int:
     import numpy as np
 
     from .trajectory_io import TrajectoryCSVError, read_trajectory_csv
-    from .verify import verify_samples  # module renamed verification.py by another branch
+    from .verification import verify_samples
 
     limits = _limits(args)
     if not (np.isfinite(args.waypoint_tol) and args.waypoint_tol > 0):
