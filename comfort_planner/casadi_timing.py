@@ -38,25 +38,53 @@ Constraints, as *bounds* where they are bounds:
   that box are at corners);
 * the per-segment a_w inequality above.
 
-Objective: total time ``Σ h_i``. IPOPT (exact Hessian, ``expand=True``) from a
-forward–backward heuristic start. The NLP is built once per grid layout and cached;
-route data enter as parameters, so re-planning the same route (e.g. an a_w sweep) or
-any route with the same layout reuses the solver.
+Objective: total time ``Σ h_i``. IPOPT (exact Hessian) from a forward–backward
+heuristic start. The NLP is built once per grid layout and cached; route data enter as
+parameters, so re-planning the same route (e.g. an a_w sweep) or any route with the
+same layout reuses the solver.
+
+Structured derivatives
+----------------------
+Every constraint row belongs to one grid interval (its five variables ``v_i, v_{i+1},
+a_i, a_{i+1}, h_i``), to one curved node (``v_i, a_i``) or is a per-segment sum of
+interval terms (a_w). So only two small kernels are differentiated symbolically: the
+six outputs of one interval and the four lateral-jerk corners of one node, with their
+dense Jacobians and the upper triangles of the Hessians of ``λ·kernel``. They are
+evaluated over all intervals / curved nodes with ``Function.map`` and the global
+constraint Jacobian and Hessian of the Lagrangian are assembled from the kernels'
+nonzeros by one constant sparse scatter (duplicates — shared nodes, a_w sums — add
+up), then handed to IPOPT through nlpsol's ``grad_f``, ``jac_g`` and ``hess_lag``. The
+NLP, its optimum and IPOPT's iterates are the same as with CasADi differentiating the
+whole expanded graph (still reachable as ``CasadiTiming(_legacy_nlp=True)`` for tests
+and the benchmark); building it is an order of magnitude cheaper and its memory grows
+linearly with the route.
 
 Pointwise limits hold at the nodes; between nodes the trajectory can exceed them by a
 little (κ changes along an interval). Every limit is therefore tightened by a relative
-``margin``; after the solve the exact trajectory is checked densely against the
-nominal limits, and if anything is over, the margin grows by the excess and the NLP is
-re-solved from the previous solution.
+``margin``; after the solve the exact trajectory is checked against the nominal limits,
+and if anything is over, the margin grows by the excess and the NLP is re-solved from
+the previous solution.
+
+The curvature data (κ, κ' envelopes per interval, and the points where lateral
+acceleration, lateral jerk and wheel speed are checked after the solve) come from an
+*adaptive* sampling of the path: 8 samples per grid interval, and every sub-interval
+bisected again where κ' is not resolved (the midpoint's κ' differs from the mean of
+its ends, or its κ from the cubic Hermite interpolant of the ends), down to µm. A
+κ' spike of a few millimetres near a waypoint therefore enters both the NLP's
+lateral-jerk bounds and the after-solve check. Speed, tangential acceleration and jerk
+are checked exactly (closed form per knot interval), the per-segment a_w by
+Gauss–Legendre on every knot interval. Finally the trajectory is passed through the
+independent :func:`comfort_planner.verify` (finite differences of sampled positions);
+a trajectory it rejects is not returned — :class:`PlanningError` names the limit.
 """
 
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 
-import casadi as ca
 import numpy as np
 
 from .geometry import PathLike
@@ -65,12 +93,16 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["CasadiTiming", "Grid"]
+__all__ = ["CasadiTiming", "Grid", "linear_solvers"]
 
 _OK_STATUS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 #: Lowest speed allowed at an interior waypoint, m/s: the chair never stops there.
 INTERIOR_SPEED_FLOOR = 0.05
+
+#: IPOPT linear solvers that may be named; which of them a given IPOPT build can load
+#: is found out by :func:`linear_solvers`.
+KNOWN_LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "spral")
 
 
 @dataclass(frozen=True)
@@ -114,65 +146,355 @@ class Grid:
             counts[-1] += grading
         return cls(s, tuple(counts))
 
+    @property
+    def waypoint_nodes(self) -> np.ndarray:
+        """Node index of every waypoint (first 0, last N)."""
+        return np.concatenate([[0], np.cumsum(self.counts)])
 
-@lru_cache(maxsize=16)
-def _build_solver(counts: tuple[int, ...], curved: tuple[int, ...], max_iter: int, tol: float):
-    """The NLP for one grid layout; route data enter as parameters.
 
-    Parameters of the NLP: Δs (N), κ at the nodes (N+1) and at the interval midpoints
-    (N) for a_n, the four corners (κ, κ') of the curvature envelope around every node
-    in ``curved`` (4 × 2 per node) for the lateral jerk, (aw_max/k)² and j_max. Nodes
-    where the envelope is identically zero (straights) get no lateral-jerk rows: there
-    the lateral jerk is exactly 0.
+# --------------------------------------------------------------------------- layout
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where every variable, parameter and constraint row of the NLP lives.
+
+    Variables ``x = [v_0..v_N, a_0..a_N, h_0..h_{N-1}]`` (node speeds m/s, node
+    accelerations m/s², interval durations s). Constraint rows, in this order: speed
+    continuity (N), advance (N), jerk lower/upper (N + N), lateral jerk at the four
+    corners of every curved node (4 × m, corner-major), mid-interval speed (N), a_w per
+    segment. Parameters: Δs (N), κ at the nodes (N + 1) and interval midpoints (N), the
+    corners (κ, κ') of every curved node (4 × [κ (m), κ' (m)]), (aw_max/k)², j_max.
     """
-    n = int(sum(counts))
-    v = ca.SX.sym("v", n + 1)
-    a = ca.SX.sym("a", n + 1)
-    h = ca.SX.sym("h", n)
-    ds = ca.SX.sym("ds", n)
-    kap = ca.SX.sym("kappa", n + 1)
-    kap_mid = ca.SX.sym("kappa_mid", n)  # at the arc-length midpoint of each interval
-    m = len(curved)
-    corners = [(ca.SX.sym(f"k{c}", m), ca.SX.sym(f"dk{c}", m)) for c in range(4)]
-    aw2 = ca.SX.sym("aw2")  # (aw_max / k)²
-    jmax = ca.SX.sym("jmax")
 
-    v0, v1, a0, a1 = v[:-1], v[1:], a[:-1], a[1:]
-    speed = v1 - v0 - h * (a0 + a1) / 2
-    advance = v0 * h + h**2 * (2 * a0 + a1) / 6 - ds
-    jerk_lo = a1 - a0 + jmax * h  # ≥ 0
-    jerk_hi = jmax * h - (a1 - a0)  # ≥ 0
-    # Lateral jerk 2 v a κ + v³ κ' is linear in (κ, κ'): bounding it at the four corners
-    # of the envelope of (κ, κ') around the node bounds it for every path point there.
-    idx = list(curved)
-    vc, ac = v[idx], a[idx]
-    jerk_n = [2 * vc * ac * k + vc**3 * dk for k, dk in corners]
-    v_mid = v0 + h * (3 * a0 + a1) / 8  # speed half-way through each interval
-    an = v**2 * kap
-    at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
-    an_mid = v_mid**2 * kap_mid
-    an2 = h * (an[:-1] ** 2 + 4 * an_mid**2 + an[1:] ** 2) / 6  # Simpson
-    aw_rows = []
-    start = 0
-    for c in counts:
-        sl = slice(start, start + c)
-        aw_rows.append(aw2 * ca.sum1(h[sl]) - ca.sum1(at2[sl] + an2[sl]))  # ≥ 0
-        start += c
-    g = ca.vertcat(speed, advance, jerk_lo, jerk_hi, *jerk_n, v_mid, *aw_rows)
-    x = ca.vertcat(v, a, h)
-    p = ca.vertcat(ds, kap, kap_mid, *[ca.vertcat(k, dk) for k, dk in corners], aw2, jmax)
-    nlp = {"x": x, "p": p, "f": ca.sum1(h), "g": g}
-    opts = {
-        "expand": True,
+    counts: tuple[int, ...]
+    curved: tuple[int, ...]
+
+    @property
+    def n(self) -> int:
+        return int(sum(self.counts))
+
+    @property
+    def m(self) -> int:
+        return len(self.curved)
+
+    @property
+    def nx(self) -> int:
+        return 3 * self.n + 2
+
+    @property
+    def ng(self) -> int:
+        return 5 * self.n + 4 * self.m + len(self.counts)
+
+    @property
+    def np(self) -> int:
+        return 3 * self.n + 1 + 8 * self.m + 2
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(v, a, h)`` views of a solution vector."""
+        n = self.n
+        return x[: n + 1], x[n + 1 : 2 * n + 2], x[2 * n + 2 :]
+
+    def interval_vars(self) -> np.ndarray:
+        """(5, N) variable indices of each interval's ``v_i, v_{i+1}, a_i, a_{i+1}, h_i``."""
+        n, i = self.n, np.arange(self.n)
+        return np.stack([i, i + 1, n + 1 + i, n + 2 + i, 2 * n + 2 + i])
+
+    def interval_rows(self) -> np.ndarray:
+        """(6, N) constraint rows of each interval kernel output (a_w: its segment's row)."""
+        n, m, i = self.n, self.m, np.arange(self.n)
+        seg = np.repeat(np.arange(len(self.counts)), self.counts)
+        return np.stack([i, n + i, 2 * n + i, 3 * n + i, 4 * n + 4 * m + i, 5 * n + 4 * m + seg])
+
+    def interval_params(self) -> np.ndarray:
+        """(4, N) parameter indices of each interval's Δs, κ_i, κ_{i+1}, κ_mid."""
+        n, i = self.n, np.arange(self.n)
+        return np.stack([i, n + i, n + 1 + i, 2 * n + 1 + i])
+
+    def node_vars(self) -> np.ndarray:
+        """(2, m) variable indices of each curved node's ``v, a``."""
+        c = np.asarray(self.curved, dtype=int)
+        return np.stack([c, self.n + 1 + c])
+
+    def node_rows(self) -> np.ndarray:
+        """(4, m) lateral-jerk rows of each curved node, one per corner."""
+        j = np.arange(self.m)
+        return np.stack([4 * self.n + c * self.m + j for c in range(4)])
+
+    def node_params(self) -> np.ndarray:
+        """(8, m) parameter indices of each curved node's (κ, κ') at the four corners."""
+        p0, m, j = 3 * self.n + 1, self.m, np.arange(self.m)
+        return np.stack([p0 + 2 * m * c + off + j for c in range(4) for off in (0, m)])
+
+    def global_params(self) -> list[int]:
+        """Parameter indices of (aw_max/k)² and j_max."""
+        p0 = 3 * self.n + 1 + 8 * self.m
+        return [p0, p0 + 1]
+
+
+def _bounds(layout: _Layout, grid: Grid, env: _Envelope, tight: Limits) -> dict:
+    """``lbx, ubx, lbg, ubg`` of one solve: every bound of the NLP in one place.
+
+    Node speeds: ``0 ≤ v ≤ cap(κ)`` (speed, lateral acceleration, wheel speed), at rest
+    at both ends, ``v ≥ min(0.05, cap/2)`` at interior waypoints (no stop there). Node
+    accelerations ``|a| ≤ a_max``, zero at both ends. Durations ``h ≥ 1e-4`` s.
+    """
+    n = layout.n
+    cap = tight.speed_cap(env.abs_kappa)
+    lbv, ubv = np.zeros(n + 1), cap.copy()
+    interior = grid.waypoint_nodes[1:-1]
+    lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
+    ubv[0] = ubv[-1] = 0.0
+    lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
+    lba[0] = uba[0] = lba[-1] = uba[-1] = 0.0
+    lbh, ubh = np.full(n, 1e-4), np.full(n, np.inf)
+    n_seg = len(grid.counts)
+    zero_n, jn = np.zeros(n), np.full(4 * layout.m, tight.jerk_max)
+    cap_mid = tight.speed_cap(env.abs_kappa_interval)
+    return {
+        "lbx": np.concatenate([lbv, lba, lbh]),
+        "ubx": np.concatenate([ubv, uba, ubh]),
+        "lbg": np.concatenate([zero_n, zero_n, zero_n, zero_n, -jn, zero_n, np.zeros(n_seg)]),
+        "ubg": np.concatenate(
+            [zero_n, zero_n, np.full(2 * n, np.inf), jn, cap_mid, np.full(n_seg, np.inf)]
+        ),
+    }
+
+
+def _params(grid: Grid, kappa: np.ndarray, env: _Envelope, tight: Limits, limits: Limits):
+    """The NLP parameter vector (layout in :class:`_Layout`)."""
+    return np.concatenate(
+        [
+            np.diff(grid.s),
+            kappa,
+            env.kappa_mid,
+            *env.corners(),
+            [(tight.aw_max / limits.k_factor) ** 2],
+            [tight.jerk_max],
+        ]
+    )
+
+
+# --------------------------------------------------------------------------- NLP
+
+
+def _ipopt_options(max_iter: int, tol: float, linear_solver: str) -> dict:
+    return {
         "print_time": False,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "ipopt.max_iter": max_iter,
         "ipopt.tol": tol,
         "ipopt.mu_strategy": "monotone",  # fewer linear solves per iteration than adaptive
+        "ipopt.linear_solver": linear_solver,
     }
-    solver = ca.nlpsol("comfort_time", "ipopt", nlp, opts)
-    return solver, n
+
+
+def _interval_kernel(ca):
+    """Symbols and outputs of one grid interval (see the module docstring)."""
+    z = ca.SX.sym("z", 5)  # v_i, v_{i+1}, a_i, a_{i+1}, h_i
+    q = ca.SX.sym("q", 4)  # Δs, κ_i, κ_{i+1}, κ at the arc-length midpoint
+    glob = ca.SX.sym("glob", 2)  # (aw_max/k)², j_max
+    v0, v1, a0, a1, h = (z[k] for k in range(5))
+    ds, k0, k1, km = (q[k] for k in range(4))
+    aw2, jmax = glob[0], glob[1]
+    v_mid = v0 + h * (3 * a0 + a1) / 8  # speed half-way through the interval
+    at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
+    an2 = h * ((v0**2 * k0) ** 2 + 4 * (v_mid**2 * km) ** 2 + (v1**2 * k1) ** 2) / 6  # Simpson
+    out = ca.vertcat(
+        v1 - v0 - h * (a0 + a1) / 2,  # speed continuity = 0
+        v0 * h + h**2 * (2 * a0 + a1) / 6 - ds,  # advance = 0
+        a1 - a0 + jmax * h,  # jerk ≥ −j_max: ≥ 0
+        jmax * h - (a1 - a0),  # jerk ≤ j_max: ≥ 0
+        v_mid,  # ≤ cap at the midpoint
+        aw2 * h - (at2 + an2),  # summed over the segment: ≥ 0
+    )
+    return z, [q, glob], out
+
+
+def _node_kernel(ca):
+    """Symbols and outputs of one curved node: 2 v a κ + v³ κ' at the four corners."""
+    w = ca.SX.sym("w", 2)  # v, a
+    c = ca.SX.sym("c", 8)  # κ, κ' of corner 0, κ, κ' of corner 1, ...
+    v, a = w[0], w[1]
+    out = ca.vertcat(*[2 * v * a * c[2 * k] + v**3 * c[2 * k + 1] for k in range(4)])
+    return w, [c], out
+
+
+def _differentiated(ca, name: str, z, params, out):
+    """Value, Jacobian-nonzero and Hessian-nonzero functions of a kernel, and patterns.
+
+    The Hessian is the upper triangle of ∇²(λ·out) with respect to the kernel's
+    variables; the patterns are (row, col) of each returned nonzero, local indices.
+    """
+    lam = ca.SX.sym("lam", out.numel())
+    jac = ca.jacobian(out, z)
+    hess = ca.triu(ca.hessian(ca.dot(lam, out), z)[0])
+    f_val = ca.Function(f"{name}_g", [z, *params], [out])
+    f_jac = ca.Function(f"{name}_jac", [z, *params], [ca.vertcat(*jac.nonzeros())])
+    f_hess = ca.Function(f"{name}_hess", [z, *params, lam], [ca.vertcat(*hess.nonzeros())])
+    jr, jc = jac.sparsity().get_triplet()
+    hr, hc = hess.sparsity().get_triplet()
+    return f_val, f_jac, f_hess, (np.array(jr), np.array(jc)), (np.array(hr), np.array(hc))
+
+
+def _scatter(ca, parts, rows, cols, nrow: int, ncol: int):
+    """Sparse MX from kernel nonzeros ``parts`` at global ``(rows, cols)``; duplicates add."""
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    key = cols.astype(np.int64) * nrow + rows  # column-major = CasADi's nonzero order
+    uniq, inv = np.unique(key, return_inverse=True)
+    sp = ca.Sparsity.triplet(nrow, ncol, (uniq % nrow).tolist(), (uniq // nrow).tolist())
+    k = int(inv.size)
+    gather = ca.DM(ca.Sparsity.triplet(sp.nnz(), k, inv.tolist(), list(range(k))), 1.0)
+    return ca.MX(sp, ca.mtimes(gather, ca.vertcat(*parts)))
+
+
+def _structured_nlp(layout: _Layout, opts: dict):
+    """nlpsol with the assembled derivatives of the kernels (module docstring)."""
+    import casadi as ca
+
+    n, m = layout.n, layout.m
+    x = ca.MX.sym("x", layout.nx)
+    p = ca.MX.sym("p", layout.np)
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", layout.ng)
+
+    def take(sym, idx):
+        return ca.reshape(sym[idx.ravel(order="F").tolist()], idx.shape[0], idx.shape[1])
+
+    zvar, erow = layout.interval_vars(), layout.interval_rows()
+    f_val, f_jac, f_hess, (jr, jc), (hr, hc) = _differentiated(
+        ca, "interval", *_interval_kernel(ca)
+    )
+    args = [take(x, zvar), take(p, layout.interval_params())]
+    args.append(ca.repmat(p[layout.global_params()], 1, n))
+    lam = take(lam_g, erow)
+    g_parts, g_rows = [ca.vec(f_val.map(n)(*args))], [erow.ravel(order="F")]
+    j_parts = [ca.vec(f_jac.map(n)(*args))]
+    j_rows, j_cols = [erow[jr].ravel(order="F")], [zvar[jc].ravel(order="F")]
+    h_parts = [ca.vec(f_hess.map(n)(*args, lam))]
+    h_rows, h_cols = [zvar[hr].ravel(order="F")], [zvar[hc].ravel(order="F")]
+    if m:
+        wvar, crow = layout.node_vars(), layout.node_rows()
+        n_val, n_jac, n_hess, (njr, njc), (nhr, nhc) = _differentiated(
+            ca, "node", *_node_kernel(ca)
+        )
+        nargs = [take(x, wvar), take(p, layout.node_params())]
+        g_parts.append(ca.vec(n_val.map(m)(*nargs)))
+        g_rows.append(crow.ravel(order="F"))
+        j_parts.append(ca.vec(n_jac.map(m)(*nargs)))
+        j_rows.append(crow[njr].ravel(order="F"))
+        j_cols.append(wvar[njc].ravel(order="F"))
+        h_parts.append(ca.vec(n_hess.map(m)(*nargs, take(lam_g, crow))))
+        h_rows.append(wvar[nhr].ravel(order="F"))
+        h_cols.append(wvar[nhc].ravel(order="F"))
+    gr = np.concatenate(g_rows)
+    k = int(gr.size)
+    gsum = ca.DM(ca.Sparsity.triplet(layout.ng, k, gr.tolist(), list(range(k))), 1.0)
+    g = ca.densify(ca.mtimes(gsum, ca.vertcat(*g_parts)))
+    jac = _scatter(ca, j_parts, j_rows, j_cols, layout.ng, layout.nx)
+    hess = _scatter(ca, h_parts, h_rows, h_cols, layout.nx, layout.nx)  # upper triangle
+    f = ca.sum1(x[2 * n + 2 :])
+    grad = ca.MX(ca.DM(np.concatenate([np.zeros(2 * n + 2), np.ones(n)])))
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g"]),
+        "hess_lag": ca.Function(
+            "hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["hess"]
+        ),
+    }
+    nlp = {"x": x, "p": p, "f": f, "g": g}
+    # No Lagrangian gradient (it only feeds lam_p, which nothing here reads).
+    full = {**opts, **derivatives, "calc_lam_p": False, "no_nlp_grad": True}
+    return ca.nlpsol("comfort_time", "ipopt", nlp, full)
+
+
+def _legacy_nlp(layout: _Layout, opts: dict):
+    """The NLP as one expanded SX graph that CasADi differentiates whole (the original).
+
+    Kept for the tests and the benchmark that compare it with :func:`_structured_nlp`.
+    """
+    import casadi as ca
+
+    counts, curved = layout.counts, layout.curved
+    n = layout.n
+    v = ca.SX.sym("v", n + 1)
+    a = ca.SX.sym("a", n + 1)
+    h = ca.SX.sym("h", n)
+    ds = ca.SX.sym("ds", n)
+    kap = ca.SX.sym("kappa", n + 1)
+    kap_mid = ca.SX.sym("kappa_mid", n)
+    m = len(curved)
+    corners = [(ca.SX.sym(f"k{c}", m), ca.SX.sym(f"dk{c}", m)) for c in range(4)]
+    aw2 = ca.SX.sym("aw2")
+    jmax = ca.SX.sym("jmax")
+    v0, v1, a0, a1 = v[:-1], v[1:], a[:-1], a[1:]
+    speed = v1 - v0 - h * (a0 + a1) / 2
+    advance = v0 * h + h**2 * (2 * a0 + a1) / 6 - ds
+    jerk_lo = a1 - a0 + jmax * h
+    jerk_hi = jmax * h - (a1 - a0)
+    idx = list(curved)
+    vc, ac = v[idx], a[idx]
+    jerk_n = [2 * vc * ac * k + vc**3 * dk for k, dk in corners]
+    v_mid = v0 + h * (3 * a0 + a1) / 8
+    an = v**2 * kap
+    at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
+    an_mid = v_mid**2 * kap_mid
+    an2 = h * (an[:-1] ** 2 + 4 * an_mid**2 + an[1:] ** 2) / 6
+    aw_rows = []
+    start = 0
+    for c in counts:
+        sl = slice(start, start + c)
+        aw_rows.append(aw2 * ca.sum1(h[sl]) - ca.sum1(at2[sl] + an2[sl]))
+        start += c
+    g = ca.vertcat(speed, advance, jerk_lo, jerk_hi, *jerk_n, v_mid, *aw_rows)
+    x = ca.vertcat(v, a, h)
+    p = ca.vertcat(ds, kap, kap_mid, *[ca.vertcat(k, dk) for k, dk in corners], aw2, jmax)
+    nlp = {"x": x, "p": p, "f": ca.sum1(h), "g": g}
+    return ca.nlpsol("comfort_time", "ipopt", nlp, {**opts, "expand": True})
+
+
+@lru_cache(maxsize=16)
+def _build_solver(
+    counts: tuple[int, ...],
+    curved: tuple[int, ...],
+    max_iter: int,
+    tol: float,
+    linear_solver: str = "mumps",
+    legacy: bool = False,
+):
+    """The NLP for one grid layout (cached); route data enter as parameters."""
+    layout = _Layout(counts, curved)
+    opts = _ipopt_options(max_iter, tol, linear_solver)
+    build = _legacy_nlp if legacy else _structured_nlp
+    return build(layout, opts), layout
+
+
+@cache
+def _linear_solver_available(name: str) -> bool:
+    """Whether this IPOPT build can load the linear solver ``name`` (a 1-variable probe)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    solver = ca.nlpsol(
+        "probe",
+        "ipopt",
+        {"x": x, "f": (x - 1) ** 2},
+        {**_ipopt_options(5, 1e-8, name), "ipopt.print_level": 0},
+    )
+    try:
+        solver(x0=0.0)
+    except RuntimeError:
+        return False
+    return str(solver.stats().get("return_status")) in _OK_STATUS
+
+
+def linear_solvers() -> tuple[str, ...]:
+    """The IPOPT linear solvers this installation can use (probed once per name)."""
+    return tuple(s for s in KNOWN_LINEAR_SOLVERS if _linear_solver_available(s))
+
+
+# --------------------------------------------------------------------------- method
 
 
 @register("casadi")
@@ -194,6 +516,17 @@ class CasadiTiming:
         IPOPT convergence tolerance.
     max_rounds : int
         Most solves (first plus re-solves with a larger margin).
+    linear_solver : str
+        IPOPT's linear solver (``"mumps"``, in every build; ``"ma27"`` … only if the
+        installed IPOPT can load it, see :func:`linear_solvers`).
+    certify : bool
+        Pass the result through :func:`comfort_planner.verify` before returning it and
+        raise :class:`PlanningError` if it fails (default). ``False`` returns it after the
+        planner's own (exact/adaptive) check only, with ``info["verified"] = False``.
+    _legacy_nlp : bool
+        Build the NLP the original way (CasADi differentiates the whole expanded graph)
+        instead of from structured kernels. Same NLP, same optimum; for the tests and
+        the benchmark that compare the two.
     """
 
     name = "casadi"
@@ -206,47 +539,68 @@ class CasadiTiming:
         max_iter: int = 3000,
         tol: float = 1e-8,
         max_rounds: int = 4,
+        linear_solver: str = "mumps",
+        certify: bool = True,
+        _legacy_nlp: bool = False,
     ) -> None:
         if not ds > 0.0:
             raise ValueError(f"ds must be positive, got {ds!r}")
         if not 0.0 <= margin < 0.5:
             raise ValueError(f"margin must be in [0, 0.5), got {margin!r}")
+        if linear_solver not in KNOWN_LINEAR_SOLVERS:
+            raise ValueError(
+                f"unknown linear solver {linear_solver!r}; known: {', '.join(KNOWN_LINEAR_SOLVERS)}"
+            )
         self.ds = float(ds)
         self.min_per_segment = int(min_per_segment)
         self.margin = float(margin)
         self.max_iter = int(max_iter)
         self.tol = float(tol)
         self.max_rounds = int(max_rounds)
+        self.linear_solver = linear_solver
+        self.certify = bool(certify)
+        self._legacy = bool(_legacy_nlp)
 
     def parameterize(self, path: PathLike, limits: Limits) -> Trajectory:
         """Time the motion along ``path``; see the module docstring for the NLP.
 
         The NLP bounds hold at the grid nodes. After each solve the exact trajectory is
-        checked densely against the *nominal* limits; if any is exceeded (between nodes,
-        or by the solver's tolerance) the margin grows by the excess and the NLP is
-        solved again from the previous solution, up to ``max_rounds`` times.
+        checked against the *nominal* limits (closed form, adaptive curvature samples);
+        if any is exceeded (between nodes, or by the solver's tolerance) the margin
+        grows by the excess and the NLP is solved again from the previous solution, up
+        to ``max_rounds`` times. The accepted trajectory is then verified independently.
 
         Raises
         ------
         PlanningError
-            If IPOPT does not report success (the status is in ``error.status``), or
-            if the limits are still exceeded after the last round.
+            If IPOPT does not report success (the status is in ``error.status``), if
+            the linear solver is not available, or if a limit is still exceeded after
+            the last round or fails the independent verification (the message names it).
         """
         t_start = time.perf_counter()
+        if self.linear_solver != "mumps" and not _linear_solver_available(self.linear_solver):
+            raise PlanningError(
+                f"IPOPT linear solver {self.linear_solver!r} is not available in this "
+                f"installation (available: {', '.join(linear_solvers())})",
+                status="linear_solver_unavailable",
+            )
         grid = Grid.for_path(path, self.ds, self.min_per_segment)
-        kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
-        env = _Envelope.around_nodes(path, grid.s)
-        solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol)
+        curv = _CurvatureSamples.cached(path, grid.s)
+        env = _Envelope.from_samples(curv, grid.s)
+        solver, layout = _build_solver(
+            grid.counts, env.curved, self.max_iter, self.tol, self.linear_solver, self._legacy
+        )
         margin, x0, iterations = self.margin, None, 0
         for rounds in range(1, self.max_rounds + 1):  # noqa: B007 (reported in info)
             tight = _shrunk(limits, margin)
-            cap = tight.speed_cap(env.abs_kappa)
             if x0 is None:
-                x0 = _initial_guess(grid.s, cap, tight)
-            xs, status, iters = _solve(solver, n, grid, kappa, env, tight, cap, x0, limits)
+                x0 = _initial_guess(grid.s, tight.speed_cap(env.abs_kappa), tight)
+            xs, status, iters = _solve(
+                solver, layout, grid, curv.node_kappa, env, tight, limits, x0, rounds, margin
+            )
             iterations += iters
-            traj = _trajectory(path, grid, xs, n, limits, self.name)
-            excess = _excess(traj, limits)
+            profile = _profile(grid, layout, xs)
+            worst, excess = _excess(path, profile, grid, curv, limits)
             if excess <= 1.0 + 1e-9:
                 break
             # Over-correct: the optimiser reshapes the profile, so a margin of exactly the
@@ -255,8 +609,9 @@ class CasadiTiming:
             x0 = xs
         else:
             raise PlanningError(
-                f"limits still exceeded by {100 * (excess - 1):.2f} % after {self.max_rounds} "
-                f"rounds of tightening; try a finer --ds",
+                f"{worst} still exceeds its limit by {100 * (excess - 1):.2f} % after "
+                f"{self.max_rounds} rounds of tightening (margin {margin:.4f}); "
+                f"try a finer --ds",
                 status="limits_exceeded",
             )
         info = {
@@ -264,19 +619,35 @@ class CasadiTiming:
             "status": status,
             "iterations": iterations,
             "rounds": rounds,
-            "intervals": n,
+            "intervals": layout.n,
             "ds_m": self.ds,
             "margin": margin,
             "jerk_bounded": True,
+            "linear_solver": self.linear_solver,
+            "nlp": "legacy" if self._legacy else "structured",
+            "verified": self.certify,
         }
-        return Trajectory(
+        traj = Trajectory(
             path=path,
-            profile=traj.profile,
+            profile=profile,
             limits=limits,
             method=self.name,
             planning_time_s=time.perf_counter() - t_start,
             info=info,
         )
+        if self.certify:
+            _certify(traj)
+        return traj
+
+
+def _certify(traj: Trajectory) -> None:
+    """Raise :class:`PlanningError` naming every limit the independent check rejects."""
+    from .verify import verify
+
+    result = verify(traj)
+    if not result.ok:
+        bad = "; ".join(f"{c.name} {c.value:.4g} (limit {c.limit:.4g})" for c in result.failures())
+        raise PlanningError(f"the planned trajectory fails verification: {bad}", "verification")
 
 
 def _shrunk(limits: Limits, margin: float) -> Limits:
@@ -292,83 +663,140 @@ def _shrunk(limits: Limits, margin: float) -> Limits:
     )
 
 
-def _solve(solver, n, grid, kappa, env, tight, cap, x0, limits):
-    """One IPOPT solve; returns (x, status, iterations) or raises PlanningError."""
-    lbv, ubv = np.zeros(n + 1), cap.copy()
-    # No stop at interior waypoints: a small speed floor there (bounds as bounds).
-    interior = np.cumsum(grid.counts)[:-1]
-    lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
-    ubv[0] = ubv[-1] = 0.0
-    lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
-    lba[0] = uba[0] = lba[-1] = uba[-1] = 0.0
-    lbh, ubh = np.full(n, 1e-4), np.full(n, np.inf)
-    n_seg = len(grid.counts)
-    zero_n, jn = np.zeros(n), np.full(4 * len(env.curved), tight.jerk_max)
-    cap_mid = tight.speed_cap(env.abs_kappa_interval)
-    lbg = np.concatenate([zero_n, zero_n, zero_n, zero_n, -jn, zero_n, np.zeros(n_seg)])
-    ubg = np.concatenate(
-        [zero_n, zero_n, np.full(2 * n, np.inf), jn, cap_mid, np.full(n_seg, np.inf)]
-    )
-    params = np.concatenate(
-        [
-            np.diff(grid.s),
-            kappa,
-            env.kappa_mid,
-            *env.corners(),
-            [(tight.aw_max / limits.k_factor) ** 2],
-            [tight.jerk_max],
-        ]
-    )
-    sol = solver(
-        x0=x0,
-        p=params,
-        lbx=np.concatenate([lbv, lba, lbh]),
-        ubx=np.concatenate([ubv, uba, ubh]),
-        lbg=lbg,
-        ubg=ubg,
-    )
+def _solve(solver, layout, grid, kappa, env, tight, limits, x0, attempt, margin):
+    """One IPOPT solve; returns (x, status, iterations) or raises PlanningError.
+
+    The figures of a failure are this solve's own (its status and iteration count),
+    with the attempt number and margin it was solved with.
+    """
+    bounds = _bounds(layout, grid, env, tight)
+    sol = solver(x0=x0, p=_params(grid, kappa, env, tight, limits), **bounds)
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
+    iters = int(stats.get("iter_count", 0)) if stats.get("success") is not None else 0
     if status not in _OK_STATUS:
         raise PlanningError(
-            f"IPOPT did not converge ({status}) after {stats.get('iter_count', '?')} "
-            f"iterations on a {n}-interval grid; try a coarser --ds or looser limits",
+            f"IPOPT did not converge ({status}) after {iters} iterations on a "
+            f"{layout.n}-interval grid (attempt {attempt}, margin {margin:.4f}); "
+            f"try a coarser --ds or looser limits",
             status=status,
         )
-    return np.asarray(sol["x"]).ravel(), status, int(stats.get("iter_count", -1))
+    return np.asarray(sol["x"]).ravel(), status, iters
 
 
-def _trajectory(path, grid, xs, n, limits, name) -> Trajectory:
-    v, a, h = xs[: n + 1], xs[n + 1 : 2 * n + 2], xs[2 * n + 2 :]
+def _profile(grid: Grid, layout: _Layout, xs: np.ndarray) -> TimeProfile:
+    v, a, h = layout.split(xs)
     t = np.concatenate([[0.0], np.cumsum(h)])
-    profile = TimeProfile.from_knots(t, grid.s, np.maximum(v, 0.0), a, np.diff(a) / h)
-    return Trajectory(path=path, profile=profile, limits=limits, method=name)
+    return TimeProfile.from_knots(t, grid.s, np.maximum(v, 0.0), a, np.diff(a) / h)
 
 
-def _excess(traj: Trajectory, limits: Limits, per_interval: int = 8) -> float:
-    """Largest ratio of an exact peak (dense samples) or segment a_w to its nominal limit."""
-    from .comfort import segment_comfort
+# --------------------------------------------------------------------------- curvature
 
-    knots = traj.profile.t
-    u = np.linspace(0.0, 1.0, per_interval, endpoint=False)
-    t = np.append((knots[:-1, None] + np.diff(knots)[:, None] * u).ravel(), knots[-1])
-    smp = traj.at(t)
-    w_r, w_l = limits.vehicle.wheel_speeds(smp.v, smp.omega)
-    ratios = [
-        np.max(smp.v) / limits.v_max,
-        np.max(np.abs(smp.a_t)) / limits.a_max,
-        np.max(np.abs(smp.a_n)) / limits.a_max,
-        np.max(np.abs(traj.profile.jerk)) / limits.jerk_max,
-        np.max(np.abs(smp.jerk_n)) / limits.jerk_max,
-        np.max(np.maximum(np.abs(w_r), np.abs(w_l))) / limits.vehicle.wheel_speed_max,
-        max(sc.a_w for sc in segment_comfort(traj)) / limits.aw_max,
-    ]
-    return float(max(ratios))
+
+#: Base curvature samples per grid interval (then refined where κ' is not resolved).
+_PER_INTERVAL = 8
+#: Refinement tolerance on κ' (1/m²): a sub-interval is bisected while its midpoint's κ'
+#: differs from the mean of its ends, or its κ from the Hermite interpolant of the ends
+#: (scaled by the width), by more than this.
+_DK_TOL = 2e-3
+#: Deepest bisection of a base sub-interval (3 cm / 2^16 ≈ 0.5 µm at the default grid).
+_MAX_DEPTH = 16
+
+_CURVATURE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True, eq=False)
+class _CurvatureSamples:
+    """κ and κ' of a path sampled adaptively over a grid (SI units).
+
+    ``base_*`` are the uniform samples, shape (N, 9) (both ends of every interval
+    included); ``s, kappa, dkappa, interval`` are all samples, base and refined, sorted
+    by interval then arc length (node samples appear in both adjacent intervals).
+    """
+
+    base_s: np.ndarray
+    base_kappa: np.ndarray
+    s: np.ndarray
+    kappa: np.ndarray
+    dkappa: np.ndarray
+    interval: np.ndarray
+    starts: np.ndarray  # first sample of every interval in the sorted arrays
+
+    @property
+    def node_kappa(self) -> np.ndarray:
+        """κ at every grid node, shape (N + 1,)."""
+        return np.append(self.base_kappa[:, 0], self.base_kappa[-1, -1])
+
+    @classmethod
+    def cached(cls, path: PathLike, s: np.ndarray) -> _CurvatureSamples:
+        """:meth:`build`, remembered per path object and grid (geometry only)."""
+        key = np.asarray(s, dtype=float).tobytes()
+        try:
+            per_path = _CURVATURE_CACHE.setdefault(path, {})
+        except TypeError:  # a path that cannot be weakly referenced or hashed
+            return cls.build(path, s)
+        if key not in per_path:
+            if len(per_path) >= 4:
+                per_path.pop(next(iter(per_path)))
+            per_path[key] = cls.build(path, s)
+        return per_path[key]
+
+    @classmethod
+    def build(cls, path: PathLike, s: np.ndarray) -> _CurvatureSamples:
+        """Uniform samples, then bisection wherever κ' is not resolved."""
+        u = np.linspace(0.0, 1.0, _PER_INTERVAL + 1)
+        base = s[:-1, None] + np.diff(s)[:, None] * u[None, :]
+        g = path.evaluate(base.ravel())
+        k = np.asarray(g.kappa, dtype=float).reshape(base.shape)
+        dk = np.asarray(g.dkappa, dtype=float).reshape(base.shape)
+        iv = np.repeat(np.arange(base.shape[0]), _PER_INTERVAL)
+        lo, hi = base[:, :-1].ravel(), base[:, 1:].ravel()
+        klo, khi = k[:, :-1].ravel(), k[:, 1:].ravel()
+        dlo, dhi = dk[:, :-1].ravel(), dk[:, 1:].ravel()
+        extra_s, extra_k, extra_dk, extra_iv = [], [], [], []
+        for _ in range(_MAX_DEPTH):
+            width = hi - lo
+            mid = 0.5 * (lo + hi)
+            gm = path.evaluate(mid)
+            km = np.asarray(gm.kappa, dtype=float)
+            dkm = np.asarray(gm.dkappa, dtype=float)
+            extra_s.append(mid)
+            extra_k.append(km)
+            extra_dk.append(dkm)
+            extra_iv.append(iv)
+            hermite = 0.5 * (klo + khi) + width * (dlo - dhi) / 8.0
+            bad = (np.abs(dkm - 0.5 * (dlo + dhi)) > _DK_TOL) | (
+                np.abs(km - hermite) > _DK_TOL * width
+            )
+            bad &= width > 1e-6
+            if not bad.any():
+                break
+            lo, hi, mid = lo[bad], hi[bad], mid[bad]
+            klo, khi, km = klo[bad], khi[bad], km[bad]
+            dlo, dhi, dkm = dlo[bad], dhi[bad], dkm[bad]
+            iv = iv[bad]
+            lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
+            klo, khi = np.concatenate([klo, km]), np.concatenate([km, khi])
+            dlo, dhi = np.concatenate([dlo, dkm]), np.concatenate([dkm, dhi])
+            iv = np.concatenate([iv, iv])
+        all_s = np.concatenate([base.ravel(), *extra_s])
+        all_iv = np.concatenate([np.repeat(np.arange(base.shape[0]), u.size), *extra_iv])
+        order = np.lexsort((all_s, all_iv))
+        all_iv = all_iv[order]
+        return cls(
+            base_s=base,
+            base_kappa=k,
+            s=all_s[order],
+            kappa=np.concatenate([k.ravel(), *extra_k])[order],
+            dkappa=np.concatenate([dk.ravel(), *extra_dk])[order],
+            interval=all_iv,
+            starts=np.searchsorted(all_iv, np.arange(base.shape[0])),
+        )
 
 
 @dataclass(frozen=True)
 class _Envelope:
-    """Range of κ and κ' (dense samples) over each interval and around each node.
+    """Range of κ and κ' (adaptive samples) over each interval and around each node.
 
     A bound enforced at a node with the worst curvature of its two adjacent intervals
     holds between the nodes too, up to the small change of v and a along an interval.
@@ -382,27 +810,28 @@ class _Envelope:
     kappa_mid: np.ndarray  # per interval, κ at the arc-length midpoint
 
     @classmethod
-    def around_nodes(cls, path: PathLike, s: np.ndarray, per_interval: int = 8) -> _Envelope:
-        u = np.linspace(0.0, 1.0, per_interval + 1)
-        pts = s[:-1, None] + np.diff(s)[:, None] * u[None, :]
-        g = path.evaluate(pts.ravel())
-        k = np.asarray(g.kappa, dtype=float).reshape(pts.shape)
-        dk = np.asarray(g.dkappa, dtype=float).reshape(pts.shape)
+    def from_samples(cls, curv: _CurvatureSamples, s: np.ndarray) -> _Envelope:
+        def around(per_lo, per_hi):
+            lo, hi = np.empty(s.size), np.empty(s.size)
+            lo[0], lo[-1], hi[0], hi[-1] = per_lo[0], per_lo[-1], per_hi[0], per_hi[-1]
+            lo[1:-1] = np.minimum(per_lo[:-1], per_lo[1:])
+            hi[1:-1] = np.maximum(per_hi[:-1], per_hi[1:])
+            return lo, hi
 
-        def node(stat, arr):
-            per = stat(arr, axis=1)
-            out = np.empty(s.size)
-            out[0], out[-1] = per[0], per[-1]
-            out[1:-1] = stat(np.stack([per[:-1], per[1:]]), axis=0)
-            return out
-
+        st = curv.starts
+        k_lo, k_hi = around(
+            np.minimum.reduceat(curv.kappa, st), np.maximum.reduceat(curv.kappa, st)
+        )
+        dk_lo, dk_hi = around(
+            np.minimum.reduceat(curv.dkappa, st), np.maximum.reduceat(curv.dkappa, st)
+        )
         return cls(
-            node(np.min, k),
-            node(np.max, k),
-            node(np.min, dk),
-            node(np.max, dk),
-            np.abs(k).max(axis=1),
-            k[:, per_interval // 2],
+            k_lo,
+            k_hi,
+            dk_lo,
+            dk_hi,
+            np.maximum.reduceat(np.abs(curv.kappa), st),
+            curv.base_kappa[:, _PER_INTERVAL // 2],
         )
 
     @property
@@ -424,6 +853,107 @@ class _Envelope:
             for k in (self.k_lo, self.k_hi)
             for dk in (self.dk_lo, self.dk_hi)
         ]
+
+
+# --------------------------------------------------------------------------- check
+
+
+def _state_at(profile: TimeProfile, interval: np.ndarray, s: np.ndarray):
+    """Speed and acceleration where knot interval ``interval`` reaches arc length ``s``.
+
+    Solves the cubic ``s_k + v τ + a τ²/2 + j τ³/6 = s`` for τ in ``[0, h_k]`` by
+    Newton's method safeguarded with bisection (s(τ) is non-decreasing: v ≥ 0).
+    """
+    s0, v0, a0, j0 = (
+        profile.s[interval],
+        profile.v[interval],
+        profile.a[interval],
+        profile.jerk[interval],
+    )
+    h = np.diff(profile.t)[interval]
+    target = s - s0
+    lo, hi = np.zeros_like(h), h.copy()
+    # Start from the constant-acceleration estimate, then iterate only where needed.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = np.sqrt(np.maximum(v0**2 + 2.0 * a0 * target, 0.0))
+        tau = np.where(np.abs(a0) > 1e-12, (disc - v0) / a0, target / v0)
+    bad = ~np.isfinite(tau)
+    tau[bad] = np.cbrt(6.0 * np.maximum(target[bad], 0.0) / np.maximum(np.abs(j0[bad]), 1e-300))
+    tau = np.clip(tau, 0.0, h)
+    todo = np.arange(tau.size)
+    for _ in range(100):
+        t_, v_, a_, j_ = tau[todo], v0[todo], a0[todo], j0[todo]
+        f = v_ * t_ + a_ * t_**2 / 2 + j_ * t_**3 / 6 - target[todo]
+        open_ = np.abs(f) > 1e-13 * np.maximum(1.0, np.abs(s[todo]))
+        todo, t_, f = todo[open_], t_[open_], f[open_]
+        v_, a_, j_ = v_[open_], a_[open_], j_[open_]
+        if todo.size == 0:
+            break
+        lo[todo] = np.where(f < 0.0, t_, lo[todo])
+        hi[todo] = np.where(f > 0.0, t_, hi[todo])
+        df = v_ + a_ * t_ + j_ * t_**2 / 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = t_ - f / df
+        l_, h_ = lo[todo], hi[todo]
+        inside = (step >= l_) & (step <= h_) & np.isfinite(step)
+        new = np.where(inside, step, 0.5 * (l_ + h_))
+        tau[todo] = new
+        moving = np.abs(new - t_) > 1e-15 * h[todo]
+        todo = todo[moving]
+    v = v0 + a0 * tau + j0 * tau**2 / 2
+    a = a0 + j0 * tau
+    return v, a
+
+
+def _excess(
+    path: PathLike, profile: TimeProfile, grid: Grid, curv: _CurvatureSamples, limits: Limits
+) -> tuple[str, float]:
+    """The worst ratio of a peak or segment a_w to its nominal limit, and its name.
+
+    Speed, |a_t| and the tangential jerk are exact (closed form per knot interval: the
+    knots are the grid nodes). |a_n|, the lateral jerk and the wheel speed are taken at
+    the adaptive curvature samples, with the exact speed and acceleration there. The
+    per-segment a_w integrates a_t² exactly and a_n² dt = v³ κ² ds by Simpson's rule on
+    the uniform samples of every interval.
+    """
+    h = np.diff(profile.t)
+    j = profile.jerk
+    a_end = profile.a + j * h
+    v_end = profile.v + profile.a * h + j * h**2 / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(j != 0.0, -profile.a / j, -1.0)
+    inner = (tau > 0.0) & (tau < h)
+    v_in = (profile.v + profile.a * tau + j * tau**2 / 2)[inner]
+    v_peak = max(np.max(profile.v), np.max(v_end), np.max(v_in, initial=0.0))
+    a_peak = max(np.max(np.abs(profile.a)), np.max(np.abs(a_end)))
+    v, a = _state_at(profile, curv.interval, curv.s)
+    veh = limits.vehicle
+    wheel = v * (1.0 + 0.5 * veh.track_m * np.abs(curv.kappa)) / veh.wheel_radius_m
+    # a_w: ∫a_t² dt exact; ∫a_n² dt = ∫ v³ κ² ds, Simpson on the 9 uniform samples.
+    n = h.size
+    vb, _ = _state_at(profile, np.repeat(np.arange(n), _PER_INTERVAL + 1), curv.base_s.ravel())
+    f = (np.maximum(vb, 0.0) ** 3 * curv.base_kappa.ravel() ** 2).reshape(curv.base_s.shape)
+    w = np.ones(_PER_INTERVAL + 1)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    step = np.diff(grid.s) / _PER_INTERVAL
+    an2 = (f @ w) * step / 3.0
+    at2 = h * (profile.a**2 + profile.a * a_end + a_end**2) / 3.0
+    starts = grid.waypoint_nodes[:-1]
+    dur = np.add.reduceat(h, starts)
+    aw = limits.k_factor * np.sqrt(np.add.reduceat(at2 + an2, starts) / dur)
+    ratios = {
+        "peak speed": v_peak / limits.v_max,
+        "peak |a_t|": a_peak / limits.a_max,
+        "peak |a_n|": np.max(v**2 * np.abs(curv.kappa)) / limits.a_max,
+        "peak tangential jerk": np.max(np.abs(j)) / limits.jerk_max,
+        "peak lateral jerk": np.max(np.abs(2 * v * a * curv.kappa + v**3 * curv.dkappa))
+        / limits.jerk_max,
+        "peak wheel speed": np.max(wheel) / veh.wheel_speed_max,
+    }
+    worst_seg = int(np.argmax(aw))
+    ratios[f"a_w {path.segment_names[worst_seg]}"] = aw[worst_seg] / limits.aw_max
+    name = max(ratios, key=ratios.get)
+    return name, float(ratios[name])
 
 
 def _initial_guess(s: np.ndarray, cap: np.ndarray, limits: Limits) -> np.ndarray:

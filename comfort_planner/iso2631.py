@@ -36,10 +36,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import fft as sp_fft
-from scipy import signal as sp_signal
-from scipy.integrate import trapezoid
-from scipy.ndimage import uniform_filter1d
 
 __all__ = [
     "WeightingParameters",
@@ -285,6 +281,8 @@ def _list_hz(freqs) -> str:
 @functools.lru_cache(maxsize=64)
 def _design(weighting: Weighting, fs: float) -> tuple[np.ndarray, tuple[str, ...]]:
     p = weighting.parameters
+    from scipy import signal as sp_signal
+
     nyquist = 0.5 * fs
     if not nyquist > p.f1:
         raise ValueError(
@@ -434,6 +432,9 @@ def weight_signal(
     numpy.ndarray
         Weighted acceleration, m/s², same length as ``signal``.
     """
+    from scipy import fft as sp_fft
+    from scipy import signal as sp_signal
+
     weighting = _as_weighting(weighting)
     fs = _check_fs(fs_hz)
     x = _as_signal(signal)
@@ -476,6 +477,8 @@ def rms(signal, t=None) -> float:
     float
         The r.m.s. value (≥ 0).
     """
+    from scipy.integrate import trapezoid
+
     x = _as_signal(signal)
     if t is None:
         return float(np.sqrt(np.mean(x * x)))
@@ -680,6 +683,9 @@ def running_rms(
         zero before its first sample (as in a meter started at rest), so the first ``τ``
         seconds ramp up rather than averaging over a shorter window.
     """
+    from scipy import signal as sp_signal
+    from scipy.ndimage import uniform_filter1d
+
     fs = _check_fs(fs_hz)
     x = _as_signal(signal)
     t = _check_tau(tau)

@@ -21,6 +21,7 @@ __all__ = [
     "METHODS",
     "register",
     "get_method",
+    "method_class",
     "method_names",
 ]
 
@@ -58,8 +59,56 @@ class TimeParameterizer(Protocol):
         ...
 
 
-#: Registered method factories by name (``"casadi"``, ``"toppra"``, ``"ruckig"``).
-METHODS: dict[str, Callable[[], TimeParameterizer]] = {}
+class _Lazy:
+    """Factory of a built-in method whose module is imported on first use.
+
+    Calling it imports ``module`` (which registers the real class under ``name``,
+    replacing this entry in :data:`METHODS`) and constructs that class.
+    """
+
+    def __init__(self, name: str, module: str) -> None:
+        self.name = name
+        self.module = module
+
+    def load(self) -> Callable[[], TimeParameterizer]:
+        import importlib
+
+        importlib.import_module(self.module)
+        cls = METHODS[self.name]
+        if isinstance(cls, _Lazy):  # the module did not register the name
+            raise KeyError(f"{self.module} does not register a method {self.name!r}")
+        return cls
+
+    def __call__(self, *args, **kwargs) -> TimeParameterizer:
+        return self.load()(*args, **kwargs)
+
+    def __repr__(self) -> str:
+        return f"<method {self.name!r} from {self.module} (not imported yet)>"
+
+
+def _builtin_table() -> dict[str, _Lazy]:
+    """``<name>_timing.py`` modules of this package, by method name, without importing them.
+
+    A new method is one new ``<name>_timing.py`` module with a ``@register("<name>")``
+    class; listing the package directory finds it, so the table is complete at import
+    while casadi, toppra and ruckig are imported only when their method is used.
+    """
+    import pkgutil
+    from pathlib import Path
+
+    package = __name__.rpartition(".")[0]
+    here = [str(Path(__file__).parent)]
+    return {
+        info.name[: -len("_timing")]: _Lazy(info.name[: -len("_timing")], f"{package}.{info.name}")
+        for info in pkgutil.iter_modules(here)
+        if info.name.endswith("_timing")
+    }
+
+
+#: Method factories by name (``"casadi"``, ``"toppra"``, ``"ruckig"``): complete at import.
+#: A built-in method's entry is a lazy factory until its module is imported, then the
+#: registered class itself.
+METHODS: dict[str, Callable[[], TimeParameterizer]] = _builtin_table()
 
 
 def register(name: str):
@@ -80,30 +129,19 @@ def get_method(name: str) -> TimeParameterizer:
     KeyError
         If no method is registered under ``name``.
     """
-    _load_builtin_methods()
     try:
-        return METHODS[name]()
+        factory = METHODS[name]
     except KeyError:
         raise KeyError(f"unknown method {name!r}; known: {', '.join(sorted(METHODS))}") from None
+    return factory()
 
 
-def _load_builtin_methods() -> None:
-    """Import every ``comfort_planner/*_timing.py`` module so it registers its method.
-
-    Imported on first use, not at package import, so ``import comfort_planner`` stays
-    light and the method modules may import this one. A new method is one new
-    ``<name>_timing.py`` module with a ``@register("<name>")`` class.
-    """
-    import importlib
-    import pkgutil
-
-    package = __name__.rpartition(".")[0]
-    for info in pkgutil.iter_modules(importlib.import_module(package).__path__):
-        if info.name.endswith("_timing"):
-            importlib.import_module(f"{package}.{info.name}")
+def method_class(name: str) -> Callable[[], TimeParameterizer]:
+    """The class registered under ``name``, importing its module if needed."""
+    factory = METHODS[name]
+    return factory.load() if isinstance(factory, _Lazy) else factory
 
 
 def method_names() -> tuple[str, ...]:
-    """Names of every available method, CasADi first."""
-    _load_builtin_methods()
+    """Names of every available method, CasADi first (no method module is imported)."""
     return tuple(sorted(METHODS, key=lambda n: (n != "casadi", n)))

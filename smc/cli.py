@@ -289,21 +289,23 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point of ``track``; returns the exit code."""
-    from .reference import TrajectoryFileError
-
     try:
         return run_main("track", build_parser, run, argv)
-    except TrajectoryFileError as exc:
-        print(f"track: {exc}", file=sys.stderr)
+    except ValueError as exc:
+        # Imported here, not at the top: smc.reference pulls in scipy.interpolate, which
+        # `track --help` does not need.
+        from .reference import TrajectoryFileError
+
+        if isinstance(exc, TrajectoryFileError):
+            print(f"track: {exc}", file=sys.stderr)
+            return EXIT_INPUT
+        print(
+            f"track: {str(exc).splitlines()[0] if str(exc) else 'invalid input'}", file=sys.stderr
+        )
         return EXIT_INPUT
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         print(f"track: {where}{exc.strerror or exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except ValueError as exc:
-        print(
-            f"track: {str(exc).splitlines()[0] if str(exc) else 'invalid input'}", file=sys.stderr
-        )
         return EXIT_INPUT
 
 
