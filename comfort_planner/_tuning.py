@@ -19,6 +19,7 @@ All quantities are SI: metres, seconds, radians.
 from __future__ import annotations
 
 import enum
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -31,6 +32,7 @@ from .timing import PlanningError
 from .trajectory import Trajectory
 
 __all__ = [
+    "Tuning",
     "TuningStrategy",
     "ProfileCheck",
     "Candidate",
@@ -42,6 +44,8 @@ __all__ = [
     "RatioSearch",
     "TunedBaseline",
     "tuning_info",
+    "state_at_arc_length",
+    "PathTable",
 ]
 
 # Relative slack when comparing a computed value with a hard limit (float round-off).
@@ -65,6 +69,28 @@ class TuningStrategy(enum.Enum):
     COMMON = "common"
     PER_SEGMENT = "per_segment"
     BEST = "best"
+
+
+class Tuning(enum.Enum):
+    """How thoroughly a baseline's bounds are tuned (the ``--tuning`` option).
+
+    FAST
+        One per-segment bisection (relative tolerance 5e-3) at each of four lateral
+        ratios ρ in [1, 4] (golden-section search). The default: on A–L its trip times are
+        within 0.1 % of FULL's at about a quarter of the evaluations.
+    FULL
+        The exhaustive search: COMMON, PER_SEGMENT and PER_SEGMENT from the common scale
+        (tolerance 2e-3) at each of six ratios ρ in [0.25, 16].
+    """
+
+    FAST = "fast"
+    FULL = "full"
+
+    def defaults(self) -> tuple[TuningStrategy, float, RatioSearch]:
+        """``(strategy, tolerance, lateral_ratio)`` of this preset."""
+        if self is Tuning.FULL:
+            return TuningStrategy.BEST, 2e-3, RatioSearch()
+        return TuningStrategy.PER_SEGMENT, 5e-3, RatioSearch(low=1.0, high=4.0, evaluations=4)
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,16 +155,138 @@ class ProfileCheck:
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
 
 
-def check_profile(
-    path: PathLike, profile: TimeProfile, limits: Limits, dt_max: float = 0.05
-) -> ProfileCheck:
+def _invert(
+    profile: TimeProfile, s: np.ndarray, interval: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Knot interval and time into it (s) at which the profile reaches arc lengths ``s``.
+
+    ``interval`` gives the knot interval of each query if known (else the last knot
+    whose arc length is ≤ s). Solves ``s_k + v τ + a τ²/2 + j τ³/6 = s`` for τ in
+    ``[0, h_k]`` by Newton's method safeguarded with bisection (s(τ) is non-decreasing).
+    """
+    s = np.asarray(s, dtype=float)
+    if interval is None:
+        interval = np.clip(
+            np.searchsorted(profile.s, s, side="right") - 1, 0, profile.jerk.size - 1
+        )
+    s0, v0, a0, j0 = (
+        profile.s[interval],
+        profile.v[interval],
+        profile.a[interval],
+        profile.jerk[interval],
+    )
+    h = np.diff(profile.t)[interval]
+    target = s - s0
+    lo, hi = np.zeros_like(h), h.copy()
+    # Start from the constant-acceleration estimate, then iterate only where needed.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = np.sqrt(np.maximum(v0**2 + 2.0 * a0 * target, 0.0))
+        tau = np.where(np.abs(a0) > 1e-12, (disc - v0) / a0, target / v0)
+    bad = ~np.isfinite(tau)
+    tau[bad] = np.cbrt(6.0 * np.maximum(target[bad], 0.0) / np.maximum(np.abs(j0[bad]), 1e-300))
+    tau = np.clip(tau, 0.0, h)
+    todo = np.arange(tau.size)
+    for _ in range(100):
+        t_, v_, a_, j_ = tau[todo], v0[todo], a0[todo], j0[todo]
+        f = v_ * t_ + a_ * t_**2 / 2 + j_ * t_**3 / 6 - target[todo]
+        open_ = np.abs(f) > 1e-13 * np.maximum(1.0, np.abs(s[todo]))
+        todo, t_, f = todo[open_], t_[open_], f[open_]
+        v_, a_, j_ = v_[open_], a_[open_], j_[open_]
+        if todo.size == 0:
+            break
+        lo[todo] = np.where(f < 0.0, t_, lo[todo])
+        hi[todo] = np.where(f > 0.0, t_, hi[todo])
+        df = v_ + a_ * t_ + j_ * t_**2 / 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = t_ - f / df
+        l_, h_ = lo[todo], hi[todo]
+        inside = (step >= l_) & (step <= h_) & np.isfinite(step)
+        new = np.where(inside, step, 0.5 * (l_ + h_))
+        tau[todo] = new
+        moving = np.abs(new - t_) > 1e-15 * h[todo]
+        todo = todo[moving]
+    return interval, tau
+
+
+def state_at_arc_length(
+    profile: TimeProfile, s: np.ndarray, interval: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Speed (m/s) and acceleration (m/s²) where the profile reaches arc lengths ``s`` (m).
+
+    ``interval`` gives the knot interval of each query if known (else it is looked up:
+    the last knot whose arc length is ≤ s).
+    """
+    k, tau = _invert(profile, s, interval)
+    v0, a0, j0 = profile.v[k], profile.a[k], profile.jerk[k]
+    return v0 + a0 * tau + j0 * tau**2 / 2, a0 + j0 * tau
+
+
+#: Length of the arc-length cells of :class:`PathTable`, m (4 Gauss–Legendre nodes each).
+TABLE_CELL_M = 0.02
+
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True, eq=False)
+class PathTable:
+    """κ and κ' of a path at fixed Gauss–Legendre nodes in arc length (SI units).
+
+    Every waypoint segment is cut into cells of at most :data:`TABLE_CELL_M` with four
+    Gauss–Legendre nodes each. The geometry does not depend on the time profile, so a
+    tuning that evaluates hundreds of profiles along one path evaluates the path once.
+
+    Attributes
+    ----------
+    s, weight : numpy.ndarray
+        Node arc lengths (m) and quadrature weights (m).
+    kappa, dkappa : numpy.ndarray
+        κ (1/m) and κ' (1/m²) at the nodes.
+    segment : numpy.ndarray of int
+        Waypoint segment of each node.
+    """
+
+    s: np.ndarray
+    weight: np.ndarray
+    kappa: np.ndarray
+    dkappa: np.ndarray
+    segment: np.ndarray
+
+    @classmethod
+    def of(cls, path: PathLike) -> PathTable:
+        """The table of ``path`` (cached per path object)."""
+        try:
+            table = _TABLES.get(path)
+        except TypeError:  # not weakly referenceable or not hashable: no cache
+            return cls.build(path)
+        if table is None:
+            table = cls.build(path)
+            _TABLES[path] = table
+        return table
+
+    @classmethod
+    def build(cls, path: PathLike) -> PathTable:
+        """Evaluate the path at the nodes."""
+        bounds = np.asarray(path.segment_bounds, dtype=float)
+        lengths = np.diff(bounds)
+        cells = np.maximum(np.ceil(lengths / TABLE_CELL_M).astype(int), 1)
+        width = np.repeat(lengths / cells, cells)
+        rank = np.arange(width.size) - np.repeat(np.cumsum(cells) - cells, cells)
+        lo = np.repeat(bounds[:-1], cells) + rank * width
+        s = (lo[:, None] + 0.5 * width[:, None] * (1.0 + _GL_X[None, :])).ravel()
+        weight = (0.5 * width[:, None] * _GL_W[None, :]).ravel()
+        g = path.evaluate(s)
+        seg = np.repeat(np.arange(lengths.size), cells * _GL_X.size)
+        return cls(s, weight, np.asarray(g.kappa, float), np.asarray(g.dkappa, float), seg)
+
+
+def check_profile(path: PathLike, profile: TimeProfile, limits: Limits) -> ProfileCheck:
     """Per-segment a_w and peak values of ``profile`` along ``path``.
 
-    The time axis is cut at every knot and at every waypoint time, and each piece into
-    sub-intervals of at most ``dt_max`` seconds; a_t² and a_n² = (v²κ)² are integrated
-    with 4-point Gauss–Legendre on each (exact for a_t², which is a polynomial of
-    degree ≤ 2 per knot interval). Peaks are taken over the quadrature nodes, both
-    one-sided limits at every knot and the speed maxima inside the intervals.
+    ``∫a_t² dt`` is exact (a_t is linear in t on every knot interval) up to each waypoint
+    time; ``∫a_n² dt = ∫ v³ κ² ds`` by Gauss–Legendre on the fixed arc-length nodes of
+    :class:`PathTable`, with the exact speed there. Speed, |a_t|, tangential jerk and the
+    jumps of a_t are exact (closed form per knot interval); |a_n|, the wheel speed and
+    the lateral jerk are taken at the table nodes (every few mm).
 
     Parameters
     ----------
@@ -148,70 +296,54 @@ def check_profile(
         Arc length against time.
     limits : Limits
         Supplies ``k_factor`` and the wheelchair geometry.
-    dt_max : float
-        Longest quadrature sub-interval, s.
 
     Returns
     -------
     ProfileCheck
     """
+    table = PathTable.of(path)
     bounds = np.asarray(path.segment_bounds, dtype=float)
     n_seg = bounds.size - 1
-    seg_t = np.empty(n_seg + 1)
-    seg_t[0], seg_t[-1] = 0.0, profile.duration
-    if n_seg > 1:
-        seg_t[1:-1] = profile.time_at(bounds[1:-1])
-    cuts = np.unique(np.concatenate([profile.t, seg_t]))
-    h = np.diff(cuts)
-    keep = h > 0.0
-    lo, h = cuts[:-1][keep], h[keep]
-    n_sub = np.maximum(np.ceil(h / dt_max).astype(int), 1)
-    sub_h = np.repeat(h / n_sub, n_sub)
-    rank = np.arange(sub_h.size) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
-    sub_lo = np.repeat(lo, n_sub) + rank * sub_h
-    nodes = sub_lo[:, None] + 0.5 * sub_h[:, None] * (1.0 + _GL_X[None, :])
-    weights = 0.5 * sub_h[:, None] * _GL_W[None, :]
-    p = profile.evaluate(nodes.ravel())
-    n_nodes = p.s.size
-
-    # One-sided states at the knots: right limits (interval starts) and left limits
-    # (interval ends), plus the speed extremum inside an interval where a changes sign.
     hk = np.diff(profile.t)
-    a_end = profile.a + profile.jerk * hk
-    v_end = profile.v + profile.a * hk + profile.jerk * hk**2 / 2
-    s_end = profile.s + profile.v * hk + profile.a * hk**2 / 2 + profile.jerk * hk**3 / 6
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tau = np.where(profile.jerk != 0.0, -profile.a / profile.jerk, -1.0)
-    inner = (tau > 0.0) & (tau < hk)
-    v_in = (profile.v + profile.a * tau + profile.jerk * tau**2 / 2)[inner]
-    s_in = (profile.s + profile.v * tau + profile.a * tau**2 / 2 + profile.jerk * tau**3 / 6)[inner]
-    # One path evaluation for the quadrature nodes (first n_nodes entries) and the knots.
-    ks = np.concatenate([p.s, profile.s, s_end, s_in])
-    vs = np.concatenate([p.v, profile.v, v_end, v_in])
-    as_ = np.concatenate([p.a, profile.a, a_end, np.zeros(v_in.size)])
-    gk = path.evaluate(np.clip(ks, 0.0, path.length))
-    a_t = p.a
-    a_n = p.v**2 * gk.kappa[:n_nodes]
-    seg_of_node = np.clip(np.searchsorted(seg_t, nodes.ravel(), side="right") - 1, 0, n_seg - 1)
-    w = weights.ravel()
-    int_t = np.bincount(seg_of_node, w * a_t**2, minlength=n_seg)
-    int_n = np.bincount(seg_of_node, w * a_n**2, minlength=n_seg)
+    a0, j = profile.a, profile.jerk
+    a_end = a0 + j * hk
+    v_end = profile.v + a0 * hk + j * hk**2 / 2
+    # Waypoint times and ∫a_t² dt up to them (exact).
+    k_b, tau_b = _invert(profile, bounds)
+    seg_t = profile.t[k_b] + tau_b
+    seg_t[0], seg_t[-1] = 0.0, profile.duration
+    full = a0**2 * hk + a0 * j * hk**2 + j**2 * hk**3 / 3.0
+    cum = np.concatenate([[0.0], np.cumsum(full)])
+    ab, jb = a0[k_b], j[k_b]
+    at2_cum = cum[k_b] + ab**2 * tau_b + ab * jb * tau_b**2 + jb**2 * tau_b**3 / 3.0
+    at2_cum[0], at2_cum[-1] = 0.0, cum[-1]
+    int_t = np.diff(at2_cum)
+    v, a = state_at_arc_length(profile, table.s)
+    v = np.maximum(v, 0.0)
+    int_n = np.bincount(table.segment, table.weight * v**3 * table.kappa**2, minlength=n_seg)
     dur = np.diff(seg_t)
-    aw = limits.k_factor * np.sqrt((int_t + int_n) / np.maximum(dur, 1e-300))
+    aw = limits.k_factor * np.sqrt(np.maximum(int_t + int_n, 0.0) / np.maximum(dur, 1e-300))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(j != 0.0, -a0 / j, -1.0)
+    inner = (tau > 0.0) & (tau < hk)
+    v_in = (profile.v + a0 * tau + j * tau**2 / 2)[inner]
     vehicle = limits.vehicle
-    wheel = np.abs(vs) * (1.0 + 0.5 * vehicle.track_m * np.abs(gk.kappa)) / vehicle.wheel_radius_m
-    jerk_n = 2.0 * vs * as_ * gk.kappa + vs**3 * gk.dkappa
-    jumps = np.concatenate([[profile.a[0]], profile.a[1:] - a_end[:-1], [a_end[-1]]])
+    abs_k = np.abs(table.kappa)
+    wheel = v * (1.0 + 0.5 * vehicle.track_m * abs_k) / vehicle.wheel_radius_m
+    jerk_n = 2.0 * v * a * table.kappa + v**3 * table.dkappa
+    jumps = np.concatenate([[a0[0]], a0[1:] - a_end[:-1], [a_end[-1]]])
     seg_t.setflags(write=False)
     aw.setflags(write=False)
     return ProfileCheck(
         aw=aw,
         segment_times=seg_t,
-        v_peak=float(np.max(np.abs(vs))),
-        a_t_peak=float(max(np.max(np.abs(profile.a)), np.max(np.abs(a_end)))),
-        a_n_peak=float(np.max(np.abs(vs**2 * gk.kappa))),
+        v_peak=float(
+            max(np.max(np.abs(profile.v)), np.max(np.abs(v_end)), np.max(v_in, initial=0.0))
+        ),
+        a_t_peak=float(max(np.max(np.abs(a0)), np.max(np.abs(a_end)))),
+        a_n_peak=float(np.max(v**2 * abs_k)),
         wheel_peak=float(np.max(wheel)),
-        jerk_peak=float(np.max(np.abs(profile.jerk))),
+        jerk_peak=float(np.max(np.abs(j))),
         accel_jump_peak=float(np.max(np.abs(jumps))),
         jerk_n_peak=float(np.max(np.abs(jerk_n))),
     )
@@ -603,6 +735,7 @@ def tuning_info(
     strategy: TuningStrategy,
     limits: Limits,
     bound_extra: dict,
+    tuning: Tuning | None = None,
 ) -> dict:
     """The ``Trajectory.info`` entries of a tuned baseline that do not depend on the method.
 
@@ -616,6 +749,8 @@ def tuning_info(
         The strategy the method was asked to run.
     limits : Limits
         The limits planned with (a_max in m/s² scales the tuned bounds).
+    tuning : Tuning, optional
+        The preset the options came from (reported as ``"tuning"``).
     bound_extra : dict
         Method-specific bounds added to every segment's ``tuned_bounds`` entry after
         ``A_t`` and ``A_n`` (m/s²), e.g. ``{"v_max": limits.v_max}``.
@@ -632,6 +767,7 @@ def tuning_info(
     scales = [float(x) for x in best.scales]
     rho = best.lateral_ratio
     return {
+        "tuning": tuning.value if tuning is not None else None,
         "strategy": strategy.value,
         "winner": outcome.winner,
         "evaluations": outcome.evaluations,
@@ -660,8 +796,10 @@ class TunedBaseline:
     Parameters
     ----------
     strategy, tolerance, max_evaluations, lateral_ratio
-        The tuning options, as documented by each subclass (``lateral_ratio=None`` is
-        the default :class:`RatioSearch`).
+        The tuning options, as documented by each subclass; ``None`` takes the value
+        of the ``tuning`` preset.
+    tuning : Tuning
+        The preset (FAST or FULL) that supplies the options left at ``None``.
 
     Raises
     ------
@@ -676,28 +814,52 @@ class TunedBaseline:
 
     def __init__(
         self,
-        strategy: TuningStrategy,
-        tolerance: float,
+        strategy: TuningStrategy | None,
+        tolerance: float | None,
         max_evaluations: int,
         lateral_ratio: RatioSearch | None,
+        tuning: Tuning = Tuning.FAST,
     ) -> None:
+        if not isinstance(tuning, Tuning):
+            raise TypeError(f"tuning must be a Tuning, got {tuning!r}")
+        d_strategy, d_tolerance, d_ratio = tuning.defaults()
+        strategy = d_strategy if strategy is None else strategy
+        tolerance = d_tolerance if tolerance is None else tolerance
+        lateral_ratio = d_ratio if lateral_ratio is None else lateral_ratio
         if not isinstance(strategy, TuningStrategy):
             raise TypeError(f"strategy must be a TuningStrategy, got {strategy!r}")
         if not 0.0 < tolerance < 0.5:
             raise ValueError(f"tolerance must be in (0, 0.5), got {tolerance!r}")
         if max_evaluations < 2:
             raise ValueError(f"max_evaluations must be >= 2, got {max_evaluations!r}")
-        if lateral_ratio is not None and not isinstance(lateral_ratio, RatioSearch):
+        if not isinstance(lateral_ratio, RatioSearch):
             raise TypeError(f"lateral_ratio must be a RatioSearch, got {lateral_ratio!r}")
+        self.tuning = tuning
         self.strategy = strategy
         self.tolerance = float(tolerance)
         self.max_evaluations = int(max_evaluations)
-        self.lateral_ratio = RatioSearch() if lateral_ratio is None else lateral_ratio
+        self.lateral_ratio = lateral_ratio
 
     def _tune(
         self, evaluate: Callable[[np.ndarray, float], Candidate], n_segments: int, aw_max: float
     ) -> tuple[TuningOutcome, list[tuple[float, float]]]:
-        """:func:`tune_bounds` with this method's options (``aw_max`` in m/s²)."""
+        """:func:`tune_bounds` with this method's options (``aw_max`` in m/s²).
+
+        Progress (evaluations so far) goes to stderr on a terminal after about a second.
+        """
+        from .progress import Progress
+
+        with Progress(f"{self.name}: tuning ({self.tuning.value})", None) as progress:
+
+            def counted(scales: np.ndarray, rho: float) -> Candidate:
+                progress.advance(note=f"evaluations, ρ = {rho:.2f}")
+                return evaluate(scales, rho)
+
+            return self._tune_with(counted, n_segments, aw_max)
+
+    def _tune_with(
+        self, evaluate: Callable[[np.ndarray, float], Candidate], n_segments: int, aw_max: float
+    ) -> tuple[TuningOutcome, list[tuple[float, float]]]:
         return tune_bounds(
             evaluate,
             n_segments,

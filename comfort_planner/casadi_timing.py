@@ -87,6 +87,7 @@ from functools import cache, lru_cache
 
 import numpy as np
 
+from ._tuning import state_at_arc_length
 from .geometry import PathLike
 from .limits import Limits
 from .profile import TimeProfile
@@ -858,53 +859,6 @@ class _Envelope:
 # --------------------------------------------------------------------------- check
 
 
-def _state_at(profile: TimeProfile, interval: np.ndarray, s: np.ndarray):
-    """Speed and acceleration where knot interval ``interval`` reaches arc length ``s``.
-
-    Solves the cubic ``s_k + v τ + a τ²/2 + j τ³/6 = s`` for τ in ``[0, h_k]`` by
-    Newton's method safeguarded with bisection (s(τ) is non-decreasing: v ≥ 0).
-    """
-    s0, v0, a0, j0 = (
-        profile.s[interval],
-        profile.v[interval],
-        profile.a[interval],
-        profile.jerk[interval],
-    )
-    h = np.diff(profile.t)[interval]
-    target = s - s0
-    lo, hi = np.zeros_like(h), h.copy()
-    # Start from the constant-acceleration estimate, then iterate only where needed.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        disc = np.sqrt(np.maximum(v0**2 + 2.0 * a0 * target, 0.0))
-        tau = np.where(np.abs(a0) > 1e-12, (disc - v0) / a0, target / v0)
-    bad = ~np.isfinite(tau)
-    tau[bad] = np.cbrt(6.0 * np.maximum(target[bad], 0.0) / np.maximum(np.abs(j0[bad]), 1e-300))
-    tau = np.clip(tau, 0.0, h)
-    todo = np.arange(tau.size)
-    for _ in range(100):
-        t_, v_, a_, j_ = tau[todo], v0[todo], a0[todo], j0[todo]
-        f = v_ * t_ + a_ * t_**2 / 2 + j_ * t_**3 / 6 - target[todo]
-        open_ = np.abs(f) > 1e-13 * np.maximum(1.0, np.abs(s[todo]))
-        todo, t_, f = todo[open_], t_[open_], f[open_]
-        v_, a_, j_ = v_[open_], a_[open_], j_[open_]
-        if todo.size == 0:
-            break
-        lo[todo] = np.where(f < 0.0, t_, lo[todo])
-        hi[todo] = np.where(f > 0.0, t_, hi[todo])
-        df = v_ + a_ * t_ + j_ * t_**2 / 2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = t_ - f / df
-        l_, h_ = lo[todo], hi[todo]
-        inside = (step >= l_) & (step <= h_) & np.isfinite(step)
-        new = np.where(inside, step, 0.5 * (l_ + h_))
-        tau[todo] = new
-        moving = np.abs(new - t_) > 1e-15 * h[todo]
-        todo = todo[moving]
-    v = v0 + a0 * tau + j0 * tau**2 / 2
-    a = a0 + j0 * tau
-    return v, a
-
-
 def _excess(
     path: PathLike, profile: TimeProfile, grid: Grid, curv: _CurvatureSamples, limits: Limits
 ) -> tuple[str, float]:
@@ -926,12 +880,14 @@ def _excess(
     v_in = (profile.v + profile.a * tau + j * tau**2 / 2)[inner]
     v_peak = max(np.max(profile.v), np.max(v_end), np.max(v_in, initial=0.0))
     a_peak = max(np.max(np.abs(profile.a)), np.max(np.abs(a_end)))
-    v, a = _state_at(profile, curv.interval, curv.s)
+    v, a = state_at_arc_length(profile, curv.s, curv.interval)
     veh = limits.vehicle
     wheel = v * (1.0 + 0.5 * veh.track_m * np.abs(curv.kappa)) / veh.wheel_radius_m
     # a_w: ∫a_t² dt exact; ∫a_n² dt = ∫ v³ κ² ds, Simpson on the 9 uniform samples.
     n = h.size
-    vb, _ = _state_at(profile, np.repeat(np.arange(n), _PER_INTERVAL + 1), curv.base_s.ravel())
+    vb, _ = state_at_arc_length(
+        profile, curv.base_s.ravel(), np.repeat(np.arange(n), _PER_INTERVAL + 1)
+    )
     f = (np.maximum(vb, 0.0) ** 3 * curv.base_kappa.ravel() ** 2).reshape(curv.base_s.shape)
     w = np.ones(_PER_INTERVAL + 1)
     w[1:-1:2], w[2:-1:2] = 4.0, 2.0

@@ -52,6 +52,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=0.01, help="output sample period, s (0.01)")
     p.add_argument("--ds", type=float, default=0.25, help="CasADi grid spacing, m (0.25)")
     p.add_argument("--max-iter", type=int, default=3000, help="CasADi/IPOPT iteration limit")
+    p.add_argument(
+        "--tuning",
+        choices=("fast", "full"),
+        default="fast",
+        help="how toppra and ruckig tune their bounds to the a_w bound: fast (default) or "
+        "full (exhaustive search, several times slower)",
+    )
     p.add_argument("--aw-max", type=float, default=0.31, help="per-segment a_w bound, m/s²")
     p.add_argument("--v-max", type=float, default=1.5, help="speed bound, m/s")
     p.add_argument("--a-max", type=float, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
@@ -115,7 +122,7 @@ def _timing(args):
         raise UsageError(f"plan: --ds must be between 1e-3 and 10 m, got {args.ds}")
     if args.max_iter < 1:
         raise UsageError(f"plan: --max-iter must be at least 1, got {args.max_iter}")
-    return TimingOptions(ds=args.ds, max_iter=args.max_iter)
+    return TimingOptions(ds=args.ds, max_iter=args.max_iter, tuning=args.tuning)
 
 
 def _segment_table(report: dict) -> str:
@@ -145,6 +152,7 @@ def _comparison_table(reports: dict) -> str:
         f"{'|a_n|':>6} {'jerk_t':>7} {'jerk_n':>7} {'plan ms':>8}  limits"
     )
     ref = reports.get("casadi", next(iter(reports.values())))["duration_s"]
+    tunings = {r["solver"]["tuning"] for r in reports.values() if r["solver"].get("tuning")}
     rows = [head]
     for name, r in reports.items():
         pk = r["peaks"]
@@ -160,6 +168,8 @@ def _comparison_table(reports: dict) -> str:
                 + ", ".join(c["name"] for c in r["verification"]["checks"] if not c["ok"])
             )
         )
+    if tunings:
+        rows.append(f"baselines tuned: {', '.join(sorted(tunings))} (--tuning fast|full)")
     return "\n".join(rows)
 
 

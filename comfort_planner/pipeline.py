@@ -123,16 +123,22 @@ class TimingOptions:
         Grid spacing along the path, m, in [1e-3, 10].
     max_iter : int
         IPOPT iteration limit (≥ 1).
+    tuning : str
+        How the baselines (toppra, ruckig) tune their bounds: ``"fast"`` (default) or
+        ``"full"`` (the exhaustive search), see :class:`comfort_planner._tuning.Tuning`.
     """
 
     ds: float = 0.25
     max_iter: int = 3000
+    tuning: str = "fast"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ds, (int, float)) and 1e-3 <= self.ds <= 10.0):
             raise ValueError(f"ds must be between 1e-3 and 10 m, got {self.ds!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ValueError(f"max_iter must be at least 1, got {self.max_iter!r}")
+        if self.tuning not in ("fast", "full"):
+            raise ValueError(f"tuning must be 'fast' or 'full', got {self.tuning!r}")
 
 
 @dataclass(frozen=True)
@@ -456,6 +462,12 @@ def _method(case: Case) -> TimeParameterizer:
         return CasadiTiming(ds=case.timing.ds, max_iter=case.timing.max_iter)
     if spec not in method_names():
         raise _BadInput(f"unknown method {spec!r}; known: {', '.join(method_names())}")
+    from ._tuning import TunedBaseline, Tuning
+    from .timing import method_class
+
+    cls = method_class(spec)
+    if isinstance(cls, type) and issubclass(cls, TunedBaseline):
+        return cls(tuning=Tuning(case.timing.tuning))
     return get_method(spec)
 
 

@@ -34,6 +34,7 @@ from ._tuning import (
     Candidate,
     RatioSearch,
     TunedBaseline,
+    Tuning,
     TuningStrategy,
     check_profile,
     interval_kappa_bound,
@@ -45,7 +46,14 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["RuckigTiming", "TuningStrategy", "RatioSearch", "scurve_distance", "reachable_speed"]
+__all__ = [
+    "RuckigTiming",
+    "Tuning",
+    "TuningStrategy",
+    "RatioSearch",
+    "scurve_distance",
+    "reachable_speed",
+]
 
 # Phases shorter than this (s) are dropped from the profile: ruckig reports unused
 # phases as 0 and rounding can leave ~1e-16; the next phase's start state is ruckig's
@@ -120,13 +128,18 @@ class RuckigTiming(TunedBaseline):
 
     Parameters
     ----------
-    strategy : TuningStrategy
-        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST).
-    tolerance : float
-        Relative width at which a bisection bracket on a scale factor is closed.
-    lateral_ratio : RatioSearch
-        The ratio ρ = A_n/A_t: fixed, or searched (default) around the scale tuning;
-        A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    strategy : TuningStrategy, optional
+        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST);
+        default from ``tuning``.
+    tolerance : float, optional
+        Relative width at which a bisection bracket on a scale factor is closed;
+        default from ``tuning``.
+    lateral_ratio : RatioSearch, optional
+        The ratio ρ = A_n/A_t: fixed, or searched around the scale tuning (default from
+        ``tuning``); A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    tuning : Tuning
+        Preset of the options left at ``None``: FAST (default) or FULL (the exhaustive
+        search).
     max_evaluations : int
         Budget of full parameterisations per tuning strategy.
     cap_ratio : float
@@ -141,15 +154,16 @@ class RuckigTiming(TunedBaseline):
 
     def __init__(
         self,
-        strategy: TuningStrategy = TuningStrategy.BEST,
-        tolerance: float = 2e-3,
+        strategy: TuningStrategy | None = None,
+        tolerance: float | None = None,
         max_evaluations: int = 60,
         lateral_ratio: RatioSearch | None = None,
+        tuning: Tuning = Tuning.FAST,
         cap_ratio: float = 0.9,
         min_piece_length: float = 0.2,
         resolution: float = 0.01,
     ) -> None:
-        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio)
+        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio, tuning)
         if not 0.0 < cap_ratio < 1.0:
             raise ValueError(f"cap_ratio must be in (0, 1), got {cap_ratio!r}")
         if not min_piece_length >= 0.0:
@@ -286,7 +300,14 @@ class RuckigTiming(TunedBaseline):
             "library": f"ruckig {ruckig.__version__}",
             "ruckig_calls": stats["ruckig_calls"],
             "cap_ratio": self.cap_ratio,
-            **tuning_info(outcome, ratio_history, self.strategy, limits, {"jerk": limits.jerk_max}),
+            **tuning_info(
+                outcome,
+                ratio_history,
+                self.strategy,
+                limits,
+                {"jerk": limits.jerk_max},
+                self.tuning,
+            ),
         }
         return self._trajectory(path, limits, best, elapsed, info)
 

@@ -37,6 +37,7 @@ from ._tuning import (
     Candidate,
     RatioSearch,
     TunedBaseline,
+    Tuning,
     TuningStrategy,
     check_profile,
     interval_kappa_bound,
@@ -48,7 +49,7 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["ToppraTiming", "TuningStrategy", "RatioSearch"]
+__all__ = ["ToppraTiming", "Tuning", "TuningStrategy", "RatioSearch"]
 
 # Attempts at tightening the toppra bounds when a hard limit is exceeded after the
 # fact (toppra's forward pass trims x by up to 0.01 % per step, which can make a
@@ -94,13 +95,18 @@ class ToppraTiming(TunedBaseline):
         in proportion to their length, at least 4 each; waypoints are grid points).
     max_grid_step : float
         Longest grid interval, m; more intervals are used on long paths.
-    strategy : TuningStrategy
-        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST).
-    tolerance : float
-        Relative width at which a bisection bracket on a scale factor is closed.
-    lateral_ratio : RatioSearch
-        The ratio ρ = A_n/A_t: fixed, or searched (default) around the scale tuning;
-        A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    strategy : TuningStrategy, optional
+        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST);
+        default from ``tuning``.
+    tolerance : float, optional
+        Relative width at which a bisection bracket on a scale factor is closed;
+        default from ``tuning``.
+    lateral_ratio : RatioSearch, optional
+        The ratio ρ = A_n/A_t: fixed, or searched around the scale tuning (default from
+        ``tuning``); A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    tuning : Tuning
+        Preset of the options left at ``None``: FAST (default) or FULL (the exhaustive
+        search).
     max_evaluations : int
         Budget of toppra runs per tuning strategy.
     kappa_samples : int
@@ -113,17 +119,18 @@ class ToppraTiming(TunedBaseline):
         self,
         grid_intervals: int = 200,
         max_grid_step: float = 0.1,
-        strategy: TuningStrategy = TuningStrategy.BEST,
-        tolerance: float = 2e-3,
+        strategy: TuningStrategy | None = None,
+        tolerance: float | None = None,
         max_evaluations: int = 60,
         lateral_ratio: RatioSearch | None = None,
+        tuning: Tuning = Tuning.FAST,
         kappa_samples: int = 8,
     ) -> None:
         if grid_intervals < 8:
             raise ValueError(f"grid_intervals must be >= 8, got {grid_intervals!r}")
         if not max_grid_step > 0.0:
             raise ValueError(f"max_grid_step must be positive, got {max_grid_step!r}")
-        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio)
+        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio, tuning)
         if kappa_samples < 1:
             raise ValueError(f"kappa_samples must be >= 1, got {kappa_samples!r}")
         self.grid_intervals = int(grid_intervals)
@@ -250,6 +257,8 @@ class ToppraTiming(TunedBaseline):
             "toppra_runs": stats["toppra_runs"],
             "start_accel": float(best.profile.a[0]),
             "end_accel": float(best.profile.a[-1]),
-            **tuning_info(outcome, ratio_history, self.strategy, limits, {"v_max": limits.v_max}),
+            **tuning_info(
+                outcome, ratio_history, self.strategy, limits, {"v_max": limits.v_max}, self.tuning
+            ),
         }
         return self._trajectory(path, limits, best, elapsed, info)
