@@ -94,15 +94,16 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["CasadiTiming", "Grid", "linear_solvers"]
+__all__ = ["CasadiTiming", "Grid", "KNOWN_LINEAR_SOLVERS"]
 
 _OK_STATUS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 #: Lowest speed allowed at an interior waypoint, m/s: the chair never stops there.
 INTERIOR_SPEED_FLOOR = 0.05
 
-#: IPOPT linear solvers that may be named; which of them a given IPOPT build can load
-#: is found out by :func:`linear_solvers`.
+#: IPOPT linear solvers that may be named. MUMPS is in every IPOPT build; whether the
+#: installed IPOPT can load another is probed (once, with a 1-variable problem) when it
+#: is first asked for.
 KNOWN_LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "spral")
 
 
@@ -490,11 +491,6 @@ def _linear_solver_available(name: str) -> bool:
     return str(solver.stats().get("return_status")) in _OK_STATUS
 
 
-def linear_solvers() -> tuple[str, ...]:
-    """The IPOPT linear solvers this installation can use (probed once per name)."""
-    return tuple(s for s in KNOWN_LINEAR_SOLVERS if _linear_solver_available(s))
-
-
 # --------------------------------------------------------------------------- method
 
 
@@ -518,8 +514,10 @@ class CasadiTiming:
     max_rounds : int
         Most solves (first plus re-solves with a larger margin).
     linear_solver : str
-        IPOPT's linear solver (``"mumps"``, in every build; ``"ma27"`` … only if the
-        installed IPOPT can load it, see :func:`linear_solvers`).
+        IPOPT's linear solver: ``"mumps"`` (in every build) or one of
+        :data:`KNOWN_LINEAR_SOLVERS` if the installed IPOPT can load it (HSL's
+        ``ma27`` … need a separately installed library; asking for one that cannot be
+        loaded raises :class:`PlanningError` before any work).
     certify : bool
         Pass the result through :func:`comfort_planner.verify` before returning it and
         raise :class:`PlanningError` if it fails (default). ``False`` returns it after the
@@ -582,7 +580,7 @@ class CasadiTiming:
         if self.linear_solver != "mumps" and not _linear_solver_available(self.linear_solver):
             raise PlanningError(
                 f"IPOPT linear solver {self.linear_solver!r} is not available in this "
-                f"installation (available: {', '.join(linear_solvers())})",
+                f"installation (its library cannot be loaded); 'mumps' always is",
                 status="linear_solver_unavailable",
             )
         grid = Grid.for_path(path, self.ds, self.min_per_segment)
@@ -674,7 +672,9 @@ def _solve(solver, layout, grid, kappa, env, tight, limits, x0, attempt, margin)
     sol = solver(x0=x0, p=_params(grid, kappa, env, tight, limits), **bounds)
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
-    iters = int(stats.get("iter_count", 0)) if stats.get("success") is not None else 0
+    # IPOPT leaves iter_count uninitialised when it stops before iterating (e.g.
+    # Invalid_Option); the per-iteration record exists only when it did iterate.
+    iters = int(stats.get("iter_count", 0)) if "iterations" in stats else 0
     if status not in _OK_STATUS:
         raise PlanningError(
             f"IPOPT did not converge ({status}) after {iters} iterations on a "

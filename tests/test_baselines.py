@@ -26,13 +26,18 @@ FIXED = RatioSearch(fixed=2.0)
 
 
 def _toppra(**kw) -> ToppraTiming:
-    opts = {"grid_intervals": 150, "strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": FIXED}
+    opts = {
+        "grid_intervals": 150,
+        "strategy": TuningStrategy.PER_SEGMENT,
+        "lateral_ratio": FIXED,
+        "tolerance": 2e-3,
+    }
     opts.update(kw)
     return ToppraTiming(**opts)
 
 
 def _ruckig(**kw) -> RuckigTiming:
-    opts = {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": FIXED}
+    opts = {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": FIXED, "tolerance": 2e-3}
     opts.update(kw)
     return RuckigTiming(**opts)
 

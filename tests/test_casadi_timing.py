@@ -71,3 +71,155 @@ def test_solver_failure_raises_planning_error(al_path):
 def test_plan_accepts_a_csv_path():
     traj = plan(bundled("AL.csv"))
     assert traj.method == "casadi" and traj.duration > 0
+
+
+# ----------------------------------------------------------------- structured NLP
+
+
+def _nlp_functions(path, ds):
+    """The legacy and structured solvers of one layout, and a random (x, p, λ) point."""
+    from comfort_planner.casadi_timing import _build_solver, _CurvatureSamples, _Envelope
+
+    grid = Grid.for_path(path, ds)
+    env = _Envelope.from_samples(_CurvatureSamples.build(path, grid.s), grid.s)
+    new, layout = _build_solver(grid.counts, env.curved, 3000, 1e-8, "mumps", False)
+    old, _ = _build_solver(grid.counts, env.curved, 3000, 1e-8, "mumps", True)
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0.1, 1.5, layout.nx)
+    p = rng.uniform(-1.0, 1.0, layout.np)
+    lam = rng.normal(size=layout.ng)
+    return old, new, x, p, lam
+
+
+def test_structured_derivatives_equal_casadi_ad(al_path):
+    """The assembled Jacobian and Hessian equal CasADi's AD of the whole expanded NLP."""
+    old, new, x, p, lam = _nlp_functions(al_path, 0.5)
+    g_old, j_old = old.get_function("nlp_jac_g")(x, p)
+    g_new, j_new = new.get_function("nlp_jac_g")(x, p)
+    np.testing.assert_allclose(np.asarray(g_new), np.asarray(g_old), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(j_new.full(), j_old.full(), rtol=1e-12, atol=1e-12)
+    assert j_new.sparsity() == j_old.sparsity()  # same structural pattern for IPOPT
+    h_old = old.get_function("nlp_hess_l")(x, p, 1.0, lam).full()
+    h_new = new.get_function("nlp_hess_l")(x, p, 1.0, lam).full()
+    np.testing.assert_allclose(np.triu(h_new), np.triu(h_old), rtol=1e-12, atol=1e-12)
+    assert np.any(h_new != 0.0)
+
+
+@pytest.mark.parametrize("seed", [None, 5, 11])
+def test_structured_nlp_same_optimum_and_iterations(seed, al_path):
+    """Same trip time (1e-6 relative) and IPOPT iterations as the legacy construction."""
+    from waypoints.generate import random_route
+
+    path = al_path if seed is None else smooth_path(random_route(6, seed=seed))
+    ds = 0.25 if seed is None else 0.5
+    new = CasadiTiming(ds=ds).parameterize(path, Limits())
+    old = CasadiTiming(ds=ds, _legacy_nlp=True).parameterize(path, Limits())
+    assert new.info["nlp"] == "structured" and old.info["nlp"] == "legacy"
+    assert new.duration == pytest.approx(old.duration, rel=1e-6)
+    assert new.info["iterations"] == old.info["iterations"]
+    assert new.info["rounds"] == old.info["rounds"]
+
+
+# ----------------------------------------------------------------- failures
+
+
+def test_solver_failure_reports_this_attempts_iterations(al_path):
+    # A previous successful solve must not leak its figures into the failure message.
+    CasadiTiming().parameterize(al_path, Limits())
+    with pytest.raises(PlanningError) as err:
+        CasadiTiming(max_iter=7).parameterize(al_path, Limits())
+    assert "after 7 iterations" in str(err.value)
+    assert "attempt 1" in str(err.value)
+    assert err.value.status == "Maximum_Iterations_Exceeded"
+
+
+def test_unavailable_linear_solver_is_a_clear_error(al_path):
+    with pytest.raises(PlanningError) as err:
+        CasadiTiming(linear_solver="ma27").parameterize(al_path, Limits())
+    assert err.value.status == "linear_solver_unavailable"
+    assert "'ma27'" in str(err.value) and "mumps" in str(err.value)
+    with pytest.raises(ValueError, match="unknown linear solver"):
+        CasadiTiming(linear_solver="nonsense")
+
+
+# ----------------------------------------------------------------- κ' spike near a waypoint
+
+
+class _SpikePath:
+    """Two 5 m segments; κ steps from 0 to 0.5 1/m over ~2 mm, 2 mm after the waypoint.
+
+    κ(s) = κ1 (1 + tanh((s − s0)/w)) / 2, so κ' peaks at κ1/(2w) = 125 1/m² — far
+    narrower than a grid interval's eight uniform samples (3 cm apart).
+    """
+
+    k1, s0, w = 0.5, 5.0023, 0.002
+    length = 10.0
+    segment_bounds = np.array([0.0, 5.0, 10.0])
+    segment_names = ("AB", "BC")
+
+    def __init__(self):
+        from scipy.integrate import cumulative_trapezoid
+
+        self._s = np.linspace(0.0, self.length, 200001)
+        th = self._theta(self._s)
+        self._x = cumulative_trapezoid(np.cos(th), self._s, initial=0.0)
+        self._y = cumulative_trapezoid(np.sin(th), self._s, initial=0.0)
+
+    def _theta(self, s):
+        u = (s - self.s0) / self.w
+        logcosh = np.logaddexp(u, -u) - np.log(2.0)
+        u0 = -self.s0 / self.w
+        logcosh0 = np.logaddexp(u0, -u0) - np.log(2.0)
+        return 0.5 * self.k1 * ((s + self.w * logcosh) - self.w * logcosh0)
+
+    def evaluate(self, s):
+        from comfort_planner import PathSample
+
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        u = (s - self.s0) / self.w
+        kappa = 0.5 * self.k1 * (1.0 + np.tanh(u))
+        dkappa = 0.5 * self.k1 / self.w / np.cosh(np.clip(u, -300, 300)) ** 2
+        return PathSample(
+            s=s,
+            x=np.interp(s, self._s, self._x),
+            y=np.interp(s, self._s, self._y),
+            theta=self._theta(s),
+            kappa=kappa,
+            dkappa=dkappa,
+        )
+
+
+def test_kappa_spike_between_samples_is_bounded_or_refused():
+    """The planner's own check sees a κ' spike narrower than its uniform samples.
+
+    Certified or refused: either the result keeps the lateral jerk everywhere (dense
+    exact samples of the output, every 0.1 mm of arc length near the spike) and passes
+    the independent verification, or planning fails with PlanningError naming a limit.
+    """
+    path = _SpikePath()
+    limits = Limits()
+    try:
+        traj = CasadiTiming().parameterize(path, limits)
+    except PlanningError as exc:
+        assert "limit" in str(exc) or "verification" in str(exc)
+        return
+    assert verify(traj).ok
+    near = np.linspace(path.s0 - 0.02, path.s0 + 0.02, 401)
+    smp = traj.at(traj.profile.time_at(near))
+    assert np.max(np.abs(smp.jerk_n)) <= limits.jerk_max * 1.01
+    # The spike is where the speed is limited: slower there than on the plain arc.
+    assert smp.v.min() < (limits.jerk_max / (path.k1 / (2 * path.w))) ** (1 / 3) * 1.05
+
+
+def test_curvature_samples_refine_only_where_needed(al_path):
+    from comfort_planner.casadi_timing import _CurvatureSamples
+
+    grid = Grid.for_path(al_path, 0.25)
+    curv = _CurvatureSamples.build(al_path, grid.s)
+    n = grid.s.size - 1
+    assert curv.s.size < 4 * 9 * n  # adaptive, not uniformly dense
+    spike = _SpikePath()
+    g2 = Grid.for_path(spike, 0.25)
+    c2 = _CurvatureSamples.build(spike, g2.s)
+    # The spike's peak κ' is found to within 2 %.
+    assert c2.dkappa.max() == pytest.approx(spike.k1 / (2 * spike.w), rel=0.02)
