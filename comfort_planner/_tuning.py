@@ -90,7 +90,7 @@ class Tuning(enum.Enum):
         """``(strategy, tolerance, lateral_ratio)`` of this preset."""
         if self is Tuning.FULL:
             return TuningStrategy.BEST, 2e-3, RatioSearch()
-        return TuningStrategy.PER_SEGMENT, 5e-3, RatioSearch(low=1.0, high=4.0, evaluations=4)
+        return TuningStrategy.PER_SEGMENT, 5e-3, RatioSearch(low=0.5, high=8.0, evaluations=5)
 
 
 @dataclass(frozen=True, eq=False)

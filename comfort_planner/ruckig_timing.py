@@ -24,6 +24,7 @@ package sends the problem to a remote service.
 
 from __future__ import annotations
 
+import math
 import time
 from itertools import pairwise
 
@@ -202,11 +203,16 @@ class RuckigTiming(TunedBaseline):
         otg = ruckig.Ruckig(1)
         stats = {"ruckig_calls": 0}
 
-        def pieces_for(scales: np.ndarray, rho: float):
-            """Piece edges (m), caps (m/s), accelerations (m/s²), segment of each piece."""
-            edges, caps, accs, segs = [bounds[0]], [], [], []
-            for j in range(n_seg):
-                a_n = min(1.0, rho * scales[j]) * limits.a_max
+        layouts: dict[tuple[int, float], tuple[list, list]] = {}
+
+        def segment_pieces(j: int, a_n: float) -> tuple[list, list]:
+            """Piece ends (m) and caps (m/s) of segment ``j`` under the lateral bound a_n.
+
+            Depends on the segment and a_n only, so the tuning, which moves one scale at a
+            time, reuses it for every segment whose bound did not change.
+            """
+            key = (j, a_n)
+            if key not in layouts:
                 cap = np.minimum(
                     np.minimum(limits.v_max, np.sqrt(a_n / np.maximum(kb[j], 1e-12))),
                     wheel_cap[j],
@@ -214,12 +220,21 @@ class RuckigTiming(TunedBaseline):
                 starts = _split_levels(cap, self.cap_ratio, top).tolist()
                 starts = _merge_short(starts, fine[j], cap, self.min_piece_length)
                 ends = starts[1:] + [cap.size]
-                for b, e in zip(starts, ends, strict=True):
-                    edges.append(fine[j][e])
-                    caps.append(float(cap[b:e].min()))
-                    accs.append(scales[j] * limits.a_max)
-                    segs.append(j)
-                edges[-1] = bounds[j + 1]
+                piece_ends = [float(fine[j][e]) for e in ends]
+                piece_ends[-1] = float(bounds[j + 1])
+                caps = [float(cap[b:e].min()) for b, e in zip(starts, ends, strict=True)]
+                layouts[key] = (piece_ends, caps)
+            return layouts[key]
+
+        def pieces_for(scales: np.ndarray, rho: float):
+            """Piece edges (m), caps (m/s), accelerations (m/s²), segment of each piece."""
+            edges, caps, accs, segs = [bounds[0]], [], [], []
+            for j in range(n_seg):
+                piece_ends, piece_caps = segment_pieces(j, min(1.0, rho * scales[j]) * limits.a_max)
+                edges.extend(piece_ends)
+                caps.extend(piece_caps)
+                accs.extend([scales[j] * limits.a_max] * len(piece_caps))
+                segs.extend([j] * len(piece_caps))
             return np.array(edges), np.array(caps), np.array(accs), np.array(segs)
 
         def junction_speeds(edges, caps, accs) -> np.ndarray:
@@ -267,7 +282,7 @@ class RuckigTiming(TunedBaseline):
                 slack = 1e-9 * max(1.0, abs(edges[i + 1]))
                 if ext.max > edges[i + 1] + slack or ext.min < edges[i] - slack:
                     raise PlanningError(f"ruckig overshoots piece {i}", "overshoot")
-                if not np.isclose(sum(prof.t), out.duration, rtol=1e-9, atol=1e-12):
+                if not math.isclose(sum(prof.t), out.duration, rel_tol=1e-9, abs_tol=1e-12):
                     raise PlanningError("ruckig phases do not add up", "internal")
                 for k in range(7):
                     if prof.t[k] > _MIN_PHASE:

@@ -175,6 +175,7 @@ class ToppraTiming(TunedBaseline):
         ) ** 2
         identity = toppra.SplineInterpolator([0.0, length], [[0.0], [length]])
         stats = {"toppra_runs": 0}
+        speeds: dict[float, np.ndarray] = {}  # trip time -> toppra's ṡ at the grid points
 
         def run(accel_int: np.ndarray, cap2_int: np.ndarray) -> TimeProfile:
             accel = np.append(accel_int, accel_int[-1])
@@ -202,9 +203,7 @@ class ToppraTiming(TunedBaseline):
             u = (x[1:] - x[:-1]) / (2.0 * delta)
             dt = 2.0 * delta / (sd[:-1] + sd[1:])
             t = np.concatenate([[0.0], np.cumsum(dt)])
-            out = ParametrizeConstAccel(identity, grid, sd)
-            if not np.isclose(out.duration, t[-1], rtol=1e-9, atol=0.0):
-                raise PlanningError("toppra output and its knots disagree", status="internal")
+            speeds[t[-1]] = sd  # for the one cross-check of the returned candidate
             return TimeProfile(t=t, s=grid[:-1], v=sd[:-1], a=u, jerk=np.zeros(u.size))
 
         def evaluate(scales: np.ndarray, rho: float) -> Candidate:
@@ -249,6 +248,11 @@ class ToppraTiming(TunedBaseline):
         finally:
             logger.setLevel(level)
         best = outcome.best
+        # The knots written above are toppra's own constant-acceleration output: checked
+        # once, on the returned candidate, against toppra's parametriser.
+        out = ParametrizeConstAccel(identity, grid, speeds[best.profile.duration])
+        if not np.isclose(out.duration, best.profile.duration, rtol=1e-9, atol=0.0):
+            raise PlanningError("toppra output and its knots disagree", status="internal")
         elapsed = time.perf_counter() - t_start
         info = {
             "library": f"toppra {_version('toppra')}",
