@@ -313,3 +313,22 @@ def test_scurve_distance_matches_ruckig(v1, dv, accel, jerk):
     assert d == pytest.approx(pos[0], rel=1e-7, abs=1e-9)
     # reachable_speed inverts it.
     assert reachable_speed(v1, d, v2 + 1.0, accel, jerk) == pytest.approx(v2, rel=1e-7)
+
+
+@pytest.mark.parametrize("name", ["toppra", "ruckig"])
+def test_fast_tuning_close_to_full(name, path):
+    """The default (fast) tuning's trip is within 0.5 % of the exhaustive search's, with
+    far fewer evaluations, and both say which tuning made them."""
+    from comfort_planner._tuning import Tuning
+
+    cls = {"toppra": ToppraTiming, "ruckig": RuckigTiming}[name]
+    assert cls().tuning is Tuning.FAST
+    fast = cls().parameterize(path, Limits())
+    full = cls(tuning=Tuning.FULL).parameterize(path, Limits())
+    assert (fast.info["tuning"], full.info["tuning"]) == ("fast", "full")
+    assert abs(fast.duration / full.duration - 1.0) < 0.005
+    assert fast.info["evaluations"] < 0.5 * full.info["evaluations"]
+    # Both still meet the comfort bound by the independent recomputation.
+    for traj in (fast, full):
+        aw = segment_aw(recompute(traj), traj.limits, path.segment_bounds.size - 1)
+        assert np.all(aw <= traj.limits.aw_max * 1.02)

@@ -83,3 +83,99 @@ def test_every_timing_module_is_a_cli_method():
     assert set(method_names()) == modules == {"casadi", "toppra", "ruckig"}
     choices = next(a.choices for a in build_parser()._actions if a.dest == "method")
     assert set(choices) == modules | {"all"}
+
+
+# ----------------------------------------------------------------- imports and registry
+
+_HEAVY = ("scipy.signal", "scipy.stats", "casadi", "toppra", "ruckig", "matplotlib")
+
+
+def _modules_after(code: str) -> set[str]:
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-c", code + "\nimport sys, json; print(json.dumps(sorted(sys.modules)))"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return set(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def test_package_import_is_light_and_registry_complete():
+    """``import comfort_planner`` loads no solver, plotting or scipy.signal/stats module,
+    yet ``METHODS`` already lists every method (issue 14)."""
+    mods = _modules_after(
+        "import comfort_planner as cp\n"
+        "assert set(cp.METHODS) == {'casadi', 'toppra', 'ruckig'}, cp.METHODS\n"
+        "assert cp.timing.method_names()[0] == 'casadi'"
+    )
+    assert not [m for m in _HEAVY if m in mods]
+
+
+def test_cli_help_is_light():
+    """``plan --help`` and ``track --help`` build their parsers without heavy imports."""
+    for code in (
+        "from comfort_planner.cli import build_parser\nbuild_parser().format_help()",
+        "from smc.cli import build_parser\nbuild_parser().format_help()",
+    ):
+        mods = _modules_after(code)
+        assert not [m for m in (*_HEAVY, "scipy.interpolate") if m in mods], code
+
+
+def test_lazy_entry_constructs_the_registered_class():
+    from comfort_planner.casadi_timing import CasadiTiming
+    from comfort_planner.timing import METHODS, get_method, method_class
+
+    assert method_class("casadi") is CasadiTiming
+    assert METHODS["casadi"] is CasadiTiming  # replaced by the real class once imported
+    assert isinstance(get_method("casadi"), CasadiTiming)
+    with pytest.raises(KeyError, match="unknown method"):
+        get_method("nope")
+
+
+# ----------------------------------------------------------------- progress
+
+
+def test_progress_prints_only_when_enabled_and_late(monkeypatch):
+    import io
+
+    from comfort_planner import progress as prog
+
+    quiet = io.StringIO()  # not a TTY: auto mode prints nothing
+    with prog.Progress("tuning", None, stream=quiet) as p:
+        p.advance(5)
+    assert quiet.getvalue() == "" and p.done == 5
+
+    early = io.StringIO()  # enabled, but the work ended before the delay
+    with prog.Progress("tuning", 10, stream=early, enabled=True) as p:
+        p.advance()
+    assert early.getvalue() == ""
+
+    monkeypatch.setattr(prog, "DELAY_S", 0.0)
+    shown = io.StringIO()
+    with prog.Progress("toppra: tuning", 10, stream=shown, enabled=True) as p:
+        p.advance(3, note="evaluations")
+        p.advance()  # rate-limited: no second redraw within INTERVAL_S
+    text = shown.getvalue()
+    assert "toppra: tuning: 3/10 evaluations" in text
+    assert "4/10" not in text
+    assert text.endswith("\r") and text.count("\r") == 3  # drawn once, then cleared
+
+
+def test_cli_tuning_option_reaches_the_baselines(tmp_path, capsys):
+    import json
+
+    from comfort_planner.cli import main
+
+    route = tmp_path / "r.csv"
+    route.write_text("name,x,y,theta\nA,0,0,0\nB,4,0,0\nC,6,2,1.5707963267948966\n")
+    for tuning in ("fast", "full"):
+        report = tmp_path / f"{tuning}.json"
+        code = main([str(route), "--method", "ruckig", "--tuning", tuning, "--report", str(report)])
+        assert code == 0
+        assert json.loads(report.read_text())["solver"]["tuning"] == tuning
+    assert main([str(route), "--tuning", "slow"]) == 2
+    capsys.readouterr()
