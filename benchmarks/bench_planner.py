@@ -1,69 +1,259 @@
-"""Planner benchmark: planning time vs route size and grid density, trip time vs grid.
+"""Planner speed benchmark: every target of issue 13 in one run, old against new.
 
-Run: ``python benchmarks/bench_planner.py`` (prints a Markdown table). Not a test.
-Each timing is the best of ``--repeat`` runs in-process after imports; "cold" is the
-first call for a grid layout (NLP built and cached), "warm" a repeat with the cached
-NLP. Path construction is timed separately.
+Run: ``python benchmarks/bench_planner.py [--repeat 5] [--quick] [--json out.json]``
+(prints Markdown tables). Not a test.
+
+Times are **CPU seconds** (the machine is shared with other jobs, so wall-clock times are
+noisy; CPU time of the measuring process or of its child). In-process figures take the
+best of ``--repeat`` interleaved rounds: in every round the legacy NLP (CasADi
+differentiates the whole expanded graph, ``CasadiTiming(_legacy_nlp=True)``) and the
+structured one (kernels + ``Function.map`` + assembled derivatives) run one after the
+other, so both see the same machine load; "first call" clears the NLP and curvature
+caches before the call (NLP built), "repeat" reuses them. Process-level figures run the
+command in a subprocess and read its CPU time and peak memory from ``getrusage``.
+
+Measured:
+
+* A–L first call and repeat call, in process, old vs new (ratio), with trip times
+  (must agree to 1e-6 relative) and IPOPT iterations;
+* ``import comfort_planner``, ``plan --help``, ``track --help`` and
+  ``plan waypoints/AL.csv`` as processes (with bare ``python -c pass`` for reference);
+* generated routes of 200 and 800 waypoints: first call CPU time and peak memory in a
+  fresh process per method, old vs new (``--quick`` skips the legacy run at 800, which
+  takes tens of seconds and ~0.8 GB);
+* ``plan waypoints/AL.csv --method all`` with ``--tuning fast`` and ``--tuning full``:
+  process CPU time and the baselines' trip times against CasADi for both tunings.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import platform
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-import numpy as np
-
-from comfort_planner import Limits
-from comfort_planner.casadi_timing import CasadiTiming, _build_solver
-from comfort_planner.path import smooth_path
-from waypoints import bundled, load_route
-from waypoints.generate import random_route
+ROOT = Path(__file__).resolve().parents[1]
+AL = str(ROOT / "waypoints" / "AL.csv")
+BIN = Path(sys.executable).parent
 
 
-def _time(fn, repeat):
-    best = np.inf
-    out = None
-    for _ in range(repeat):
+def _child(argv: list[str]) -> dict:
+    """Run ``argv``; its own CPU seconds (user + sys), peak RSS (MB), exit code, output."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+        proc = subprocess.Popen(argv, stdout=out, stderr=err, text=True, cwd=ROOT)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        return {
+            "cpu_s": usage.ru_utime + usage.ru_stime,
+            "wall_s": wall,
+            "maxrss_mb": usage.ru_maxrss / 1024.0,
+            "code": proc.returncode,
+            "stdout": out.read(),
+            "stderr": err.read(),
+        }
+
+
+def _best_child(argv: list[str], repeat: int) -> dict:
+    runs = [_child(argv) for _ in range(repeat)]
+    best = min(runs, key=lambda r: r["cpu_s"])
+    return {**best, "cpu_s": best["cpu_s"]}
+
+
+def worker(n_waypoints: int, legacy: bool) -> None:
+    """One first call on a generated route in this (fresh) process; prints JSON."""
+    from comfort_planner import Limits
+    from comfort_planner.casadi_timing import CasadiTiming
+    from comfort_planner.path import smooth_path
+    from waypoints.generate import random_route
+
+    path = smooth_path(random_route(n_waypoints, seed=n_waypoints))
+    method = CasadiTiming(_legacy_nlp=legacy)
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    t0 = time.process_time()
+    traj = method.parameterize(path, Limits())
+    cpu = time.process_time() - t0
+    t1 = time.process_time()
+    method.parameterize(path, Limits())
+    repeat = time.process_time() - t1
+    print(
+        json.dumps(
+            {
+                "first_cpu_s": cpu,
+                "repeat_cpu_s": repeat,
+                "rss_before_mb": rss0,
+                "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                "trip_s": traj.duration,
+                "iterations": traj.info["iterations"],
+                "intervals": traj.info["intervals"],
+                "length_m": float(path.length),
+            }
+        )
+    )
+
+
+def in_process(repeat: int) -> list[dict]:
+    """A–L first and repeat calls, old and new NLP interleaved."""
+    from comfort_planner import Limits
+    from comfort_planner import casadi_timing as ct
+    from comfort_planner.path import smooth_path
+    from waypoints import load_route
+
+    path = smooth_path(load_route(AL))
+    limits = Limits()
+    best: dict = {}
+    for _ in range(repeat):
+        for legacy in (True, False):
+            m = ct.CasadiTiming(_legacy_nlp=legacy)
+            ct._build_solver.cache_clear()
+            ct._CURVATURE_CACHE.clear()
+            t0 = time.process_time()
+            first = m.parameterize(path, limits)
+            t_first = time.process_time() - t0
+            t0 = time.process_time()
+            again = m.parameterize(path, limits)
+            t_repeat = time.process_time() - t0
+            key = "old" if legacy else "new"
+            rec = best.setdefault(key, {"first": float("inf"), "repeat": float("inf")})
+            rec["first"] = min(rec["first"], t_first)
+            rec["repeat"] = min(rec["repeat"], t_repeat)
+            rec["trip"] = again.duration
+            rec["iterations"] = first.info["iterations"]
+            assert first.duration == again.duration
+    # Where the first call goes: the NLP build alone.
+    from comfort_planner.casadi_timing import Grid, _CurvatureSamples, _Envelope
+
+    grid = Grid.for_path(path, 0.25)
+    env = _Envelope.from_samples(_CurvatureSamples.build(path, grid.s), grid.s)
+    for legacy, key in ((True, "old"), (False, "new")):
+        b = float("inf")
+        for _ in range(repeat):
+            ct._build_solver.cache_clear()
+            t0 = time.process_time()
+            ct._build_solver(grid.counts, env.curved, 3000, 1e-8, "mumps", legacy)
+            b = min(b, time.process_time() - t0)
+        best[key]["build"] = b
+    return [best]
+
+
+def _method_all(tuning: str) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        rep = os.path.join(tmp, "r.json")
+        r = _child([str(BIN / "plan"), AL, "--method", "all", "--tuning", tuning, "--report", rep])
+        methods = json.loads(Path(rep).read_text())["methods"] if os.path.exists(rep) else {}
+    trips = {k: v["duration_s"] for k, v in methods.items()}
+    return {**r, "trips": trips}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="skip the legacy NLP at 800 waypoints")
+    ap.add_argument("--json", help="also write the figures here")
+    ap.add_argument("--worker", nargs=2, metavar=("N", "LEGACY"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.worker:
+        worker(int(args.worker[0]), args.worker[1] == "1")
+        return
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = (float("nan"),) * 3
     print(
-        f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-        f"python {platform.python_version()}"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, python "
+        f"{platform.python_version()}; load average {load[0]:.1f} (shared machine: CPU times)"
     )
-    limits = Limits()
+    results: dict = {}
+
+    ip = in_process(args.repeat)[0]
+    results["AL_in_process"] = ip
+    print("\n| A–L, in process (CPU s) | old NLP | new NLP | old/new |")
+    print("|---|---|---|---|")
+    for k, label in (("build", "NLP build"), ("first", "first call"), ("repeat", "repeat call")):
+        print(
+            f"| {label} | {ip['old'][k]:.3f} | {ip['new'][k]:.3f} | "
+            f"×{ip['old'][k] / ip['new'][k]:.2f} |"
+        )
+    rel = abs(ip["new"]["trip"] / ip["old"]["trip"] - 1.0)
+    print(
+        f"| trip s / iterations | {ip['old']['trip']:.6f} / {ip['old']['iterations']} | "
+        f"{ip['new']['trip']:.6f} / {ip['new']['iterations']} | rel. diff {rel:.1e} |"
+    )
+
+    py = str(sys.executable)
+    procs = {
+        "python -c pass": [py, "-c", "pass"],
+        "import comfort_planner": [py, "-c", "import comfort_planner"],
+        "plan --help": [str(BIN / "plan"), "--help"],
+        "track --help": [str(BIN / "track"), "--help"],
+        "plan waypoints/AL.csv": [str(BIN / "plan"), AL],
+    }
+    print("\n| process | CPU s (best of runs) | peak MB | exit |")
+    print("|---|---|---|---|")
+    results["processes"] = {}
+    for label, argv in procs.items():
+        r = _best_child(argv, args.repeat)
+        results["processes"][label] = {k: r[k] for k in ("cpu_s", "wall_s", "maxrss_mb", "code")}
+        print(f"| `{label}` | {r['cpu_s']:.3f} | {r['maxrss_mb']:.0f} | {r['code']} |")
 
     print(
-        "\n| route | waypoints | length m | path ms | grid ds m | intervals | cold ms | warm ms "
+        "\n| generated route | intervals | NLP | first call CPU s | repeat CPU s | peak MB "
         "| iterations | trip s |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    routes = [("A–L", load_route(bundled("AL.csv")))] + [
-        (f"random {n}", random_route(n, seed=n)) for n in (12, 48, 192)
-    ]
-    for label, route in routes:
-        t_path, path = _time(lambda route=route: smooth_path(route), args.repeat)
-        grids = (0.5, 0.25, 0.125, 0.0625) if label == "A–L" else (0.25,)
-        for ds in grids:
-            method = CasadiTiming(ds=ds)
-            _build_solver.cache_clear()
-            t0 = time.perf_counter()
-            traj = method.parameterize(path, limits)
-            cold = time.perf_counter() - t0
-            warm, traj = _time(lambda m=method, p=path: m.parameterize(p, limits), args.repeat)
+    print("|---|---|---|---|---|---|---|---|")
+    results["long_routes"] = {}
+    for n in (200, 800):
+        for legacy in (True, False):
+            if legacy and n == 800 and args.quick:
+                continue
+            r = _child([py, __file__, "--worker", str(n), "1" if legacy else "0"])
+            if r["code"] != 0:
+                print(f"| {n} waypoints | – | {'old' if legacy else 'new'} | failed | | | | |")
+                continue
+            w = json.loads(r["stdout"].strip().splitlines()[-1])
+            results["long_routes"][f"{n}_{'old' if legacy else 'new'}"] = w
             print(
-                f"| {label} | {len(route)} | {path.length:.1f} | {t_path * 1e3:.0f} | {ds} | "
-                f"{traj.info['intervals']} | {cold * 1e3:.0f} | {warm * 1e3:.0f} | "
-                f"{traj.info['iterations']} | {traj.duration:.3f} |"
+                f"| {n} waypoints ({w['length_m']:.0f} m) | {w['intervals']} | "
+                f"{'old' if legacy else 'new'} | {w['first_cpu_s']:.2f} | "
+                f"{w['repeat_cpu_s']:.2f} | {w['maxrss_mb']:.0f} | {w['iterations']} | "
+                f"{w['trip_s']:.3f} |"
             )
+
+    print(
+        "\n| `plan AL.csv --method all` | CPU s | casadi trip s | toppra / casadi "
+        "| ruckig / casadi |"
+    )
+    print("|---|---|---|---|---|")
+    results["method_all"] = {}
+    for tuning in ("fast", "full"):
+        r = _method_all(tuning)
+        tr = r["trips"]
+        results["method_all"][tuning] = {k: r[k] for k in ("cpu_s", "wall_s", "code", "trips")}
+        if "casadi" not in tr:
+            print(f"| `--tuning {tuning}` | {r['cpu_s']:.2f} | failed ({r['code']}) | | |")
+            continue
+        print(
+            f"| `--tuning {tuning}` | {r['cpu_s']:.2f} | {tr['casadi']:.3f} | "
+            f"{tr['toppra'] / tr['casadi']:.4f} | {tr['ruckig'] / tr['casadi']:.4f} |"
+        )
+    fa, fu = results["method_all"]["fast"]["trips"], results["method_all"]["full"]["trips"]
+    if fa and fu:
+        diffs = {k: fa[k] / fu[k] - 1.0 for k in ("toppra", "ruckig")}
+        print(
+            "\nfast vs full tuning, trip time: "
+            + ", ".join(f"{k} {100 * d:+.2f} %" for k, d in diffs.items())
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
 
 
 if __name__ == "__main__":
