@@ -6,11 +6,12 @@ straights and 90°/45° turns), and each output goes through the same independen
 verification (:func:`comfort_planner.verify`). Prints Markdown: one row per route and
 a summary of trip-time ratios to CasADi. Not a test.
 
-    python benchmarks/bench_compare.py [--routes 20] [--fast] [--json rows.json]
+    python benchmarks/bench_compare.py [--routes 20] [--tuning fast|full|both] [--json rows.json]
 
-``--fast`` uses per-segment tuning with a fixed lateral ratio for the baselines
-(seconds instead of tens of seconds per route) — a weaker baseline, so the default
-is the full search.
+``--tuning`` picks the baselines' tuning preset (:class:`comfort_planner._tuning.Tuning`):
+``fast`` (the library default), ``full`` (the exhaustive search) or ``both`` (each
+baseline twice, so the fast preset's trip times are compared with the full search's in
+the same run). Planning times are CPU seconds (the machine is shared).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import time
 import numpy as np
 
 from comfort_planner import Limits, verify
-from comfort_planner._tuning import RatioSearch, TuningStrategy
+from comfort_planner._tuning import Tuning
 from comfort_planner.casadi_timing import CasadiTiming
 from comfort_planner.path import smooth_path
 from comfort_planner.ruckig_timing import RuckigTiming
@@ -33,49 +34,46 @@ from waypoints import bundled, load_route
 from waypoints.generate import random_route
 
 
-def methods(fast: bool) -> dict:
-    """The three methods, baselines at full or fast tuning."""
-    opts = (
-        {"strategy": TuningStrategy.PER_SEGMENT, "lateral_ratio": RatioSearch(fixed=2.5)}
-        if fast
-        else {}
-    )
-    return {
-        "casadi": CasadiTiming(),
-        "toppra": ToppraTiming(**opts),
-        "ruckig": RuckigTiming(**opts),
-    }
+def methods(tuning: str) -> dict:
+    """CasADi and the baselines at the requested tuning (``-full`` suffix under ``both``)."""
+    out = {"casadi": CasadiTiming()}
+    for t in ("fast", "full") if tuning == "both" else (tuning,):
+        suffix = "-full" if tuning == "both" and t == "full" else ""
+        out["toppra" + suffix] = ToppraTiming(tuning=Tuning(t))
+        out["ruckig" + suffix] = RuckigTiming(tuning=Tuning(t))
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--routes", type=int, default=20)
-    ap.add_argument("--fast", action="store_true")
+    ap.add_argument("--tuning", choices=("fast", "full", "both"), default="fast")
     ap.add_argument("--json")
     args = ap.parse_args()
     print(
         f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python "
-        f"{platform.python_version()}; baselines {'fast' if args.fast else 'full'} tuning"
+        f"{platform.python_version()}; baselines: {args.tuning} tuning; planning times CPU s"
     )
     limits = Limits()
     routes = [("A–L", load_route(bundled("AL.csv")))]
     rng = np.random.default_rng(2026)
     for i in range(args.routes):
         routes.append((f"gen{i:02d}", random_route(int(rng.integers(4, 17)), seed=1000 + i)))
-    ms = methods(args.fast)
+    ms = methods(args.tuning)
+    others = [n for n in ms if n != "casadi"]
     rows = []
     print(
-        "\n| route | wp | m | casadi s | toppra ratio | ruckig ratio | plan ms c/t/r | "
-        "limits c/t/r | lateral jerk c/t/r |"
+        f"\n| route | wp | m | casadi s | {' | '.join(f'{n} ratio' for n in others)} | "
+        f"plan ms {'/'.join(ms)} | limits | lateral jerk |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---" * (7 + len(others)) + "|")
     for label, route in routes:
         path = smooth_path(route)
         row = {"route": label, "waypoints": len(route), "length_m": path.length}
         for name, m in ms.items():
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             traj = m.parameterize(path, limits)
-            el = time.perf_counter() - t0
+            el = time.process_time() - t0
             failed = {c.name for c in verify(traj).failures()}
             smp = traj.sample(0.01)
             row[name] = {
@@ -94,8 +92,8 @@ def main() -> None:
 
         print(
             f"| {label} | {len(route)} | {path.length:.1f} | {c['duration_s']:.2f} | "
-            f"{row['toppra']['duration_s'] / c['duration_s']:.3f} | "
-            f"{row['ruckig']['duration_s'] / c['duration_s']:.3f} | "
+            + " | ".join(f"{row[n]['duration_s'] / c['duration_s']:.3f}" for n in others)
+            + " | "
             + "/".join(f"{row[n]['planning_time_s'] * 1e3:.0f}" for n in ms)
             + " | "
             + "/".join(mark(row[n]) for n in ms)
@@ -106,23 +104,30 @@ def main() -> None:
         )
     print("\n| method | trip-time ratio to CasADi: mean | min | max | CasADi shorter by (mean) |")
     print("|---|---|---|---|---|")
-    for name in ("toppra", "ruckig"):
+    for name in others:
         r = np.array([row[name]["duration_s"] / row["casadi"]["duration_s"] for row in rows])
         print(
             f"| {name} | {r.mean():.3f} | {r.min():.3f} | {r.max():.3f} | "
             f"{100 * (1 - 1 / r.mean()):.1f} % |"
         )
     best = np.array(
-        [
-            min(row["toppra"]["duration_s"], row["ruckig"]["duration_s"])
-            / row["casadi"]["duration_s"]
-            for row in rows
-        ]
+        [min(row[n]["duration_s"] for n in others) / row["casadi"]["duration_s"] for row in rows]
     )
     print(
         f"| best baseline per route | {best.mean():.3f} | {best.min():.3f} | {best.max():.3f} | "
         f"{100 * (1 - 1 / best.mean()):.1f} % |"
     )
+    if args.tuning == "both":
+        print("\n| baseline | fast / full trip time: mean | min | max | CPU time fast / full |")
+        print("|---|---|---|---|---|")
+        for name in ("toppra", "ruckig"):
+            r = np.array(
+                [row[name]["duration_s"] / row[name + "-full"]["duration_s"] for row in rows]
+            )
+            cpu = sum(row[name]["planning_time_s"] for row in rows) / sum(
+                row[name + "-full"]["planning_time_s"] for row in rows
+            )
+            print(f"| {name} | {r.mean():.4f} | {r.min():.4f} | {r.max():.4f} | {cpu:.2f} |")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=2)

@@ -10,7 +10,8 @@ differentiates the whole expanded graph, ``CasadiTiming(_legacy_nlp=True)``) and
 structured one (kernels + ``Function.map`` + assembled derivatives) run one after the
 other, so both see the same machine load; "first call" clears the NLP and curvature
 caches before the call (NLP built), "repeat" reuses them. Process-level figures run the
-command in a subprocess and read its CPU time and peak memory from ``getrusage``.
+command in a subprocess and read its own CPU time (``os.wait4``); peak memory of the
+long-route runs is each worker's VmHWM.
 
 Measured:
 
@@ -44,7 +45,7 @@ BIN = Path(sys.executable).parent
 
 
 def _child(argv: list[str]) -> dict:
-    """Run ``argv``; its own CPU seconds (user + sys), peak RSS (MB), exit code, output."""
+    """Run ``argv``; its own CPU seconds (user + sys), exit code and output."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         t0 = time.perf_counter()
         proc = subprocess.Popen(argv, stdout=out, stderr=err, text=True, cwd=ROOT)
@@ -56,7 +57,6 @@ def _child(argv: list[str]) -> dict:
         return {
             "cpu_s": usage.ru_utime + usage.ru_stime,
             "wall_s": wall,
-            "maxrss_mb": usage.ru_maxrss / 1024.0,
             "code": proc.returncode,
             "stdout": out.read(),
             "stderr": err.read(),
@@ -69,6 +69,16 @@ def _best_child(argv: list[str], repeat: int) -> dict:
     return {**best, "cpu_s": best["cpu_s"]}
 
 
+def _peak_mb() -> float:
+    """This process's peak resident memory, MB (VmHWM: unlike ``ru_maxrss`` it does not
+    inherit the parent's peak through fork/exec)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
 def worker(n_waypoints: int, legacy: bool) -> None:
     """One first call on a generated route in this (fresh) process; prints JSON."""
     from comfort_planner import Limits
@@ -78,7 +88,7 @@ def worker(n_waypoints: int, legacy: bool) -> None:
 
     path = smooth_path(random_route(n_waypoints, seed=n_waypoints))
     method = CasadiTiming(_legacy_nlp=legacy)
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rss0 = _peak_mb()
     t0 = time.process_time()
     traj = method.parameterize(path, Limits())
     cpu = time.process_time() - t0
@@ -91,7 +101,7 @@ def worker(n_waypoints: int, legacy: bool) -> None:
                 "first_cpu_s": cpu,
                 "repeat_cpu_s": repeat,
                 "rss_before_mb": rss0,
-                "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                "maxrss_mb": _peak_mb(),
                 "trip_s": traj.duration,
                 "iterations": traj.info["iterations"],
                 "intervals": traj.info["intervals"],
@@ -197,13 +207,13 @@ def main() -> None:
         "track --help": [str(BIN / "track"), "--help"],
         "plan waypoints/AL.csv": [str(BIN / "plan"), AL],
     }
-    print("\n| process | CPU s (best of runs) | peak MB | exit |")
-    print("|---|---|---|---|")
+    print("\n| process | CPU s (best of runs) | exit |")
+    print("|---|---|---|")
     results["processes"] = {}
     for label, argv in procs.items():
         r = _best_child(argv, args.repeat)
-        results["processes"][label] = {k: r[k] for k in ("cpu_s", "wall_s", "maxrss_mb", "code")}
-        print(f"| `{label}` | {r['cpu_s']:.3f} | {r['maxrss_mb']:.0f} | {r['code']} |")
+        results["processes"][label] = {k: r[k] for k in ("cpu_s", "wall_s", "code")}
+        print(f"| `{label}` | {r['cpu_s']:.3f} | {r['code']} |")
 
     print(
         "\n| generated route | intervals | NLP | first call CPU s | repeat CPU s | peak MB "

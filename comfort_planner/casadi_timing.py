@@ -406,7 +406,9 @@ def _structured_nlp(layout: _Layout, opts: dict):
         ),
     }
     nlp = {"x": x, "p": p, "f": f, "g": g}
-    # No Lagrangian gradient (it only feeds lam_p, which nothing here reads).
+    # No Lagrangian gradient (it only feeds lam_p, which nothing here reads). Not
+    # expanded: expanding the mapped kernels to one SX graph costs ~10x the build (1 s
+    # at 3000 intervals) and made no iteration faster when measured.
     full = {**opts, **derivatives, "calc_lam_p": False, "no_nlp_grad": True}
     return ca.nlpsol("comfort_time", "ipopt", nlp, full)
 
