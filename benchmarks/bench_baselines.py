@@ -7,7 +7,8 @@ Runs every baseline with every tuning strategy on the path from ``make_path()``
 
 Usage::
 
-    python benchmarks/bench_baselines.py [--repeat N] [--strategies best|all] [--json rows.json]
+    python benchmarks/bench_baselines.py [--repeat N] [--strategies best|all]
+        [--tuning fast|full] [--json rows.json]
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from _paths import make_path  # noqa: E402
 
-from comfort_planner._tuning import TuningStrategy  # noqa: E402
+from comfort_planner._tuning import Tuning, TuningStrategy  # noqa: E402
 from comfort_planner.geometry import PathLike  # noqa: E402
 from comfort_planner.limits import Limits  # noqa: E402
 from comfort_planner.ruckig_timing import RuckigTiming  # noqa: E402
@@ -39,6 +40,7 @@ def run_baselines(
     route: str = "test",
     strategies: Iterable[TuningStrategy] = tuple(TuningStrategy),
     repeat: int = 1,
+    tuning: Tuning = Tuning.FULL,
 ) -> list[dict]:
     """Plan ``path`` with every baseline and strategy; one result row per pair.
 
@@ -53,7 +55,10 @@ def run_baselines(
     strategies : iterable of TuningStrategy
         Tuning strategies to run.
     repeat : int
-        Runs per pair; the planning time reported is the fastest (s).
+        Runs per pair; the planning time reported is the fastest (CPU s: the machine is
+        shared).
+    tuning : Tuning
+        Preset for the options other than the strategy (tolerance, lateral ratio search).
 
     Returns
     -------
@@ -66,15 +71,16 @@ def run_baselines(
         for strategy in strategies:
             best_time = float("inf")
             for _ in range(repeat):
-                t0 = time.perf_counter()
-                traj = cls(strategy=strategy).parameterize(path, limits)
-                best_time = min(best_time, time.perf_counter() - t0)
+                t0 = time.process_time()
+                traj = cls(strategy=strategy, tuning=tuning).parameterize(path, limits)
+                best_time = min(best_time, time.process_time() - t0)
             info = traj.info
             rows.append(
                 {
                     "route": route,
                     "method": name,
                     "strategy": strategy.value,
+                    "tuning": tuning.value,
                     "planning_time_s": best_time,
                     "trip_time_s": traj.duration,
                     "winner": info["winner"],
@@ -101,9 +107,17 @@ def main(argv: list[str] | None = None) -> int:
         default="all",
         help="run only BEST (its rows still list every search's trip time) or all three",
     )
+    parser.add_argument(
+        "--tuning",
+        choices=["fast", "full"],
+        default="full",
+        help="preset for the tolerance and the lateral-ratio search (default full)",
+    )
     args = parser.parse_args(argv)
     strategies = (TuningStrategy.BEST,) if args.strategies == "best" else tuple(TuningStrategy)
-    rows = run_baselines(make_path(), Limits(), strategies=strategies, repeat=args.repeat)
+    rows = run_baselines(
+        make_path(), Limits(), strategies=strategies, repeat=args.repeat, tuning=Tuning(args.tuning)
+    )
     header = (
         f"{'route':6} {'method':7} {'strategy':12} {'plan [s]':>9} {'trip [s]':>9} "
         f"{'winner':24} {'rho':>5} {'evals':>5} {'aw max':>7} {'jerk_n':>7}"
