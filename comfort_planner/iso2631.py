@@ -279,10 +279,9 @@ def _list_hz(freqs) -> str:
 
 
 @functools.lru_cache(maxsize=64)
-def _design(weighting: Weighting, fs: float) -> tuple[np.ndarray, tuple[str, ...]]:
+def _design(weighting: Weighting, fs: float):
+    """Digital zeros, poles, gain and the dropped parts of a weighting at ``fs``."""
     p = weighting.parameters
-    from scipy import signal as sp_signal
-
     nyquist = 0.5 * fs
     if not nyquist > p.f1:
         raise ValueError(
@@ -323,10 +322,56 @@ def _design(weighting: Weighting, fs: float) -> tuple[np.ndarray, tuple[str, ...
     k_zpk = gain * np.prod([-q for q in poles]) / np.prod([-z for z in zeros])
     z_all = np.concatenate([np.zeros(n_origin), np.array(zeros, dtype=complex)])
     p_all = np.array(poles, dtype=complex)
-    zd, pd, kd = sp_signal.bilinear_zpk(z_all, p_all, float(np.real(k_zpk)), fs)
+    zd, pd, kd = _bilinear_zpk(z_all, p_all, float(np.real(k_zpk)), fs)
+    for a in (zd, pd):
+        a.setflags(write=False)
+    return zd, pd, kd, tuple(dropped)
+
+
+def _bilinear_zpk(z: np.ndarray, p: np.ndarray, k: float, fs: float):
+    """The bilinear transform s = 2 fs (1 − z⁻¹)/(1 + z⁻¹) of an analogue zpk.
+
+    The same mapping as :func:`scipy.signal.bilinear_zpk` (zeros at z = −1 for the
+    excess of poles over zeros); written out so that the weighting needs no
+    ``scipy.signal`` import (≈ 0.35 s of CPU at start-up).
+    """
+    fs2 = 2.0 * fs
+    zd = (fs2 + z) / (fs2 - z)
+    pd = (fs2 + p) / (fs2 - p)
+    zd = np.append(zd, -np.ones(p.size - z.size))
+    kd = k * float(np.real(np.prod(fs2 - z) / np.prod(fs2 - p)))
+    return zd, pd, kd
+
+
+@functools.lru_cache(maxsize=64)
+def _sos(weighting: Weighting, fs: float) -> np.ndarray:
+    """Second-order sections of the digital weighting (:func:`scipy.signal.zpk2sos`)."""
+    from scipy import signal as sp_signal
+
+    zd, pd, kd, _ = _design(weighting, fs)
     sos = sp_signal.zpk2sos(zd, pd, kd)
     sos.setflags(write=False)
-    return sos, tuple(dropped)
+    return sos
+
+
+def _iir_apply(zeros: np.ndarray, poles: np.ndarray, gain: float, x: np.ndarray) -> np.ndarray:
+    """Causal IIR filter ``gain·Π(1 − z_i q⁻¹)/Π(1 − p_i q⁻¹)`` applied to ``x`` from rest.
+
+    Evaluated as a product in the frequency domain (numpy's FFT) on a grid long enough
+    that the impulse response has decayed below 1e-16 of its size before it wraps around
+    (stable poles only), so the result equals the time-domain recursion
+    (:func:`scipy.signal.sosfilt`, ``lfilter``) to rounding.
+    """
+    r = float(np.max(np.abs(poles))) if poles.size else 0.0
+    if not r < 1.0:
+        raise ValueError("the digital filter is not stable")
+    tail = 1 if r == 0.0 else int(math.ceil(math.log(1e-16) / math.log(r))) + 16
+    n_fft = 1 << int(math.ceil(math.log2(x.size + tail)))
+    w = np.exp(-2j * np.pi * np.fft.rfftfreq(n_fft))  # q⁻¹ on the unit circle
+    num = np.prod(1.0 - zeros[:, None] * w[None, :], axis=0) if zeros.size else 1.0
+    den = np.prod(1.0 - poles[:, None] * w[None, :], axis=0) if poles.size else 1.0
+    y = np.fft.irfft(np.fft.rfft(x, n_fft) * (gain * num / den), n_fft)
+    return y[: x.size]
 
 
 def weighting_filter(weighting: Weighting, fs_hz: float) -> np.ndarray:
@@ -377,7 +422,7 @@ def weighting_filter(weighting: Weighting, fs_hz: float) -> np.ndarray:
         corners of one part (Wk's upward step, 2.37 and 3.35 Hz: 4.74 < fs ≤ 6.7 Hz).
     """
     # a fresh, writable copy: scipy's sosfilt refuses read-only coefficient arrays
-    return _design(_as_weighting(weighting), _check_fs(fs_hz))[0].copy()
+    return _sos(_as_weighting(weighting), _check_fs(fs_hz)).copy()
 
 
 def dropped_corners(weighting: Weighting, fs_hz: float) -> tuple[str, ...]:
@@ -385,7 +430,7 @@ def dropped_corners(weighting: Weighting, fs_hz: float) -> tuple[str, ...]:
 
     Empty when every corner lies below the Nyquist frequency (``fs_hz > 200`` Hz).
     """
-    return _design(_as_weighting(weighting), _check_fs(fs_hz))[1]
+    return _design(_as_weighting(weighting), _check_fs(fs_hz))[3]
 
 
 def _as_signal(signal, name: str = "signal") -> np.ndarray:
@@ -432,25 +477,23 @@ def weight_signal(
     numpy.ndarray
         Weighted acceleration, m/s², same length as ``signal``.
     """
-    from scipy import fft as sp_fft
-    from scipy import signal as sp_signal
-
     weighting = _as_weighting(weighting)
     fs = _check_fs(fs_hz)
     x = _as_signal(signal)
     if not zero_phase:
-        return sp_signal.sosfilt(weighting_filter(weighting, fs), x)
+        zd, pd, kd, _ = _design(weighting, fs)
+        return _iir_apply(zd, pd, kd, x)
     if not 0.5 * fs > weighting.parameters.f1:
         raise ValueError(
             f"sampling rate {fs:g} Hz is too low for {weighting.label}: the Nyquist frequency "
             f"must exceed {weighting.parameters.f1:g} Hz"
         )
     pad = int(math.ceil(20.0 * fs))
-    n_fft = sp_fft.next_fast_len(x.size + 2 * pad, real=True)
+    n_fft = 1 << int(math.ceil(math.log2(x.size + 2 * pad)))
     padded = np.zeros(n_fft)
     padded[pad : pad + x.size] = x
-    gain = np.abs(frequency_response(weighting, sp_fft.rfftfreq(n_fft, d=1.0 / fs)))
-    y = sp_fft.irfft(sp_fft.rfft(padded) * gain, n=n_fft)
+    gain = np.abs(frequency_response(weighting, np.fft.rfftfreq(n_fft, d=1.0 / fs)))
+    y = np.fft.irfft(np.fft.rfft(padded) * gain, n=n_fft)
     return y[pad : pad + x.size]
 
 
@@ -477,8 +520,6 @@ def rms(signal, t=None) -> float:
     float
         The r.m.s. value (≥ 0).
     """
-    from scipy.integrate import trapezoid
-
     x = _as_signal(signal)
     if t is None:
         return float(np.sqrt(np.mean(x * x)))
@@ -489,7 +530,7 @@ def rms(signal, t=None) -> float:
         raise ValueError("a time-weighted r.m.s. needs at least two samples")
     if not np.all(np.diff(tt) > 0.0):
         raise ValueError("t must be strictly increasing")
-    return float(np.sqrt(trapezoid(x * x, tt) / (tt[-1] - tt[0])))
+    return float(np.sqrt(np.trapezoid(x * x, tt) / (tt[-1] - tt[0])))
 
 
 def _check_nonneg(name: str, value: float) -> float:
@@ -683,18 +724,18 @@ def running_rms(
         zero before its first sample (as in a meter started at rest), so the first ``τ``
         seconds ramp up rather than averaging over a shorter window.
     """
-    from scipy import signal as sp_signal
-    from scipy.ndimage import uniform_filter1d
-
     fs = _check_fs(fs_hz)
     x = _as_signal(signal)
     t = _check_tau(tau)
     sq = x * x
     if method is RunningRmsMethod.LINEAR:
         n = max(1, int(round(t * fs)))
-        # trailing window [i − n + 1, i], zeros before the record (mode="constant")
-        ms = uniform_filter1d(sq, size=n, mode="constant", cval=0.0, origin=(n - 1) // 2)
+        # trailing window [i − n + 1, i], zeros before the record: a running sum
+        c = np.concatenate([np.zeros(n), np.cumsum(sq)])
+        ms = (c[n:] - c[:-n]) / n
     elif method is RunningRmsMethod.EXPONENTIAL:
+        from scipy import signal as sp_signal  # exact recursion; not on the report's path
+
         alpha = math.exp(-1.0 / (t * fs))
         ms = sp_signal.lfilter([1.0 - alpha], [1.0, -alpha], sq)
     else:
