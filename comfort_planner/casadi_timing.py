@@ -698,9 +698,10 @@ def _profile(grid: Grid, layout: _Layout, xs: np.ndarray) -> TimeProfile:
 
 #: Base curvature samples per grid interval (then refined where κ' is not resolved).
 _PER_INTERVAL = 8
-#: Refinement tolerance on κ' (1/m²): a sub-interval is bisected while its midpoint's κ'
-#: differs from the mean of its ends, or its κ from the Hermite interpolant of the ends
-#: (scaled by the width), by more than this.
+#: Refinement tolerance on κ' (1/m²): a uniform sub-interval is bisected if its chord
+#: slope of κ differs from the mean κ' of its ends by more than this, and then every
+#: half again while its midpoint's κ' differs from the mean of its ends, or its κ from
+#: the Hermite interpolant of the ends (scaled by the width), by more than this.
 _DK_TOL = 2e-3
 #: Deepest bisection of a base sub-interval (3 cm / 2^16 ≈ 0.5 µm at the default grid).
 _MAX_DEPTH = 16
@@ -757,7 +758,15 @@ class _CurvatureSamples:
         klo, khi = k[:, :-1].ravel(), k[:, 1:].ravel()
         dlo, dhi = dk[:, :-1].ravel(), dk[:, 1:].ravel()
         extra_s, extra_k, extra_dk, extra_iv = [], [], [], []
+        # Screen the uniform sub-intervals without new evaluations: where κ' is resolved,
+        # the chord slope (κ_b − κ_a)/(b − a) equals the mean of the end slopes to second
+        # order; a narrow κ' spike in between shows as the jump of κ it causes.
+        chord = (khi - klo) / (hi - lo)
+        keep = np.abs(chord - 0.5 * (dlo + dhi)) > _DK_TOL
+        lo, hi, klo, khi, dlo, dhi, iv = (a[keep] for a in (lo, hi, klo, khi, dlo, dhi, iv))
         for _ in range(_MAX_DEPTH):
+            if lo.size == 0:
+                break
             width = hi - lo
             mid = 0.5 * (lo + hi)
             gm = path.evaluate(mid)
