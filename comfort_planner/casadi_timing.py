@@ -720,6 +720,7 @@ class _CurvatureSamples:
 
     base_s: np.ndarray
     base_kappa: np.ndarray
+    base_index: np.ndarray  # where each uniform sample sits in the sorted arrays
     s: np.ndarray
     kappa: np.ndarray
     dkappa: np.ndarray
@@ -795,9 +796,12 @@ class _CurvatureSamples:
         all_iv = np.concatenate([np.repeat(np.arange(base.shape[0]), u.size), *extra_iv])
         order = np.lexsort((all_s, all_iv))
         all_iv = all_iv[order]
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
         return cls(
             base_s=base,
             base_kappa=k,
+            base_index=rank[: base.size].reshape(base.shape),
             s=all_s[order],
             kappa=np.concatenate([k.ravel(), *extra_k])[order],
             dkappa=np.concatenate([dk.ravel(), *extra_dk])[order],
@@ -895,11 +899,8 @@ def _excess(
     veh = limits.vehicle
     wheel = v * (1.0 + 0.5 * veh.track_m * np.abs(curv.kappa)) / veh.wheel_radius_m
     # a_w: ∫a_t² dt exact; ∫a_n² dt = ∫ v³ κ² ds, Simpson on the 9 uniform samples.
-    n = h.size
-    vb, _ = state_at_arc_length(
-        profile, curv.base_s.ravel(), np.repeat(np.arange(n), _PER_INTERVAL + 1)
-    )
-    f = (np.maximum(vb, 0.0) ** 3 * curv.base_kappa.ravel() ** 2).reshape(curv.base_s.shape)
+    vb = v[curv.base_index]
+    f = np.maximum(vb, 0.0) ** 3 * curv.base_kappa**2
     w = np.ones(_PER_INTERVAL + 1)
     w[1:-1:2], w[2:-1:2] = 4.0, 2.0
     step = np.diff(grid.s) / _PER_INTERVAL
