@@ -223,3 +223,15 @@ def test_curvature_samples_refine_only_where_needed(al_path):
     c2 = _CurvatureSamples.build(spike, g2.s)
     # The spike's peak κ' is found to within 2 %.
     assert c2.dkappa.max() == pytest.approx(spike.k1 / (2 * spike.w), rel=0.02)
+
+
+def test_straight_route_has_no_curved_node_rows():
+    """All straight: no lateral-jerk kernel at all; old and new NLP still agree."""
+    from comfort_planner.path import smooth_path_from_poses
+
+    path = smooth_path_from_poses([[0.0, 0.0], [5.0, 0.0], [9.0, 0.0]], [0.0, 0.0, 0.0])
+    new = CasadiTiming().parameterize(path, Limits())
+    old = CasadiTiming(_legacy_nlp=True).parameterize(path, Limits())
+    assert new.duration == pytest.approx(old.duration, rel=1e-9)
+    assert new.info["iterations"] == old.info["iterations"]
+    assert verify(new).ok
