@@ -40,28 +40,57 @@ Constraints, as *bounds* where they are bounds:
   that box are at corners);
 * the per-segment a_w inequality above.
 
-Objective: total time ``Σ h_i``. IPOPT (exact Hessian, ``expand=True``) from a
-forward–backward heuristic start. The NLP is built once per grid layout and cached;
-route data enter as parameters, so re-planning the same route (e.g. an a_w sweep) or
-any route with the same layout reuses the solver.
+Objective: total time ``Σ h_i``. IPOPT (exact Hessian) from a forward–backward
+heuristic start. The NLP is built once per grid layout and cached; route data enter as
+parameters, so re-planning the same route (e.g. an a_w sweep) or any route with the
+same layout reuses the solver.
+
+Structured derivatives
+----------------------
+Every constraint row belongs to one grid interval (its five variables ``v_i, v_{i+1},
+a_i, a_{i+1}, h_i``), to one curved node (``v_i, a_i``) or is a per-segment sum of
+interval terms (a_w). So only two small kernels are differentiated symbolically: the
+six outputs of one interval and the four lateral-jerk corners of one node, with their
+dense Jacobians and the upper triangles of the Hessians of ``λ·kernel``. They are
+evaluated over all intervals / curved nodes with ``Function.map`` and the global
+constraint Jacobian and Hessian of the Lagrangian are assembled from the kernels'
+nonzeros by one constant sparse scatter (duplicates — shared nodes, a_w sums — add
+up), then handed to IPOPT through nlpsol's ``grad_f``, ``jac_g`` and ``hess_lag``. The
+NLP, its optimum and IPOPT's iterates are the same as with CasADi differentiating the
+whole expanded graph (still reachable as ``CasadiTiming(_legacy_nlp=True)`` for tests
+and the benchmark); building it is an order of magnitude cheaper and its memory grows
+linearly with the route.
 
 Pointwise limits hold at the nodes; between nodes the trajectory can exceed them by a
 little (κ changes along an interval). Every limit is therefore tightened by a relative
-``margin``; after the solve the exact trajectory is checked densely against the
-nominal limits, and if anything is over, the margin grows by the excess and the NLP is
-re-solved from the previous solution.
+``margin``; after the solve the exact trajectory is checked against the nominal limits,
+and if anything is over, the margin grows by the excess and the NLP is re-solved from
+the previous solution.
+
+The curvature data (κ, κ' envelopes per interval, and the points where lateral
+acceleration, lateral jerk and wheel speed are checked after the solve) come from an
+*adaptive* sampling of the path: 8 samples per grid interval, and every sub-interval
+bisected again where κ' is not resolved (the midpoint's κ' differs from the mean of
+its ends, or its κ from the cubic Hermite interpolant of the ends), down to µm. A
+κ' spike of a few millimetres near a waypoint therefore enters both the NLP's
+lateral-jerk bounds and the after-solve check. Speed, tangential acceleration and jerk
+are checked exactly (closed form per knot interval), the per-segment a_w by
+Gauss–Legendre on every knot interval. Finally the trajectory is passed through the
+independent :func:`comfort_planner.verify` (finite differences of sampled positions);
+a trajectory it rejects is not returned — :class:`PlanningError` names the limit.
 """
 
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 
-import casadi as ca
 import numpy as np
 
 from . import sizing as _sizing
+from ._tuning import state_at_arc_length
 from .boundary import REST, EndBounds, PathState, require_feasible, start_zone
 from .geometry import PathLike
 from .limits import Limits
@@ -69,12 +98,17 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["CasadiTiming", "Grid"]
+__all__ = ["CasadiTiming", "Grid", "KNOWN_LINEAR_SOLVERS"]
 
 _OK_STATUS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 #: Lowest speed allowed at an interior waypoint, m/s: the chair never stops there.
 INTERIOR_SPEED_FLOOR = 0.05
+
+#: IPOPT linear solvers that may be named. MUMPS is in every IPOPT build; whether the
+#: installed IPOPT can load another is probed (once, with a 1-variable problem) when it
+#: is first asked for.
+KNOWN_LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "spral")
 
 
 @dataclass(frozen=True)
@@ -142,64 +176,192 @@ class Grid:
             counts[-1] += g1
         return cls(s, tuple(counts))
 
+    @property
+    def waypoint_nodes(self) -> np.ndarray:
+        """Node index of every waypoint (first 0, last N)."""
+        return np.concatenate([[0], np.cumsum(self.counts)])
 
-@lru_cache(maxsize=16)
-def _build_solver(
-    counts: tuple[int, ...], curved: tuple[int, ...], max_iter: int, tol: float, warm: bool = False
-):
-    """The NLP for one grid layout; route data enter as parameters.
 
-    Parameters of the NLP: Δs (N), κ at the nodes (N+1) and at the interval midpoints
-    (N) for a_n, the four corners (κ, κ') of the curvature envelope around every node
-    in ``curved`` (4 × 2 per node) for the lateral jerk, (aw_max/k)² and j_max. Nodes
-    where the envelope is identically zero (straights) get no lateral-jerk rows: there
-    the lateral jerk is exactly 0.
+# --------------------------------------------------------------------------- layout
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where every variable, parameter and constraint row of the NLP lives.
+
+    Variables ``x = [v_0..v_N, a_0..a_N, h_0..h_{N-1}]`` (node speeds m/s, node
+    accelerations m/s², interval durations s). Constraint rows, in this order: speed
+    continuity (N), advance (N), jerk lower/upper (N + N), lateral jerk at the four
+    corners of every curved node (4 × m, corner-major), mid-interval speed (N), a_w per
+    segment. Parameters: Δs (N), κ at the nodes (N + 1) and interval midpoints (N), the
+    corners (κ, κ') of every curved node (4 × [κ (m), κ' (m)]), (aw_max/k)², j_max.
     """
-    n = int(sum(counts))
-    v = ca.SX.sym("v", n + 1)
-    a = ca.SX.sym("a", n + 1)
-    h = ca.SX.sym("h", n)
-    ds = ca.SX.sym("ds", n)
-    kap = ca.SX.sym("kappa", n + 1)
-    kap_mid = ca.SX.sym("kappa_mid", n)  # at the arc-length midpoint of each interval
-    m = len(curved)
-    corners = [(ca.SX.sym(f"k{c}", m), ca.SX.sym(f"dk{c}", m)) for c in range(4)]
-    aw2 = ca.SX.sym("aw2")  # (aw_max / k)²
-    jmax = ca.SX.sym("jmax")
 
-    v0, v1, a0, a1 = v[:-1], v[1:], a[:-1], a[1:]
-    speed = v1 - v0 - h * (a0 + a1) / 2
-    advance = v0 * h + h**2 * (2 * a0 + a1) / 6 - ds
-    jerk_lo = a1 - a0 + jmax * h  # ≥ 0
-    jerk_hi = jmax * h - (a1 - a0)  # ≥ 0
-    # Lateral jerk 2 v a κ + v³ κ' is linear in (κ, κ'): bounding it at the four corners
-    # of the envelope of (κ, κ') around the node bounds it for every path point there.
-    idx = list(curved)
-    vc, ac = v[idx], a[idx]
-    jerk_n = [2 * vc * ac * k + vc**3 * dk for k, dk in corners]
-    v_mid = v0 + h * (3 * a0 + a1) / 8  # speed half-way through each interval
-    an = v**2 * kap
-    at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
-    an_mid = v_mid**2 * kap_mid
-    an2 = h * (an[:-1] ** 2 + 4 * an_mid**2 + an[1:] ** 2) / 6  # Simpson
-    aw_rows = []
-    start = 0
-    for c in counts:
-        sl = slice(start, start + c)
-        aw_rows.append(aw2 * ca.sum1(h[sl]) - ca.sum1(at2[sl] + an2[sl]))  # ≥ 0
-        start += c
-    g = ca.vertcat(speed, advance, jerk_lo, jerk_hi, *jerk_n, v_mid, *aw_rows)
-    x = ca.vertcat(v, a, h)
-    p = ca.vertcat(ds, kap, kap_mid, *[ca.vertcat(k, dk) for k, dk in corners], aw2, jmax)
-    nlp = {"x": x, "p": p, "f": ca.sum1(h), "g": g}
+    counts: tuple[int, ...]
+    curved: tuple[int, ...]
+
+    @property
+    def n(self) -> int:
+        return int(sum(self.counts))
+
+    @property
+    def m(self) -> int:
+        return len(self.curved)
+
+    @property
+    def nx(self) -> int:
+        return 3 * self.n + 2
+
+    @property
+    def ng(self) -> int:
+        return 5 * self.n + 4 * self.m + len(self.counts)
+
+    @property
+    def np(self) -> int:
+        return 3 * self.n + 1 + 8 * self.m + 2
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(v, a, h)`` views of a solution vector."""
+        n = self.n
+        return x[: n + 1], x[n + 1 : 2 * n + 2], x[2 * n + 2 :]
+
+    def interval_vars(self) -> np.ndarray:
+        """(5, N) variable indices of each interval's ``v_i, v_{i+1}, a_i, a_{i+1}, h_i``."""
+        n, i = self.n, np.arange(self.n)
+        return np.stack([i, i + 1, n + 1 + i, n + 2 + i, 2 * n + 2 + i])
+
+    def interval_rows(self) -> np.ndarray:
+        """(6, N) constraint rows of each interval kernel output (a_w: its segment's row)."""
+        n, m, i = self.n, self.m, np.arange(self.n)
+        seg = np.repeat(np.arange(len(self.counts)), self.counts)
+        return np.stack([i, n + i, 2 * n + i, 3 * n + i, 4 * n + 4 * m + i, 5 * n + 4 * m + seg])
+
+    def interval_params(self) -> np.ndarray:
+        """(4, N) parameter indices of each interval's Δs, κ_i, κ_{i+1}, κ_mid."""
+        n, i = self.n, np.arange(self.n)
+        return np.stack([i, n + i, n + 1 + i, 2 * n + 1 + i])
+
+    def node_vars(self) -> np.ndarray:
+        """(2, m) variable indices of each curved node's ``v, a``."""
+        c = np.asarray(self.curved, dtype=int)
+        return np.stack([c, self.n + 1 + c])
+
+    def node_rows(self) -> np.ndarray:
+        """(4, m) lateral-jerk rows of each curved node, one per corner."""
+        j = np.arange(self.m)
+        return np.stack([4 * self.n + c * self.m + j for c in range(4)])
+
+    def node_params(self) -> np.ndarray:
+        """(8, m) parameter indices of each curved node's (κ, κ') at the four corners."""
+        p0, m, j = 3 * self.n + 1, self.m, np.arange(self.m)
+        return np.stack([p0 + 2 * m * c + off + j for c in range(4) for off in (0, m)])
+
+    def global_params(self) -> list[int]:
+        """Parameter indices of (aw_max/k)² and j_max."""
+        p0 = 3 * self.n + 1 + 8 * self.m
+        return [p0, p0 + 1]
+
+
+def _end_bounds(start, end, env: _Envelope, tight: Limits) -> tuple[EndBounds, EndBounds]:
+    """The boundary states as bounds on node 0 and node N (boundary.py)."""
+    cap = tight.speed_cap(env.abs_kappa)
+    return (
+        EndBounds.for_state(start, cap[0], tight.a_max),
+        EndBounds.for_state(end, cap[-1], tight.a_max),
+    )
+
+
+def _bounds(
+    layout: _Layout,
+    grid: Grid,
+    env: _Envelope,
+    tight: Limits,
+    limits: Limits,
+    ends: tuple[EndBounds, EndBounds],
+    aw_prior: tuple[float, float] = (0.0, 0.0),
+) -> dict:
+    """``lbx, ubx, lbg, ubg`` of one solve: every bound of the NLP in one place.
+
+    Node speeds: ``0 ≤ v ≤ cap(κ)`` (speed, lateral acceleration, wheel speed),
+    ``v ≥ min(0.05, cap/2)`` at interior waypoints (no stop there). Node accelerations
+    ``|a| ≤ a_max``. Both ends fixed to their boundary states (``ends``; a free end only
+    bounded). Near a moving start the limits blend from nominal to tightened
+    (:func:`~comfort_planner.boundary.start_zone`). Durations ``h ≥ min(1e-4, Δs/2v_max)``
+    s. ``aw_prior = (T0, E0)``: time and ∫(a_t² + a_n²)dt already driven in the first
+    segment (a re-plan mid-segment), which the first segment's a_w row accounts for.
+    """
+    n = layout.n
+    cap = tight.speed_cap(env.abs_kappa)
+    lbv, ubv = np.zeros(n + 1), cap.copy()
+    interior = grid.waypoint_nodes[1:-1]
+    lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
+    lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
+    zone = start_zone(grid.s, PathState(ends[0].v_lo, ends[0].a_lo))  # boundary.py
+    ubv = np.maximum(ubv, cap + zone * (limits.speed_cap(env.abs_kappa) - cap))
+    lba -= zone * (limits.a_max - tight.a_max)
+    uba += zone * (limits.a_max - tight.a_max)
+    ends[0].apply(lbv, ubv, lba, uba, 0)  # start state (boundary.py)
+    ends[1].apply(lbv, ubv, lba, uba, n)  # end state, or free
+    # No interval is crossed faster than at top speed (a tiny interval after a cut).
+    lbh, ubh = np.minimum(1e-4, 0.5 * np.diff(grid.s) / limits.v_max), np.full(n, np.inf)
+    n_seg = len(grid.counts)
+    m = layout.m
+    jerk_node = tight.jerk_max + zone * (limits.jerk_max - tight.jerk_max)
+    zero_n, jn = np.zeros(n), np.tile(jerk_node[list(layout.curved)], 4)
+    cap_mid = tight.speed_cap(env.abs_kappa_interval)
+    cap_mid += zone[:-1] * (limits.speed_cap(env.abs_kappa_interval) - cap_mid)
+    lbg = np.concatenate([zero_n, zero_n, zero_n, zero_n, -jn, zero_n, np.zeros(n_seg)])
+    ubg = np.concatenate(
+        [zero_n, zero_n, np.full(2 * n, np.inf), jn, cap_mid, np.full(n_seg, np.inf)]
+    )
+    # A re-plan mid-segment (replanning.py): the first segment's row may use the
+    # nominal a_w budget the driven part of that segment left, aw2·T0 − E0.
+    lbg[-n_seg] = -((limits.aw_max / limits.k_factor) ** 2 * aw_prior[0] - aw_prior[1])
+    # A fixed moving end state (boundary.py) is the chair's own: the rows at that node
+    # depend on it alone, and their envelope over the adjacent interval is wider than
+    # the state's own κ; they are left to the dense check after the solve.
+    for node, fixed in ((0, ends[0]), (n, ends[1])):
+        if fixed.v_lo == fixed.v_hi and fixed.v_hi > 0.0 and node in layout.curved:
+            pos = layout.curved.index(node)
+            rows = 4 * n + np.arange(4) * m + pos
+            lbg[rows], ubg[rows] = -np.inf, np.inf
+    if ends[0].v_lo == ends[0].v_hi > 0.0:
+        first_mid = 4 * n + 4 * m  # the first interval's mid-interval speed row
+        ubg[first_mid] = max(ubg[first_mid], limits.speed_cap(env.abs_kappa_interval[0]))
+    return {
+        "lbx": np.concatenate([lbv, lba, lbh]),
+        "ubx": np.concatenate([ubv, uba, ubh]),
+        "lbg": lbg,
+        "ubg": ubg,
+    }
+
+
+def _params(grid: Grid, kappa: np.ndarray, env: _Envelope, tight: Limits, limits: Limits):
+    """The NLP parameter vector (layout in :class:`_Layout`)."""
+    return np.concatenate(
+        [
+            np.diff(grid.s),
+            kappa,
+            env.kappa_mid,
+            *env.corners(),
+            [(tight.aw_max / limits.k_factor) ** 2],
+            [tight.jerk_max],
+        ]
+    )
+
+
+# --------------------------------------------------------------------------- NLP
+
+
+def _ipopt_options(max_iter: int, tol: float, linear_solver: str, warm: bool = False) -> dict:
     opts = {
-        "expand": True,
         "print_time": False,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "ipopt.max_iter": max_iter,
         "ipopt.tol": tol,
         "ipopt.mu_strategy": "monotone",  # fewer linear solves per iteration than adaptive
+        "ipopt.linear_solver": linear_solver,
     }
     if warm:  # re-planning (replanning.py): start from the previous primal-dual point
         opts.update(
@@ -210,8 +372,212 @@ def _build_solver(
                 "ipopt.warm_start_mult_bound_push": 1e-6,
             }
         )
-    solver = ca.nlpsol("comfort_time", "ipopt", nlp, opts)
-    return solver, n
+    return opts
+
+
+def _interval_kernel(ca):
+    """Symbols and outputs of one grid interval (see the module docstring)."""
+    z = ca.SX.sym("z", 5)  # v_i, v_{i+1}, a_i, a_{i+1}, h_i
+    q = ca.SX.sym("q", 4)  # Δs, κ_i, κ_{i+1}, κ at the arc-length midpoint
+    glob = ca.SX.sym("glob", 2)  # (aw_max/k)², j_max
+    v0, v1, a0, a1, h = (z[k] for k in range(5))
+    ds, k0, k1, km = (q[k] for k in range(4))
+    aw2, jmax = glob[0], glob[1]
+    v_mid = v0 + h * (3 * a0 + a1) / 8  # speed half-way through the interval
+    at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
+    an2 = h * ((v0**2 * k0) ** 2 + 4 * (v_mid**2 * km) ** 2 + (v1**2 * k1) ** 2) / 6  # Simpson
+    out = ca.vertcat(
+        v1 - v0 - h * (a0 + a1) / 2,  # speed continuity = 0
+        v0 * h + h**2 * (2 * a0 + a1) / 6 - ds,  # advance = 0
+        a1 - a0 + jmax * h,  # jerk ≥ −j_max: ≥ 0
+        jmax * h - (a1 - a0),  # jerk ≤ j_max: ≥ 0
+        v_mid,  # ≤ cap at the midpoint
+        aw2 * h - (at2 + an2),  # summed over the segment: ≥ 0
+    )
+    return z, [q, glob], out
+
+
+def _node_kernel(ca):
+    """Symbols and outputs of one curved node: 2 v a κ + v³ κ' at the four corners."""
+    w = ca.SX.sym("w", 2)  # v, a
+    c = ca.SX.sym("c", 8)  # κ, κ' of corner 0, κ, κ' of corner 1, ...
+    v, a = w[0], w[1]
+    out = ca.vertcat(*[2 * v * a * c[2 * k] + v**3 * c[2 * k + 1] for k in range(4)])
+    return w, [c], out
+
+
+def _differentiated(ca, name: str, z, params, out):
+    """Value, Jacobian-nonzero and Hessian-nonzero functions of a kernel, and patterns.
+
+    The Hessian is the upper triangle of ∇²(λ·out) with respect to the kernel's
+    variables; the patterns are (row, col) of each returned nonzero, local indices.
+    """
+    lam = ca.SX.sym("lam", out.numel())
+    jac = ca.jacobian(out, z)
+    hess = ca.triu(ca.hessian(ca.dot(lam, out), z)[0])
+    f_val = ca.Function(f"{name}_g", [z, *params], [out])
+    f_jac = ca.Function(f"{name}_jac", [z, *params], [ca.vertcat(*jac.nonzeros())])
+    f_hess = ca.Function(f"{name}_hess", [z, *params, lam], [ca.vertcat(*hess.nonzeros())])
+    jr, jc = jac.sparsity().get_triplet()
+    hr, hc = hess.sparsity().get_triplet()
+    return f_val, f_jac, f_hess, (np.array(jr), np.array(jc)), (np.array(hr), np.array(hc))
+
+
+def _scatter(ca, parts, rows, cols, nrow: int, ncol: int):
+    """Sparse MX from kernel nonzeros ``parts`` at global ``(rows, cols)``; duplicates add."""
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    key = cols.astype(np.int64) * nrow + rows  # column-major = CasADi's nonzero order
+    uniq, inv = np.unique(key, return_inverse=True)
+    sp = ca.Sparsity.triplet(nrow, ncol, (uniq % nrow).tolist(), (uniq // nrow).tolist())
+    k = int(inv.size)
+    gather = ca.DM(ca.Sparsity.triplet(sp.nnz(), k, inv.tolist(), list(range(k))), 1.0)
+    return ca.MX(sp, ca.mtimes(gather, ca.vertcat(*parts)))
+
+
+def _structured_nlp(layout: _Layout, opts: dict):
+    """nlpsol with the assembled derivatives of the kernels (module docstring)."""
+    import casadi as ca
+
+    n, m = layout.n, layout.m
+    x = ca.MX.sym("x", layout.nx)
+    p = ca.MX.sym("p", layout.np)
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", layout.ng)
+
+    def take(sym, idx):
+        return ca.reshape(sym[idx.ravel(order="F").tolist()], idx.shape[0], idx.shape[1])
+
+    zvar, erow = layout.interval_vars(), layout.interval_rows()
+    f_val, f_jac, f_hess, (jr, jc), (hr, hc) = _differentiated(
+        ca, "interval", *_interval_kernel(ca)
+    )
+    args = [take(x, zvar), take(p, layout.interval_params())]
+    args.append(ca.repmat(p[layout.global_params()], 1, n))
+    lam = take(lam_g, erow)
+    g_parts, g_rows = [ca.vec(f_val.map(n)(*args))], [erow.ravel(order="F")]
+    j_parts = [ca.vec(f_jac.map(n)(*args))]
+    j_rows, j_cols = [erow[jr].ravel(order="F")], [zvar[jc].ravel(order="F")]
+    h_parts = [ca.vec(f_hess.map(n)(*args, lam))]
+    h_rows, h_cols = [zvar[hr].ravel(order="F")], [zvar[hc].ravel(order="F")]
+    if m:
+        wvar, crow = layout.node_vars(), layout.node_rows()
+        n_val, n_jac, n_hess, (njr, njc), (nhr, nhc) = _differentiated(
+            ca, "node", *_node_kernel(ca)
+        )
+        nargs = [take(x, wvar), take(p, layout.node_params())]
+        g_parts.append(ca.vec(n_val.map(m)(*nargs)))
+        g_rows.append(crow.ravel(order="F"))
+        j_parts.append(ca.vec(n_jac.map(m)(*nargs)))
+        j_rows.append(crow[njr].ravel(order="F"))
+        j_cols.append(wvar[njc].ravel(order="F"))
+        h_parts.append(ca.vec(n_hess.map(m)(*nargs, take(lam_g, crow))))
+        h_rows.append(wvar[nhr].ravel(order="F"))
+        h_cols.append(wvar[nhc].ravel(order="F"))
+    gr = np.concatenate(g_rows)
+    k = int(gr.size)
+    gsum = ca.DM(ca.Sparsity.triplet(layout.ng, k, gr.tolist(), list(range(k))), 1.0)
+    g = ca.densify(ca.mtimes(gsum, ca.vertcat(*g_parts)))
+    jac = _scatter(ca, j_parts, j_rows, j_cols, layout.ng, layout.nx)
+    hess = _scatter(ca, h_parts, h_rows, h_cols, layout.nx, layout.nx)  # upper triangle
+    f = ca.sum1(x[2 * n + 2 :])
+    grad = ca.MX(ca.DM(np.concatenate([np.zeros(2 * n + 2), np.ones(n)])))
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g"]),
+        "hess_lag": ca.Function(
+            "hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["hess"]
+        ),
+    }
+    nlp = {"x": x, "p": p, "f": f, "g": g}
+    # No Lagrangian gradient (it only feeds lam_p, which nothing here reads). Not
+    # expanded: expanding the mapped kernels to one SX graph costs ~10x the build (1 s
+    # at 3000 intervals) and made no iteration faster when measured.
+    full = {**opts, **derivatives, "calc_lam_p": False, "no_nlp_grad": True}
+    return ca.nlpsol("comfort_time", "ipopt", nlp, full)
+
+
+def _legacy_nlp(layout: _Layout, opts: dict):
+    """The NLP as one expanded SX graph that CasADi differentiates whole (the original).
+
+    Kept for the tests and the benchmark that compare it with :func:`_structured_nlp`.
+    """
+    import casadi as ca
+
+    counts, curved = layout.counts, layout.curved
+    n = layout.n
+    v = ca.SX.sym("v", n + 1)
+    a = ca.SX.sym("a", n + 1)
+    h = ca.SX.sym("h", n)
+    ds = ca.SX.sym("ds", n)
+    kap = ca.SX.sym("kappa", n + 1)
+    kap_mid = ca.SX.sym("kappa_mid", n)
+    m = len(curved)
+    corners = [(ca.SX.sym(f"k{c}", m), ca.SX.sym(f"dk{c}", m)) for c in range(4)]
+    aw2 = ca.SX.sym("aw2")
+    jmax = ca.SX.sym("jmax")
+    v0, v1, a0, a1 = v[:-1], v[1:], a[:-1], a[1:]
+    speed = v1 - v0 - h * (a0 + a1) / 2
+    advance = v0 * h + h**2 * (2 * a0 + a1) / 6 - ds
+    jerk_lo = a1 - a0 + jmax * h
+    jerk_hi = jmax * h - (a1 - a0)
+    idx = list(curved)
+    vc, ac = v[idx], a[idx]
+    jerk_n = [2 * vc * ac * k + vc**3 * dk for k, dk in corners]
+    v_mid = v0 + h * (3 * a0 + a1) / 8
+    an = v**2 * kap
+    at2 = h * (a0**2 + a0 * a1 + a1**2) / 3
+    an_mid = v_mid**2 * kap_mid
+    an2 = h * (an[:-1] ** 2 + 4 * an_mid**2 + an[1:] ** 2) / 6
+    aw_rows = []
+    start = 0
+    for c in counts:
+        sl = slice(start, start + c)
+        aw_rows.append(aw2 * ca.sum1(h[sl]) - ca.sum1(at2[sl] + an2[sl]))
+        start += c
+    g = ca.vertcat(speed, advance, jerk_lo, jerk_hi, *jerk_n, v_mid, *aw_rows)
+    x = ca.vertcat(v, a, h)
+    p = ca.vertcat(ds, kap, kap_mid, *[ca.vertcat(k, dk) for k, dk in corners], aw2, jmax)
+    nlp = {"x": x, "p": p, "f": ca.sum1(h), "g": g}
+    return ca.nlpsol("comfort_time", "ipopt", nlp, {**opts, "expand": True})
+
+
+@lru_cache(maxsize=16)
+def _build_solver(
+    counts: tuple[int, ...],
+    curved: tuple[int, ...],
+    max_iter: int,
+    tol: float,
+    linear_solver: str = "mumps",
+    legacy: bool = False,
+    warm: bool = False,
+):
+    """The NLP for one grid layout (cached); route data enter as parameters."""
+    layout = _Layout(counts, curved)
+    opts = _ipopt_options(max_iter, tol, linear_solver, warm)
+    build = _legacy_nlp if legacy else _structured_nlp
+    return build(layout, opts), layout
+
+
+@cache
+def _linear_solver_available(name: str) -> bool:
+    """Whether this IPOPT build can load the linear solver ``name`` (a 1-variable probe)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    solver = ca.nlpsol(
+        "probe",
+        "ipopt",
+        {"x": x, "f": (x - 1) ** 2},
+        {**_ipopt_options(5, 1e-8, name), "ipopt.print_level": 0},
+    )
+    try:
+        solver(x0=0.0)
+    except RuntimeError:
+        return False
+    return str(solver.stats().get("return_status")) in _OK_STATUS
+
+
+# --------------------------------------------------------------------------- method
 
 
 @register("casadi")
@@ -233,6 +599,26 @@ class CasadiTiming:
         IPOPT convergence tolerance.
     max_rounds : int
         Most solves (first plus re-solves with a larger margin).
+    linear_solver : str
+        IPOPT's linear solver: ``"mumps"`` (in every build) or one of
+        :data:`KNOWN_LINEAR_SOLVERS` if the installed IPOPT can load it (HSL's
+        ``ma27`` … need a separately installed library; asking for one that cannot be
+        loaded raises :class:`PlanningError` before any work).
+    certify : bool
+        Pass the result through :func:`comfort_planner.verify` before returning it and
+        raise :class:`PlanningError` if it fails (default). ``False`` returns it after the
+        planner's own (exact/adaptive) check only, with ``info["verified"] = False``.
+    fixed_layout : int, optional
+        Re-planning (replanning.py): this many intervals per segment, end grading only
+        for a rest end, lateral-jerk rows at every node, so the NLP layout depends only
+        on the number of segments and is reused from one horizon to the next.
+    warm_start : bool
+        With a ``guess``, each solve of a layout starts from the multipliers of the
+        previous solve of that layout (IPOPT warm start).
+    _legacy_nlp : bool
+        Build the NLP the original way (CasADi differentiates the whole expanded graph)
+        instead of from structured kernels. Same NLP, same optimum; for the tests and
+        the benchmark that compare the two.
     """
 
     name = "casadi"
@@ -245,27 +631,32 @@ class CasadiTiming:
         max_iter: int = 3000,
         tol: float = 1e-8,
         max_rounds: int = 4,
+        linear_solver: str = "mumps",
+        certify: bool = True,
         fixed_layout: int | None = None,
         warm_start: bool = False,
+        _legacy_nlp: bool = False,
     ) -> None:
         if not ds > 0.0:
             raise ValueError(f"ds must be positive, got {ds!r}")
         if not 0.0 <= margin < 0.5:
             raise ValueError(f"margin must be in [0, 0.5), got {margin!r}")
+        if linear_solver not in KNOWN_LINEAR_SOLVERS:
+            raise ValueError(
+                f"unknown linear solver {linear_solver!r}; known: {', '.join(KNOWN_LINEAR_SOLVERS)}"
+            )
         self.ds = float(ds)
         self.min_per_segment = int(min_per_segment)
         self.margin = float(margin)
         self.max_iter = int(max_iter)
         self.tol = float(tol)
         self.max_rounds = int(max_rounds)
-        # Re-planning (replanning.py): this many intervals per segment, end grading only
-        # for a rest end, lateral-jerk rows at every node, so the NLP layout depends
-        # only on the number of segments and is reused from one horizon to the next.
+        self.linear_solver = linear_solver
+        self.certify = bool(certify)
         self.fixed_layout = None if fixed_layout is None else int(fixed_layout)
-        # ... and with ``warm_start`` each solve of a layout starts from the multipliers of
-        # the previous solve of that layout (IPOPT warm start, with a ``guess`` primal).
         self.warm_start = bool(warm_start)
         self._duals: dict = {}
+        self._legacy = bool(_legacy_nlp)
 
     def parameterize(
         self,
@@ -279,65 +670,86 @@ class CasadiTiming:
     ) -> Trajectory:
         """Time the motion along ``path``; see the module docstring for the NLP.
 
-        ``guess`` (optional) maps the grid's node arc lengths (m) to a starting point
-        ``[v, a, h]`` for IPOPT (a warm start from a previous plan). ``aw_prior`` =
-        ``(T0, E0)``: time (s) and ∫(a_t² + a_n²)dt (m²/s³) already driven in the first
-        segment before this motion starts (a re-plan mid-segment); the first segment's
-        a_w constraint then covers the whole segment, driven part included.
-
         ``start`` and ``end`` (:class:`~comfort_planner.boundary.PathState`, default
         rest) fix v and a at the first and last node exactly, as bounds; ``end=None``
-        leaves them free (within the speed cap and ±a_max).
+        leaves them free (within the speed cap and ±a_max). ``guess`` (optional) maps
+        the grid's node arc lengths (m) to a starting point ``[v, a, h]`` for IPOPT (a
+        warm start from a previous plan). ``aw_prior = (T0, E0)``: time (s) and
+        ∫(a_t² + a_n²)dt (m²/s³) already driven in the first segment before this motion
+        starts (a re-plan mid-segment); the first segment's a_w constraint then covers
+        the whole segment, driven part included. Such a tail is not certified on its own
+        (its first segment's a_w only holds with the driven part): verify the spliced
+        motion (:func:`comfort_planner.replanning.splice`).
 
         The NLP bounds hold at the grid nodes. After each solve the exact trajectory is
-        checked densely against the *nominal* limits; if any is exceeded (between nodes,
-        or by the solver's tolerance) the margin grows by the excess and the NLP is
-        solved again from the previous solution, up to ``max_rounds`` times.
-
-        Parameters
-        ----------
-        path : PathLike
-            Arc-length parameterised path (m, rad).
-        limits : Limits
-            Comfort and actuator limits to respect.
+        checked against the *nominal* limits (closed form, adaptive curvature samples);
+        if any is exceeded (between nodes, or by the solver's tolerance) the margin
+        grows by the excess and the NLP is solved again from the previous solution, up
+        to ``max_rounds`` times. The accepted trajectory is then verified independently.
 
         Raises
         ------
         PlanningError
-            If IPOPT does not report success (the status is in ``error.status``), or
-            if the limits are still exceeded after the last round, or (status
-            ``"infeasible_boundary"``) if ``start``/``end`` cannot be met.
+            If IPOPT does not report success (the status is in ``error.status``), if
+            the linear solver is not available, if a limit is still exceeded after
+            the last round or fails the independent verification (the message names it),
+            or (status ``"infeasible_boundary"``) if ``start``/``end`` cannot be met.
+        comfort_planner.sizing.SizeError
+            If the grid would exceed :data:`~comfort_planner.sizing.MAX_GRID_INTERVALS`.
         """
         t_start = time.perf_counter()
-        _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond 20,000 intervals
+        if self.linear_solver != "mumps" and not _linear_solver_available(self.linear_solver):
+            raise PlanningError(
+                f"IPOPT linear solver {self.linear_solver!r} is not available in this "
+                f"installation (its library cannot be loaded); 'mumps' always is",
+                status="linear_solver_unavailable",
+            )
+        _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond the maximum
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
         graded = (start.v == 0.0, end is not None and end.v == 0.0)  # rest ends only
         grid = Grid.for_path(
             path, self.ds, self.min_per_segment, per_segment=self.fixed_layout, graded=graded
         )
-        kappa = np.asarray(path.evaluate(grid.s).kappa, dtype=float)
-        env = _Envelope.around_nodes(path, grid.s, all_curved=self.fixed_layout is not None)
+        curv = _CurvatureSamples.cached(path, grid.s)
+        env = _Envelope.from_samples(curv, grid.s, all_curved=self.fixed_layout is not None)
         warm = self.warm_start and guess is not None
-        solver, n = _build_solver(grid.counts, env.curved, self.max_iter, self.tol, warm)
+        solver, layout = _build_solver(
+            grid.counts,
+            env.curved,
+            self.max_iter,
+            self.tol,
+            self.linear_solver,
+            self._legacy,
+            warm,
+        )
         duals = self._duals.setdefault((grid.counts, env.curved), {}) if warm else None
         margin, x0, iterations = self.margin, None, 0
         for rounds in range(1, self.max_rounds + 1):  # noqa: B007 (reported in info)
             tight = _shrunk(limits, margin)
-            cap = tight.speed_cap(env.abs_kappa)
-            ends = (  # boundary states as bounds on node 0 and node N (boundary.py)
-                EndBounds.for_state(start, cap[0], tight.a_max),
-                EndBounds.for_state(end, cap[-1], tight.a_max),
-            )
+            ends = _end_bounds(start, end, env, tight)
             if x0 is None and guess is not None:  # warm start (replanning.py)
                 x0 = guess(grid.s)
             if x0 is None:
-                x0 = _initial_guess(grid.s, cap, tight, ends)
+                x0 = _initial_guess(grid.s, tight.speed_cap(env.abs_kappa), tight, ends)
+            bounds = _bounds(layout, grid, env, tight, limits, ends, aw_prior)
             xs, status, iters = _solve(
-                solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior, duals
+                solver,
+                layout,
+                grid,
+                curv.node_kappa,
+                env,
+                tight,
+                limits,
+                x0,
+                rounds,
+                margin,
+                bounds,
+                ends,
+                duals,
             )
             iterations += iters
-            traj = _trajectory(path, grid, xs, n, limits, self.name)
-            excess = _excess(traj, limits, prior=aw_prior)
+            profile = _profile(grid, layout, xs)
+            worst, excess = _excess(path, profile, grid, curv, limits, aw_prior)
             if excess <= 1.0 + 1e-9:
                 break
             # Over-correct: the optimiser reshapes the profile, so a margin of exactly the
@@ -346,8 +758,9 @@ class CasadiTiming:
             x0 = xs
         else:
             raise PlanningError(
-                f"limits still exceeded by {100 * (excess - 1):.2f} % after {self.max_rounds} "
-                f"rounds of tightening; try a finer --ds",
+                f"{worst} still exceeds its limit by {100 * (excess - 1):.2f} % after "
+                f"{self.max_rounds} rounds of tightening (margin {margin:.4f}); "
+                f"try a finer --ds",
                 status="limits_exceeded",
             )
         info = {
@@ -355,16 +768,20 @@ class CasadiTiming:
             "status": status,
             "iterations": iterations,
             "rounds": rounds,
-            "intervals": n,
+            "intervals": layout.n,
             "ds_m": self.ds,
             "margin": margin,
             "jerk_bounded": True,
+            "linear_solver": self.linear_solver,
+            "nlp": "legacy" if self._legacy else "structured",
             "start": start.as_dict(),
             "end": None if end is None else end.as_dict(),
         }
-        return Trajectory(
+        certify = self.certify and aw_prior == (0.0, 0.0)
+        info["verified"] = certify
+        traj = Trajectory(
             path=path,
-            profile=traj.profile,
+            profile=profile,
             limits=limits,
             method=self.name,
             planning_time_s=time.perf_counter() - t_start,
@@ -372,6 +789,19 @@ class CasadiTiming:
             start=start,
             end=end,
         )
+        if certify:
+            _certify(traj)
+        return traj
+
+
+def _certify(traj: Trajectory) -> None:
+    """Raise :class:`PlanningError` naming every limit the independent check rejects."""
+    from .verification import verify
+
+    result = verify(traj)
+    if not result.ok:
+        bad = "; ".join(f"{c.name} {c.value:.4g} (limit {c.limit:.4g})" for c in result.failures())
+        raise PlanningError(f"the planned trajectory fails verification: {bad}", "verification")
 
 
 def _shrunk(limits: Limits, margin: float) -> Limits:
@@ -388,68 +818,22 @@ def _shrunk(limits: Limits, margin: float) -> Limits:
 
 
 def _solve(
-    solver, n, grid, kappa, env, tight, cap, x0, limits, ends, aw_prior=(0.0, 0.0), duals=None
+    solver, layout, grid, kappa, env, tight, limits, x0, attempt, margin, bounds, ends, duals
 ):
-    """One IPOPT solve; returns (x, status, iterations) or raises PlanningError."""
-    lbv, ubv = np.zeros(n + 1), cap.copy()
-    # No stop at interior waypoints: a small speed floor there (bounds as bounds).
-    interior = np.cumsum(grid.counts)[:-1]
-    lbv[interior] = np.minimum(INTERIOR_SPEED_FLOOR, 0.5 * cap[interior])
-    lba, uba = np.full(n + 1, -tight.a_max), np.full(n + 1, tight.a_max)
-    zone = start_zone(grid.s, PathState(ends[0].v_lo, ends[0].a_lo))  # boundary.py
-    nominal = limits.speed_cap(env.abs_kappa)
-    ubv = np.maximum(ubv, cap + zone * (nominal - cap))
-    lba -= zone * (limits.a_max - tight.a_max)
-    uba += zone * (limits.a_max - tight.a_max)
-    ends[0].apply(lbv, ubv, lba, uba, 0)  # start state (boundary.py)
-    ends[1].apply(lbv, ubv, lba, uba, n)  # end state, or free
-    # No interval is crossed faster than at top speed (a tiny interval after a cut).
-    lbh, ubh = np.minimum(1e-4, 0.5 * np.diff(grid.s) / limits.v_max), np.full(n, np.inf)
-    n_seg = len(grid.counts)
-    jerk_node = tight.jerk_max + zone * (limits.jerk_max - tight.jerk_max)
-    zero_n, jn = np.zeros(n), np.tile(jerk_node[list(env.curved)], 4)
-    cap_mid = tight.speed_cap(env.abs_kappa_interval)
-    cap_mid += zone[:-1] * (limits.speed_cap(env.abs_kappa_interval) - cap_mid)
-    lbg = np.concatenate([zero_n, zero_n, zero_n, zero_n, -jn, zero_n, np.zeros(n_seg)])
-    ubg = np.concatenate(
-        [zero_n, zero_n, np.full(2 * n, np.inf), jn, cap_mid, np.full(n_seg, np.inf)]
-    )
-    # A re-plan mid-segment (replanning.py): the first segment's row may use the
-    # nominal a_w budget the driven part of that segment left, aw2·T0 − E0.
-    lbg[-n_seg] = -((limits.aw_max / limits.k_factor) ** 2 * aw_prior[0] - aw_prior[1])
-    # A fixed moving end state (boundary.py) is the chair's own: the rows at that node
-    # depend on it alone, and their envelope over the adjacent interval is wider than
-    # the state's own κ; they are left to the dense check after the solve.
-    m = len(env.curved)
-    for node, fixed in ((0, ends[0]), (n, ends[1])):
-        if fixed.v_lo == fixed.v_hi and fixed.v_hi > 0.0 and node in env.curved:
-            pos = env.curved.index(node)
-            rows = 4 * n + np.arange(4) * m + pos
-            lbg[rows], ubg[rows] = -np.inf, np.inf
-    if ends[0].v_lo == ends[0].v_hi > 0.0:
-        ubg[4 * n + 4 * m] = max(ubg[4 * n + 4 * m], limits.speed_cap(env.abs_kappa_interval[0]))
-    params = np.concatenate(
-        [
-            np.diff(grid.s),
-            kappa,
-            env.kappa_mid,
-            *env.corners(),
-            [(tight.aw_max / limits.k_factor) ** 2],
-            [tight.jerk_max],
-        ]
-    )
+    """One IPOPT solve; returns (x, status, iterations) or raises PlanningError.
+
+    The figures of a failure are this solve's own (its status and iteration count),
+    with the attempt number and margin it was solved with. ``duals`` (a dict, or None)
+    holds the multipliers of the previous solve of this layout for a warm start and
+    receives this solve's.
+    """
     warm = {} if not duals else {"lam_x0": duals["lam_x"], "lam_g0": duals["lam_g"]}
-    sol = solver(
-        x0=x0,
-        p=params,
-        lbx=np.concatenate([lbv, lba, lbh]),
-        ubx=np.concatenate([ubv, uba, ubh]),
-        lbg=lbg,
-        ubg=ubg,
-        **warm,
-    )
+    sol = solver(x0=x0, p=_params(grid, kappa, env, tight, limits), **bounds, **warm)
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
+    # IPOPT leaves iter_count uninitialised when it stops before iterating (e.g.
+    # Invalid_Option); the per-iteration record exists only when it did iterate.
+    iters = int(stats.get("iter_count", 0)) if "iterations" in stats else 0
     if status not in _OK_STATUS:
         if status == "Infeasible_Problem_Detected" and not (ends[0].v_hi == 0 == ends[1].v_hi):
             raise PlanningError(
@@ -459,57 +843,142 @@ def _solve(
                 status="infeasible_boundary",
             )
         raise PlanningError(
-            f"IPOPT did not converge ({status}) after {stats.get('iter_count', '?')} "
-            f"iterations on a {n}-interval grid; try a coarser --ds or looser limits",
+            f"IPOPT did not converge ({status}) after {iters} iterations on a "
+            f"{layout.n}-interval grid (attempt {attempt}, margin {margin:.4f}); "
+            f"try a coarser --ds or looser limits",
             status=status,
         )
     if duals is not None:  # kept for the next warm start of this layout
         duals["lam_x"], duals["lam_g"] = sol["lam_x"], sol["lam_g"]
-    return np.asarray(sol["x"]).ravel(), status, int(stats.get("iter_count", -1))
+    return np.asarray(sol["x"]).ravel(), status, iters
 
 
-def _trajectory(path, grid, xs, n, limits, name) -> Trajectory:
-    v, a, h = xs[: n + 1], xs[n + 1 : 2 * n + 2], xs[2 * n + 2 :]
+def _profile(grid: Grid, layout: _Layout, xs: np.ndarray) -> TimeProfile:
+    v, a, h = layout.split(xs)
     t = np.concatenate([[0.0], np.cumsum(h)])
-    profile = TimeProfile.from_knots(t, grid.s, np.maximum(v, 0.0), a, np.diff(a) / h)
-    return Trajectory(path=path, profile=profile, limits=limits, method=name)
+    return TimeProfile.from_knots(t, grid.s, np.maximum(v, 0.0), a, np.diff(a) / h)
 
 
-def _excess(traj: Trajectory, limits: Limits, per_interval: int = 8, prior=(0.0, 0.0)) -> float:
-    """Largest ratio of an exact peak (dense samples) or segment a_w to its nominal limit."""
-    from .comfort import segment_comfort
-
-    knots = traj.profile.t
-    u = np.linspace(0.0, 1.0, per_interval, endpoint=False)
-    t = np.append((knots[:-1, None] + np.diff(knots)[:, None] * u).ravel(), knots[-1])
-    smp = traj.at(t)
-    w_r, w_l = limits.vehicle.wheel_speeds(smp.v, smp.omega)
-    ratios = [
-        np.max(smp.v) / limits.v_max,
-        np.max(np.abs(smp.a_t)) / limits.a_max,
-        np.max(np.abs(smp.a_n)) / limits.a_max,
-        np.max(np.abs(traj.profile.jerk)) / limits.jerk_max,
-        np.max(np.abs(smp.jerk_n)) / limits.jerk_max,
-        np.max(np.maximum(np.abs(w_r), np.abs(w_l))) / limits.vehicle.wheel_speed_max,
-        max(_with_prior(segment_comfort(traj), prior, limits.k_factor)) / limits.aw_max,
-    ]
-    return float(max(ratios))
+# --------------------------------------------------------------------------- curvature
 
 
-def _with_prior(segments, prior, k_factor: float) -> list[float]:
-    """Segment a_w values, the first one including the driven part ``prior = (T0, E0)``."""
-    aw = [sc.a_w for sc in segments]
-    t0, e0 = prior
-    if t0 > 0.0:
-        first = segments[0]
-        energy = (first.a_wx**2 + first.a_wy**2) * first.duration_s + e0
-        aw[0] = k_factor * float(np.sqrt(energy / (first.duration_s + t0)))
-    return aw
+#: Base curvature samples per grid interval (then refined where κ' is not resolved).
+_PER_INTERVAL = 8
+#: Refinement tolerance on κ' (1/m²): a uniform sub-interval is bisected if its chord
+#: slope of κ differs from the mean κ' of its ends by more than this, and then every
+#: half again while its midpoint's κ' differs from the mean of its ends, or its κ from
+#: the Hermite interpolant of the ends (scaled by the width), by more than this.
+_DK_TOL = 2e-3
+#: Deepest bisection of a base sub-interval (3 cm / 2^16 ≈ 0.5 µm at the default grid).
+_MAX_DEPTH = 16
+
+_CURVATURE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True, eq=False)
+class _CurvatureSamples:
+    """κ and κ' of a path sampled adaptively over a grid (SI units).
+
+    ``base_*`` are the uniform samples, shape (N, 9) (both ends of every interval
+    included); ``s, kappa, dkappa, interval`` are all samples, base and refined, sorted
+    by interval then arc length (node samples appear in both adjacent intervals).
+    """
+
+    base_s: np.ndarray
+    base_kappa: np.ndarray
+    base_index: np.ndarray  # where each uniform sample sits in the sorted arrays
+    s: np.ndarray
+    kappa: np.ndarray
+    dkappa: np.ndarray
+    interval: np.ndarray
+    starts: np.ndarray  # first sample of every interval in the sorted arrays
+
+    @property
+    def node_kappa(self) -> np.ndarray:
+        """κ at every grid node, shape (N + 1,)."""
+        return np.append(self.base_kappa[:, 0], self.base_kappa[-1, -1])
+
+    @classmethod
+    def cached(cls, path: PathLike, s: np.ndarray) -> _CurvatureSamples:
+        """:meth:`build`, remembered per path object and grid (geometry only)."""
+        key = np.asarray(s, dtype=float).tobytes()
+        try:
+            per_path = _CURVATURE_CACHE.setdefault(path, {})
+        except TypeError:  # a path that cannot be weakly referenced or hashed
+            return cls.build(path, s)
+        if key not in per_path:
+            if len(per_path) >= 4:
+                per_path.pop(next(iter(per_path)))
+            per_path[key] = cls.build(path, s)
+        return per_path[key]
+
+    @classmethod
+    def build(cls, path: PathLike, s: np.ndarray) -> _CurvatureSamples:
+        """Uniform samples, then bisection wherever κ' is not resolved."""
+        u = np.linspace(0.0, 1.0, _PER_INTERVAL + 1)
+        base = s[:-1, None] + np.diff(s)[:, None] * u[None, :]
+        g = path.evaluate(base.ravel())
+        k = np.asarray(g.kappa, dtype=float).reshape(base.shape)
+        dk = np.asarray(g.dkappa, dtype=float).reshape(base.shape)
+        iv = np.repeat(np.arange(base.shape[0]), _PER_INTERVAL)
+        lo, hi = base[:, :-1].ravel(), base[:, 1:].ravel()
+        klo, khi = k[:, :-1].ravel(), k[:, 1:].ravel()
+        dlo, dhi = dk[:, :-1].ravel(), dk[:, 1:].ravel()
+        extra_s, extra_k, extra_dk, extra_iv = [], [], [], []
+        # Screen the uniform sub-intervals without new evaluations: where κ' is resolved,
+        # the chord slope (κ_b − κ_a)/(b − a) equals the mean of the end slopes to second
+        # order; a narrow κ' spike in between shows as the jump of κ it causes.
+        chord = (khi - klo) / (hi - lo)
+        keep = np.abs(chord - 0.5 * (dlo + dhi)) > _DK_TOL
+        lo, hi, klo, khi, dlo, dhi, iv = (a[keep] for a in (lo, hi, klo, khi, dlo, dhi, iv))
+        for _ in range(_MAX_DEPTH):
+            if lo.size == 0:
+                break
+            width = hi - lo
+            mid = 0.5 * (lo + hi)
+            gm = path.evaluate(mid)
+            km = np.asarray(gm.kappa, dtype=float)
+            dkm = np.asarray(gm.dkappa, dtype=float)
+            extra_s.append(mid)
+            extra_k.append(km)
+            extra_dk.append(dkm)
+            extra_iv.append(iv)
+            hermite = 0.5 * (klo + khi) + width * (dlo - dhi) / 8.0
+            bad = (np.abs(dkm - 0.5 * (dlo + dhi)) > _DK_TOL) | (
+                np.abs(km - hermite) > _DK_TOL * width
+            )
+            bad &= width > 1e-6
+            if not bad.any():
+                break
+            lo, hi, mid = lo[bad], hi[bad], mid[bad]
+            klo, khi, km = klo[bad], khi[bad], km[bad]
+            dlo, dhi, dkm = dlo[bad], dhi[bad], dkm[bad]
+            iv = iv[bad]
+            lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
+            klo, khi = np.concatenate([klo, km]), np.concatenate([km, khi])
+            dlo, dhi = np.concatenate([dlo, dkm]), np.concatenate([dkm, dhi])
+            iv = np.concatenate([iv, iv])
+        all_s = np.concatenate([base.ravel(), *extra_s])
+        all_iv = np.concatenate([np.repeat(np.arange(base.shape[0]), u.size), *extra_iv])
+        order = np.lexsort((all_s, all_iv))
+        all_iv = all_iv[order]
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        return cls(
+            base_s=base,
+            base_kappa=k,
+            base_index=rank[: base.size].reshape(base.shape),
+            s=all_s[order],
+            kappa=np.concatenate([k.ravel(), *extra_k])[order],
+            dkappa=np.concatenate([dk.ravel(), *extra_dk])[order],
+            interval=all_iv,
+            starts=np.searchsorted(all_iv, np.arange(base.shape[0])),
+        )
 
 
 @dataclass(frozen=True)
 class _Envelope:
-    """Range of κ and κ' (dense samples) over each interval and around each node.
+    """Range of κ and κ' (adaptive samples) over each interval and around each node.
 
     A bound enforced at a node with the worst curvature of its two adjacent intervals
     holds between the nodes too, up to the small change of v and a along an interval.
@@ -524,29 +993,30 @@ class _Envelope:
     all_curved: bool = False  # lateral-jerk rows at every node (a fixed layout)
 
     @classmethod
-    def around_nodes(
-        cls, path: PathLike, s: np.ndarray, per_interval: int = 8, all_curved: bool = False
+    def from_samples(
+        cls, curv: _CurvatureSamples, s: np.ndarray, all_curved: bool = False
     ) -> _Envelope:
-        u = np.linspace(0.0, 1.0, per_interval + 1)
-        pts = s[:-1, None] + np.diff(s)[:, None] * u[None, :]
-        g = path.evaluate(pts.ravel())
-        k = np.asarray(g.kappa, dtype=float).reshape(pts.shape)
-        dk = np.asarray(g.dkappa, dtype=float).reshape(pts.shape)
+        def around(per_lo, per_hi):
+            lo, hi = np.empty(s.size), np.empty(s.size)
+            lo[0], lo[-1], hi[0], hi[-1] = per_lo[0], per_lo[-1], per_hi[0], per_hi[-1]
+            lo[1:-1] = np.minimum(per_lo[:-1], per_lo[1:])
+            hi[1:-1] = np.maximum(per_hi[:-1], per_hi[1:])
+            return lo, hi
 
-        def node(stat, arr):
-            per = stat(arr, axis=1)
-            out = np.empty(s.size)
-            out[0], out[-1] = per[0], per[-1]
-            out[1:-1] = stat(np.stack([per[:-1], per[1:]]), axis=0)
-            return out
-
+        st = curv.starts
+        k_lo, k_hi = around(
+            np.minimum.reduceat(curv.kappa, st), np.maximum.reduceat(curv.kappa, st)
+        )
+        dk_lo, dk_hi = around(
+            np.minimum.reduceat(curv.dkappa, st), np.maximum.reduceat(curv.dkappa, st)
+        )
         return cls(
-            node(np.min, k),
-            node(np.max, k),
-            node(np.min, dk),
-            node(np.max, dk),
-            np.abs(k).max(axis=1),
-            k[:, per_interval // 2],
+            k_lo,
+            k_hi,
+            dk_lo,
+            dk_hi,
+            np.maximum.reduceat(np.abs(curv.kappa), st),
+            curv.base_kappa[:, _PER_INTERVAL // 2],
             all_curved,
         )
 
@@ -557,7 +1027,8 @@ class _Envelope:
 
     @property
     def curved(self) -> tuple[int, ...]:
-        """Nodes whose envelope of κ or κ' is not identically zero."""
+        """Nodes whose envelope of κ or κ' is not identically zero (every node with
+        ``all_curved``)."""
         if self.all_curved:
             return tuple(range(self.k_lo.size))
         box = np.stack([self.k_lo, self.k_hi, self.dk_lo, self.dk_hi])
@@ -571,6 +1042,68 @@ class _Envelope:
             for k in (self.k_lo, self.k_hi)
             for dk in (self.dk_lo, self.dk_hi)
         ]
+
+
+# --------------------------------------------------------------------------- check
+
+
+def _excess(
+    path: PathLike,
+    profile: TimeProfile,
+    grid: Grid,
+    curv: _CurvatureSamples,
+    limits: Limits,
+    prior: tuple[float, float] = (0.0, 0.0),
+) -> tuple[str, float]:
+    """The worst ratio of a peak or segment a_w to its nominal limit, and its name.
+
+    Speed, |a_t| and the tangential jerk are exact (closed form per knot interval: the
+    knots are the grid nodes). |a_n|, the lateral jerk and the wheel speed are taken at
+    the adaptive curvature samples, with the exact speed and acceleration there. The
+    per-segment a_w integrates a_t² exactly and a_n² dt = v³ κ² ds by Simpson's rule on
+    the uniform samples of every interval; the first segment's includes the driven
+    part ``prior = (T0, E0)`` of a re-plan mid-segment.
+    """
+    h = np.diff(profile.t)
+    j = profile.jerk
+    a_end = profile.a + j * h
+    v_end = profile.v + profile.a * h + j * h**2 / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(j != 0.0, -profile.a / j, -1.0)
+    inner = (tau > 0.0) & (tau < h)
+    v_in = (profile.v + profile.a * tau + j * tau**2 / 2)[inner]
+    v_peak = max(np.max(profile.v), np.max(v_end), np.max(v_in, initial=0.0))
+    a_peak = max(np.max(np.abs(profile.a)), np.max(np.abs(a_end)))
+    v, a = state_at_arc_length(profile, curv.s, curv.interval)
+    veh = limits.vehicle
+    wheel = v * (1.0 + 0.5 * veh.track_m * np.abs(curv.kappa)) / veh.wheel_radius_m
+    # a_w: ∫a_t² dt exact; ∫a_n² dt = ∫ v³ κ² ds, Simpson on the 9 uniform samples.
+    vb = v[curv.base_index]
+    f = np.maximum(vb, 0.0) ** 3 * curv.base_kappa**2
+    w = np.ones(_PER_INTERVAL + 1)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    step = np.diff(grid.s) / _PER_INTERVAL
+    an2 = (f @ w) * step / 3.0
+    at2 = h * (profile.a**2 + profile.a * a_end + a_end**2) / 3.0
+    starts = grid.waypoint_nodes[:-1]
+    dur = np.add.reduceat(h, starts)
+    energy = np.add.reduceat(at2 + an2, starts)
+    dur[0] += prior[0]
+    energy[0] += prior[1]
+    aw = limits.k_factor * np.sqrt(energy / dur)
+    ratios = {
+        "peak speed": v_peak / limits.v_max,
+        "peak |a_t|": a_peak / limits.a_max,
+        "peak |a_n|": np.max(v**2 * np.abs(curv.kappa)) / limits.a_max,
+        "peak tangential jerk": np.max(np.abs(j)) / limits.jerk_max,
+        "peak lateral jerk": np.max(np.abs(2 * v * a * curv.kappa + v**3 * curv.dkappa))
+        / limits.jerk_max,
+        "peak wheel speed": np.max(wheel) / veh.wheel_speed_max,
+    }
+    worst_seg = int(np.argmax(aw))
+    ratios[f"a_w {path.segment_names[worst_seg]}"] = aw[worst_seg] / limits.aw_max
+    name = max(ratios, key=ratios.get)
+    return name, float(ratios[name])
 
 
 def _initial_guess(s: np.ndarray, cap: np.ndarray, limits: Limits, ends) -> np.ndarray:

@@ -24,6 +24,7 @@ package sends the problem to a remote service.
 
 from __future__ import annotations
 
+import math
 import time
 from itertools import pairwise
 
@@ -34,6 +35,7 @@ from ._tuning import (
     Candidate,
     RatioSearch,
     TunedBaseline,
+    Tuning,
     TuningStrategy,
     check_profile,
     interval_kappa_bound,
@@ -46,7 +48,14 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["RuckigTiming", "TuningStrategy", "RatioSearch", "scurve_distance", "reachable_speed"]
+__all__ = [
+    "RuckigTiming",
+    "Tuning",
+    "TuningStrategy",
+    "RatioSearch",
+    "scurve_distance",
+    "reachable_speed",
+]
 
 # Phases shorter than this (s) are dropped from the profile: ruckig reports unused
 # phases as 0 and rounding can leave ~1e-16; the next phase's start state is ruckig's
@@ -143,13 +152,18 @@ class RuckigTiming(TunedBaseline):
 
     Parameters
     ----------
-    strategy : TuningStrategy
-        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST).
-    tolerance : float
-        Relative width at which a bisection bracket on a scale factor is closed.
-    lateral_ratio : RatioSearch
-        The ratio ρ = A_n/A_t: fixed, or searched (default) around the scale tuning;
-        A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    strategy : TuningStrategy, optional
+        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST);
+        default from ``tuning``.
+    tolerance : float, optional
+        Relative width at which a bisection bracket on a scale factor is closed;
+        default from ``tuning``.
+    lateral_ratio : RatioSearch, optional
+        The ratio ρ = A_n/A_t: fixed, or searched around the scale tuning (default from
+        ``tuning``); A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    tuning : Tuning
+        Preset of the options left at ``None``: FAST (default) or FULL (the exhaustive
+        search).
     max_evaluations : int
         Budget of full parameterisations per tuning strategy.
     cap_ratio : float
@@ -164,15 +178,16 @@ class RuckigTiming(TunedBaseline):
 
     def __init__(
         self,
-        strategy: TuningStrategy = TuningStrategy.BEST,
-        tolerance: float = 2e-3,
+        strategy: TuningStrategy | None = None,
+        tolerance: float | None = None,
         max_evaluations: int = 60,
         lateral_ratio: RatioSearch | None = None,
+        tuning: Tuning = Tuning.FAST,
         cap_ratio: float = 0.9,
         min_piece_length: float = 0.2,
         resolution: float = 0.01,
     ) -> None:
-        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio)
+        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio, tuning)
         if not 0.0 < cap_ratio < 1.0:
             raise ValueError(f"cap_ratio must be in (0, 1), got {cap_ratio!r}")
         if not min_piece_length >= 0.0:
@@ -234,11 +249,16 @@ class RuckigTiming(TunedBaseline):
         otg = ruckig.Ruckig(1)
         stats = {"ruckig_calls": 0}
 
-        def pieces_for(scales: np.ndarray, rho: float):
-            """Piece edges (m), caps (m/s), accelerations (m/s²), segment of each piece."""
-            edges, caps, accs, segs = [bounds[0]], [], [], []
-            for j in range(n_seg):
-                a_n = min(1.0, rho * scales[j]) * limits.a_max
+        layouts: dict[tuple[int, float], tuple[list, list]] = {}
+
+        def segment_pieces(j: int, a_n: float) -> tuple[list, list]:
+            """Piece ends (m) and caps (m/s) of segment ``j`` under the lateral bound a_n.
+
+            Depends on the segment and a_n only, so the tuning, which moves one scale at a
+            time, reuses it for every segment whose bound did not change.
+            """
+            key = (j, a_n)
+            if key not in layouts:
                 cap = np.minimum(
                     np.minimum(limits.v_max, np.sqrt(a_n / np.maximum(kb[j], 1e-12))),
                     wheel_cap[j],
@@ -246,12 +266,21 @@ class RuckigTiming(TunedBaseline):
                 starts = _split_levels(cap, self.cap_ratio, top).tolist()
                 starts = _merge_short(starts, fine[j], cap, self.min_piece_length)
                 ends = starts[1:] + [cap.size]
-                for b, e in zip(starts, ends, strict=True):
-                    edges.append(fine[j][e])
-                    caps.append(float(cap[b:e].min()))
-                    accs.append(scales[j] * limits.a_max)
-                    segs.append(j)
-                edges[-1] = bounds[j + 1]
+                piece_ends = [float(fine[j][e]) for e in ends]
+                piece_ends[-1] = float(bounds[j + 1])
+                caps = [float(cap[b:e].min()) for b, e in zip(starts, ends, strict=True)]
+                layouts[key] = (piece_ends, caps)
+            return layouts[key]
+
+        def pieces_for(scales: np.ndarray, rho: float):
+            """Piece edges (m), caps (m/s), accelerations (m/s²), segment of each piece."""
+            edges, caps, accs, segs = [bounds[0]], [], [], []
+            for j in range(n_seg):
+                piece_ends, piece_caps = segment_pieces(j, min(1.0, rho * scales[j]) * limits.a_max)
+                edges.extend(piece_ends)
+                caps.extend(piece_caps)
+                accs.extend([scales[j] * limits.a_max] * len(piece_caps))
+                segs.extend([j] * len(piece_caps))
             return np.array(edges), np.array(caps), np.array(accs), np.array(segs)
 
         def junction_speeds(edges, caps, accs) -> np.ndarray:
@@ -304,7 +333,7 @@ class RuckigTiming(TunedBaseline):
                 slack = 1e-9 * max(1.0, abs(edges[i + 1]))
                 if ext.max > edges[i + 1] + slack or ext.min < edges[i] - slack:
                     raise PlanningError(f"ruckig overshoots piece {i}", "overshoot")
-                if not np.isclose(sum(prof.t), out.duration, rtol=1e-9, atol=1e-12):
+                if not math.isclose(sum(prof.t), out.duration, rel_tol=1e-9, abs_tol=1e-12):
                     raise PlanningError("ruckig phases do not add up", "internal")
                 for k in range(7):
                     if prof.t[k] > _MIN_PHASE:
@@ -340,7 +369,14 @@ class RuckigTiming(TunedBaseline):
             "start": start.as_dict(),
             "end": None if end is None else end.as_dict(),
             "ignored": [] if end is not None else ["end=None: ends at the reachable speed, a = 0"],
-            **tuning_info(outcome, ratio_history, self.strategy, limits, {"jerk": limits.jerk_max}),
+            **tuning_info(
+                outcome,
+                ratio_history,
+                self.strategy,
+                limits,
+                {"jerk": limits.jerk_max},
+                self.tuning,
+            ),
         }
         traj = self._trajectory(path, limits, best, elapsed, info)
         return _with_ends(traj, start, end)

@@ -38,6 +38,7 @@ from ._tuning import (
     Candidate,
     RatioSearch,
     TunedBaseline,
+    Tuning,
     TuningStrategy,
     check_profile,
     interval_kappa_bound,
@@ -50,7 +51,7 @@ from .profile import TimeProfile
 from .timing import PlanningError, register
 from .trajectory import Trajectory
 
-__all__ = ["ToppraTiming", "TuningStrategy", "RatioSearch"]
+__all__ = ["ToppraTiming", "Tuning", "TuningStrategy", "RatioSearch"]
 
 # Attempts at tightening the toppra bounds when a hard limit is exceeded after the
 # fact (toppra's forward pass trims x by up to 0.01 % per step, which can make a
@@ -96,13 +97,18 @@ class ToppraTiming(TunedBaseline):
         in proportion to their length, at least 4 each; waypoints are grid points).
     max_grid_step : float
         Longest grid interval, m; more intervals are used on long paths.
-    strategy : TuningStrategy
-        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST).
-    tolerance : float
-        Relative width at which a bisection bracket on a scale factor is closed.
-    lateral_ratio : RatioSearch
-        The ratio ρ = A_n/A_t: fixed, or searched (default) around the scale tuning;
-        A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    strategy : TuningStrategy, optional
+        How the bounds are tuned to meet a_w ≤ aw_max (COMMON, PER_SEGMENT or BEST);
+        default from ``tuning``.
+    tolerance : float, optional
+        Relative width at which a bisection bracket on a scale factor is closed;
+        default from ``tuning``.
+    lateral_ratio : RatioSearch, optional
+        The ratio ρ = A_n/A_t: fixed, or searched around the scale tuning (default from
+        ``tuning``); A_t = c·a_max and A_n = min(1, ρ·c)·a_max in a segment with scale c.
+    tuning : Tuning
+        Preset of the options left at ``None``: FAST (default) or FULL (the exhaustive
+        search).
     max_evaluations : int
         Budget of toppra runs per tuning strategy.
     kappa_samples : int
@@ -115,17 +121,18 @@ class ToppraTiming(TunedBaseline):
         self,
         grid_intervals: int = 200,
         max_grid_step: float = 0.1,
-        strategy: TuningStrategy = TuningStrategy.BEST,
-        tolerance: float = 2e-3,
+        strategy: TuningStrategy | None = None,
+        tolerance: float | None = None,
         max_evaluations: int = 60,
         lateral_ratio: RatioSearch | None = None,
+        tuning: Tuning = Tuning.FAST,
         kappa_samples: int = 8,
     ) -> None:
         if grid_intervals < 8:
             raise ValueError(f"grid_intervals must be >= 8, got {grid_intervals!r}")
         if not max_grid_step > 0.0:
             raise ValueError(f"max_grid_step must be positive, got {max_grid_step!r}")
-        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio)
+        super().__init__(strategy, tolerance, max_evaluations, lateral_ratio, tuning)
         if kappa_samples < 1:
             raise ValueError(f"kappa_samples must be >= 1, got {kappa_samples!r}")
         self.grid_intervals = int(grid_intervals)
@@ -195,6 +202,7 @@ class ToppraTiming(TunedBaseline):
         ) ** 2
         identity = toppra.SplineInterpolator([0.0, length], [[0.0], [length]])
         stats = {"toppra_runs": 0}
+        speeds: dict[float, np.ndarray] = {}  # trip time -> toppra's ṡ at the grid points
 
         def run(accel_int: np.ndarray, cap2_int: np.ndarray) -> TimeProfile:
             accel = np.append(accel_int, accel_int[-1])
@@ -223,9 +231,7 @@ class ToppraTiming(TunedBaseline):
             u = (x[1:] - x[:-1]) / (2.0 * delta)
             dt = 2.0 * delta / (sd[:-1] + sd[1:])
             t = np.concatenate([[0.0], np.cumsum(dt)])
-            out = ParametrizeConstAccel(identity, grid, sd)
-            if not np.isclose(out.duration, t[-1], rtol=1e-9, atol=0.0):
-                raise PlanningError("toppra output and its knots disagree", status="internal")
+            speeds[t[-1]] = sd  # for the one cross-check of the returned candidate
             return TimeProfile(t=t, s=grid[:-1], v=sd[:-1], a=u, jerk=np.zeros(u.size))
 
         def evaluate(scales: np.ndarray, rho: float) -> Candidate:
@@ -270,6 +276,11 @@ class ToppraTiming(TunedBaseline):
         finally:
             logger.setLevel(level)
         best = outcome.best
+        # The knots written above are toppra's own constant-acceleration output: checked
+        # once, on the returned candidate, against toppra's parametriser.
+        out = ParametrizeConstAccel(identity, grid, speeds[best.profile.duration])
+        if not np.isclose(out.duration, best.profile.duration, rtol=1e-9, atol=0.0):
+            raise PlanningError("toppra output and its knots disagree", status="internal")
         elapsed = time.perf_counter() - t_start
         info = {
             "library": f"toppra {_version('toppra')}",
@@ -281,7 +292,9 @@ class ToppraTiming(TunedBaseline):
             "start": start.as_dict(),
             "end": None if end is None else end.as_dict(),
             "ignored": _ignored(start, end),
-            **tuning_info(outcome, ratio_history, self.strategy, limits, {"v_max": limits.v_max}),
+            **tuning_info(
+                outcome, ratio_history, self.strategy, limits, {"v_max": limits.v_max}, self.tuning
+            ),
         }
         return dataclasses.replace(
             self._trajectory(path, limits, best, elapsed, info), start=start, end=end
