@@ -19,7 +19,8 @@ Sliding surfaces (eq. 11) and control law (eq. 13)
 --------------------------------------------------
     s1 = ẋe + k1 xe,      s2 = ẏe + k2 ye + k0 σ(ye) θe
 
-with σ(ye) = sgn(ye) in the paper. Imposing a reaching law ṡi = ri(si) (eq. 8, 9 or 10,
+with σ(ye) = sgn(ye) in the paper (the corrected surfaces below use σ = 1 and a bounded
+k2 φ(ye) in place of k2 ye, see "Reach"). Imposing a reaching law ṡi = ri(si) (eq. 8, 9 or 10,
 with sgn replaced by sat(s/Φ), Φ = 0.15) and solving ṡ1 for v̇_r, ṡ2 for ω_r gives
 
     v̇_c = [r1 − k1 ẋe − ye ω̇_d − ẏe ω_d + v_r θ̇e sin θe + v̇_d] / cos θe
@@ -79,9 +80,46 @@ surface:
   still ≥ k0 − |v_r| in magnitude. s2 jumps by 2 k0 θe when v_c changes sign, so ω_c
   jumps there. For trajectories that reverse.
 
-At rest the approach heading on s2 = 0 is θe = −k2 ye / k0, which exceeds 90° for
-|ye| > π k0 / (2 k2) ≈ 1.26 m; larger lateral errors are outside the designed region
-(cos θe < 0 inverts the effect of v on xe).
+Reach: a bounded lateral term
+-----------------------------
+With the linear term k2 ye the approach heading on s2 = 0 at rest is θe = −k2 ye / k0,
+beyond 90° for |ye| > π k0 / (2 k2) ≈ 1.26 m. There cos θe < 0, s1 asks for v_c < 0, the
+forward-only law clips it to 0, and (v_r = 0, s2 = 0) is a false rest point: measured on
+A–L, 26 of the 125 starts xe, ye ∈ {−2, …, 2} m × θe ∈ {±1.5, ±0.75, 0} rad (all with
+|ye| = 2 m) stood still for ≈ 12 s and then spun at the wheel limit, ending 23–29 m away.
+
+The corrected surfaces therefore bound the lateral term (``SMTTGains.lateral_scale``
+Y = 0.6 m):
+
+    s2 = ẏe + k2 φ(ye) + k0 σ θe,        φ(ye) = Y tanh(ye / Y),  φ'(ye) = sech²(ye / Y).
+
+Why it converges. φ is odd, increasing and |φ| < Y. On s2 = 0 (xe ≈ 0, s1 = 0 having
+taken xe → 0 at rate k1), h(θe) := v_r sin θe + k0 θe = −k2 φ(ye). For v_r ≥ 0 and
+|θ| ≤ π, sin θ has the sign of θ, so |h(θ)| ≥ k0 |θ| and
+
+    |θe| ≤ k2 Y / k0 = 0.75 rad < π/2    for every ye and every speed.
+
+Hence cos θe ≥ 0.73 on the manifold: driving forward always reduces xe, the
+v̇_c denominator never approaches ``cos_min``, and the false rest point is gone. The
+lateral error decays monotonically, d|ye|/dt = −v_r |sin θe| with
+|θe| = h⁻¹(k2 φ(|ye|)) ≥ k2 φ(|ye|) / (v_r + k0) (because h(θ) ≤ (v_r + k0) θ): far
+from the path the chair approaches at a constant angle (≥ 0.6 rad at 1 m/s), near it
+(|ye| ≪ Y, φ ≈ ye) at the linear rate k2 v_r / (v_r + k0) of the unbounded law, so the
+nominal tracking (errors of a few cm) is unchanged. ṡ2 = r2 is solved as before with
+k2 ẏe replaced by k2 φ'(ye) ẏe in the ω_c numerator. φ is odd, so the surface, and with
+it the closed loop, is odd under the mirror symmetry (ye, θe, ω) → (−ye, −θe, −ω).
+
+Comfort of the recovery. Far from the manifold the reaching law asks for large
+commands. They are bounded by comfort limits (not in the paper): |v̇_c| ≤ a_max
+(``accel_limit``, 1 m/s², the planner's default ``Limits.a_max``) and |ω_c| ≤
+max(min(ω_max, a_max / |v_c|), |ω_d|) with the comfort yaw-rate limit ω_max
+(``yaw_rate_limit``, 1 rad/s), so the lateral v_c ω_c of the correction stays within
+a_max too and the reference's own yaw rate always passes. Because |ω_d| is inside the
+bound, the clipped ω_c − ω_d keeps the sign of the unclipped correction: saturation slows
+the reaching phase but does not reverse it. That part is not a proof (the drift terms of
+ṡ2 are not bounded against it); the evidence is the reach test, which settles from every
+start of the grid above within 15 s on A–L, on toppra and ruckig timings, on path1 and
+path2, and on a ``path_from_polyline`` path (``tests/test_smc_reach.py``; README).
 
 Singularities handled explicitly
 --------------------------------
@@ -91,7 +129,8 @@ Singularities handled explicitly
   and the v̇_c fed to the ω_c law is the one the clipped v_c really has.
 * ω_c denominator: its magnitude is floored at ``denominator_min`` (sign kept). For the
   corrected surface it never gets there; for the printed one it does at ye = 0 and rest.
-* ω_c is clipped to the yaw rate the wheels can deliver, 2·speed_limit / L.
+* ω_c is clipped to the comfort bound above and to the yaw rate the wheels can deliver,
+  2·speed_limit / L.
 
 These saturations are not in the paper; they only act far from the sliding manifold.
 """
@@ -167,11 +206,21 @@ class SMTTGains:
     denominator_min : float
         Floor on the magnitude of the ω_c denominator, m/s.
     accel_limit : float
-        Bound on |v̇_c|, m/s².
+        Comfort bound a_max on the commanded accelerations, m/s²: |v̇_c| ≤ a_max and,
+        during recovery, the lateral |v_c ω_c| ≤ a_max (default 1.0, the planner's
+        default ``Limits.a_max``).
     speed_limit : float
         Bound on |v_c|, m/s (the chair's top speed).
     track_m : float
         Wheel track L, m, used to bound ω_c by 2·speed_limit/L.
+    lateral_scale : float
+        Y of the bounded lateral term k2·Y·tanh(ye/Y) of the corrected surfaces, m
+        (default 0.6). ``math.inf`` gives the printed linear term k2·ye. Not used by the
+        printed surface (``SurfaceKind.PAPER``), which stays as printed.
+    yaw_rate_limit : float
+        Comfort bound on the recovery yaw rate, rad/s (default 1.0): |ω_c| ≤
+        max(min(yaw_rate_limit, a_max/|v_c|), |ω_d|), so the reference's own yaw rate
+        always passes and only the correction is limited.
     """
 
     k0: float = 4.0
@@ -185,14 +234,17 @@ class SMTTGains:
     alpha: float = 0.5
     cos_min: float = 0.1
     denominator_min: float = 0.25
-    accel_limit: float = 1.5
+    accel_limit: float = 1.0
     speed_limit: float = ROBCHAIR.top_speed_mps
     track_m: float = ROBCHAIR.track_m
+    lateral_scale: float = 0.6
+    yaw_rate_limit: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
             "k0", "k1", "k2", "q1", "q2", "boundary", "cos_min",
             "denominator_min", "accel_limit", "speed_limit", "track_m",
+            "lateral_scale", "yaw_rate_limit",
         ):  # fmt: skip
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
@@ -268,6 +320,15 @@ def tracking_error(pose: np.ndarray, x_d, y_d, theta_d) -> tuple[np.ndarray, ...
     dx = pose[..., 0] - x_d
     dy = pose[..., 1] - y_d
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose[..., 2] - theta_d)
+
+
+def _bounded(ye: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Y tanh(ye/Y), sech²(ye/Y))``: the bounded lateral term and its slope
+    (``(ye, 1)`` for Y = ∞)."""
+    if not np.isfinite(scale):
+        return ye, 1.0
+    th = np.tanh(ye / scale)
+    return scale * th, 1.0 - th * th
 
 
 def _floor_magnitude(d: np.ndarray, floor: float) -> np.ndarray:
@@ -374,12 +435,16 @@ class SMTTController:
         the_dot = omega_r - wd
         if self.surface is SurfaceKind.PAPER:
             sigma = np.sign(ye)
-        elif self.surface is SurfaceKind.CORRECTED_REVERSIBLE:
-            sigma = np.where(self._v_c < 0.0, -1.0, 1.0)
+            lat, lat_slope = ye, 1.0
         else:
-            sigma = 1.0
+            sigma = (
+                np.where(self._v_c < 0.0, -1.0, 1.0)
+                if self.surface is SurfaceKind.CORRECTED_REVERSIBLE
+                else 1.0
+            )
+            lat, lat_slope = _bounded(ye, g.lateral_scale)
         s1 = xe_dot + g.k1 * xe
-        s2 = ye_dot + g.k2 * ye + g.k0 * sigma * the
+        s2 = ye_dot + g.k2 * lat + g.k0 * sigma * the
         self.last_surfaces = (s1, s2)
         r1 = self._reach(s1, g.q1, g.p1)
         r2 = self._reach(s2, g.q2, g.p2)
@@ -390,8 +455,10 @@ class SMTTController:
         v_dot = (v_new - self._v_c) / self.period  # what the saturated command really does
         self._v_c = v_new
         den_w = _floor_magnitude(v_r * c + g.k0 * sigma, g.denominator_min)
-        num_w = r2 - g.k2 * ye_dot + xe * wd_dot + xe_dot * wd - v_dot * sn
-        w_max = 2.0 * g.speed_limit / g.track_m
+        num_w = r2 - g.k2 * lat_slope * ye_dot + xe * wd_dot + xe_dot * wd - v_dot * sn
+        w_wheel = 2.0 * g.speed_limit / g.track_m
+        w_comfort = np.minimum(g.yaw_rate_limit, g.accel_limit / np.maximum(np.abs(v_new), 1e-9))
+        w_max = np.minimum(np.maximum(w_comfort, abs(wd)), w_wheel)
         omega_c = _clip(wd + num_w / den_w, -w_max, w_max)
         return self._v_c.copy(), omega_c
 

@@ -22,7 +22,7 @@ from smc.reference import ReferencePoint
 
 TS = 0.05
 # limits out of the way so the law itself is checked
-FREE = SMTTGains(accel_limit=1e9, speed_limit=1e9)
+FREE = SMTTGains(accel_limit=1e9, speed_limit=1e9, yaw_rate_limit=1e9)
 
 
 def _ref(x=0.0, y=0.0, th=0.0, v=1.0, w=0.0, vdot=0.0, wdot=0.0) -> ReferencePoint:
@@ -82,7 +82,11 @@ def _closed_loop_sdot(ctrl: SMTTController, ref, xe, ye, the, v_r):
             sigma = -1.0 if v_r < 0 else 1.0
         else:
             sigma = 1.0
-        return np.array([xe_dot + g.k1 * xe_, ye_dot + g.k2 * ye_ + g.k0 * sigma * th_])
+        if ctrl.surface is SurfaceKind.PAPER:
+            lat = ye_
+        else:  # the bounded lateral term of the corrected surfaces
+            lat = g.lateral_scale * np.tanh(ye_ / g.lateral_scale)
+        return np.array([xe_dot + g.k1 * xe_, ye_dot + g.k2 * lat + g.k0 * sigma * th_])
 
     state = np.array([xe, ye, the, v_r, ref.v, ref.omega])
     f = np.array(
@@ -256,3 +260,32 @@ def test_controller_rejects_bad_gains():
         SMTTGains(alpha=1.5)
     with pytest.raises(ValueError):
         SMTTController(period=0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ye=st.floats(-20.0, 20.0), v=st.floats(0.0, 1.94))
+def test_bounded_lateral_term_keeps_the_approach_heading_below_90_degrees(ye, v):
+    """On s2 = 0 (xe = 0) of the default surface, v sin θ + k0 θ = −k2 Y tanh(ye/Y):
+    |θe| ≤ k2 Y / k0 < π/2 however large ye (the linear term exceeds π/2 beyond 1.26 m),
+    and θe opposes ye (the chair steers towards the path)."""
+    from scipy.optimize import brentq
+
+    g = SMTTGains()
+    rhs = -g.k2 * g.lateral_scale * np.tanh(ye / g.lateral_scale)
+    the = brentq(lambda th: v * np.sin(th) + g.k0 * th - rhs, -np.pi, np.pi, xtol=1e-14)
+    assert abs(the) <= g.k2 * g.lateral_scale / g.k0 + 1e-12 < np.pi / 2
+    assert the * ye <= 0.0
+
+
+def test_recovery_commands_respect_the_comfort_limits():
+    """Far off the path the commands are clipped: |ω_c| ≤ yaw_rate_limit (or |ω_d|),
+    |v_c ω_c| ≤ a_max, |v̇_c| ≤ a_max."""
+    g = SMTTGains()
+    ctrl = SMTTController(g, period=TS)
+    for wd in (0.0, 0.3, 1.4):
+        ctrl.reset(1, v0=1.2)
+        v, w = ctrl.step(
+            _ref(v=1.0, w=wd), np.array([[-1.0, 2.0, -1.5]]), np.array([1.2]), np.array([0.0])
+        )
+        assert abs(w[0]) <= max(min(g.yaw_rate_limit, g.accel_limit / v[0]), wd) + 1e-12
+        assert abs(v[0] - 1.2) <= g.accel_limit * TS + 1e-12
