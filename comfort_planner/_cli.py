@@ -14,10 +14,21 @@ from pathlib import Path
 
 from .io import AtomicOutputs
 
-__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "UsageError", "Parser", "run_main", "write_outputs"]
+__all__ = [
+    "EXIT_INPUT",
+    "EXIT_LIMITS",
+    "EXIT_INTERRUPTED",
+    "UsageError",
+    "Parser",
+    "run_main",
+    "write_outputs",
+]
 
 #: Exit code of a bad command line or input file.
 EXIT_INPUT = 2
+#: Exit code of a result outside its limits (a baseline that violates, verification
+#: failed, a tracked run that does not settle or exceeds its documented thresholds).
+EXIT_LIMITS = 5
 #: Exit code after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
 

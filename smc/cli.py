@@ -12,8 +12,14 @@ is printed; with ``--trials N`` a table with Table 3's columns per trial (seeds 
 markers`` fuses magnetic-marker detections in an EKF (:mod:`smc.ekf`); the markers come
 from ``--markers FILE`` or ``<trajectory>_markers.csv`` next to the trajectory. The
 simulated chair has typical odometry errors unless ``--odometry-errors ideal``.
-Exit codes: 0 success; 2 bad input (one line on stderr naming the file and row).
-Outputs are written only on success, all together, atomically.
+The run is judged against documented, configurable thresholds
+(:class:`smc.track.TrackThresholds`: ``--settle-max``, ``--error-max``, ``--aw-max``
+with ``--aw-tolerance``, the tracked a_w with ``--k-factor``); the printed line and the
+JSON ``verdict`` carry the outcome and the reasons.
+Exit codes: 0 the run holds its thresholds; 2 bad input (one line on stderr naming the
+file and row, nothing written); 5 the run does not settle or exceeds a threshold (the
+outputs are written, the reason is printed on stderr). Outputs are written all together,
+atomically.
 """
 
 from __future__ import annotations
@@ -24,7 +30,14 @@ import math
 import sys
 from pathlib import Path
 
-from comfort_planner._cli import EXIT_INPUT, Parser, UsageError, run_main, write_outputs
+from comfort_planner._cli import (
+    EXIT_INPUT,
+    EXIT_LIMITS,
+    Parser,
+    UsageError,
+    run_main,
+    write_outputs,
+)
 
 __all__ = [
     "main",
@@ -113,6 +126,27 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         "ideal one (encoder quantisation only)",
     )
     p.add_argument(
+        "--settle-max",
+        type=float,
+        default=15.0,
+        metavar="S",
+        help="verdict: the run must settle (|(xe, ye)| < 5 cm to the end) within S s (15)",
+    )
+    p.add_argument(
+        "--error-max",
+        type=float,
+        default=0.065,
+        metavar="M",
+        help="verdict: max |xe|, |ye| after settling, m (0.065)",
+    )
+    p.add_argument(
+        "--aw-tolerance",
+        type=float,
+        default=0.10,
+        metavar="F",
+        help="verdict: the tracked a_w may exceed the a_w bound by this fraction (0.10)",
+    )
+    p.add_argument(
         "--false-rate",
         type=float,
         default=None,
@@ -128,8 +162,13 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=None):
+def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=None, limits=None):
     """:class:`~smc.track.TrackOptions` from parsed :func:`add_tracking_options` flags.
+
+    The tracked a_w uses the eq.-15 factor and is judged against the a_w bound of
+    ``limits`` (a :class:`comfort_planner.limits.Limits`; ``plan`` passes its own) or,
+    without it, ``args.k_factor`` and ``args.aw_max`` (both CLIs define them; 1.4 and
+    0.31 if absent).
 
     ``route_path`` is the route (``plan``) or trajectory (``track``) file: with
     ``--navigation markers`` and no ``--markers``, the markers are read from
@@ -144,7 +183,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     from .msr import MagneticRuler
     from .navigation import NavigationMode, with_navigation
     from .plant import OdometryErrors, PlantParameters
-    from .track import ControllerKind, TrackOptions
+    from .track import ControllerKind, TrackOptions, TrackThresholds
 
     if not (math.isfinite(args.extra_time) and args.extra_time >= 0.0):
         raise UsageError(
@@ -161,6 +200,22 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
             if value is not None:
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
     errors = OdometryErrors.typical() if args.odometry_errors == "typical" else OdometryErrors()
+    if limits is not None:
+        k_factor, aw_max = limits.k_factor, limits.aw_max
+    else:
+        k_factor, aw_max = getattr(args, "k_factor", 1.4), getattr(args, "aw_max", 0.31)
+    for flag, value in (("--k-factor", k_factor), ("--aw-max", aw_max)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise UsageError(f"{prog}: {flag} must be a positive number, got {value}")
+    try:
+        thresholds = TrackThresholds(
+            settle_time_s=args.settle_max,
+            error_after_settling_m=args.error_max,
+            aw_max=aw_max,
+            aw_tolerance=args.aw_tolerance,
+        )
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
     options = TrackOptions(
         controller=ControllerKind(args.controller),
         reaching=ReachingLaw(args.reaching),
@@ -168,6 +223,8 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         seed=args.seed,
         extra_time=args.extra_time,
         plant=PlantParameters(errors=errors),
+        k_factor=k_factor,
+        thresholds=thresholds,
     )
     if mode is NavigationMode.ODOMETRY:
         return options
@@ -252,6 +309,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("trajectory", help="CSV with at least t,x,y,theta,v,omega (SI units)")
     add_tracking_options(p)
+    p.add_argument(
+        "--k-factor",
+        type=float,
+        default=1.4,
+        help="eq. 15 factor on x and y of the tracked a_w (1.4 as in the paper; give the plan's)",
+    )
+    p.add_argument(
+        "--aw-max",
+        type=float,
+        default=0.31,
+        help="verdict: bound on the tracked a_w, m/s² (0.31, the planner's default)",
+    )
     p.add_argument("-o", "--output", help="write the tracking time series CSV here")
     p.add_argument("--report", help="write the JSON report here")
     p.add_argument("--plot", help="write a PNG with errors and velocities (Figs. 9, 11, 12)")
@@ -284,6 +353,10 @@ def run(args: argparse.Namespace) -> int:
         outputs.append((args.plot, lambda p: plot_tracking(result, p)))
     write_outputs("track", outputs)
     print(tracking_text(outcome))
+    verdict = outcome.verdict()
+    if not verdict.ok:
+        print(f"track: {args.trajectory}: {verdict.describe()}", file=sys.stderr)
+        return EXIT_LIMITS
     return EXIT_OK
 
 

@@ -29,7 +29,7 @@ from .ekf import EKFParameters, MarkerEKF
 from .msr import MagneticRuler
 from .plant import PlantParameters
 from .reference import Reference
-from .track import TrackOptions, TrackResult, track_trajectory
+from .track import TrackOptions, TrackResult, TrackThresholds, TrackVerdict, track_trajectory
 
 __all__ = [
     "NavigationMode",
@@ -219,14 +219,26 @@ class TrialsResult:
         out["trials"] = len(rows)
         return out
 
+    def verdict(self, thresholds: TrackThresholds | None = None) -> TrackVerdict:
+        """All trials against ``thresholds`` (default each trial's options): ok only if
+        every trial is; the reasons name the trial and its seed."""
+        verdicts = [r.verdict(thresholds) for r in self.results]
+        reasons = tuple(
+            f"trial {i + 1} (seed {r.options.seed}): {why}"
+            for i, (r, v) in enumerate(zip(self.results, verdicts, strict=True))
+            for why in v.reasons
+        )
+        return TrackVerdict(ok=not reasons, reasons=reasons, thresholds=verdicts[0].thresholds)
+
     def report(self) -> dict:
-        """``{"trials": [report_i, …], "average": {...}}`` (plain JSON)."""
+        """``{"trials": [report_i, …], "average": {...}, "verdict": {...}}`` (plain
+        JSON)."""
         reports = []
         for r, row in zip(self.results, self.rows(), strict=True):
             rep = r.report()
             rep["table_row"] = row
             reports.append(rep)
-        return {"trials": reports, "average": self.average()}
+        return {"trials": reports, "average": self.average(), "verdict": self.verdict().as_dict()}
 
     def table(self, title: str = "") -> str:
         """Text table: one line per trial and the average, Table 3's columns plus the
@@ -261,6 +273,7 @@ class TrialsResult:
         for i, r in enumerate(rows):
             lines.append(fmt(_roman(i + 1), r["seed"], r))
         lines.append(fmt("average", "", self.average()))
+        lines.append(f"verdict: {self.verdict().describe()}")
         lines.append(
             "max|Δp|: max ‖true − estimated position‖; true err: max ‖(xe, ye)‖ of the true "
             "pose"

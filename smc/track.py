@@ -44,6 +44,8 @@ from .simulation import SimulationResult, simulate
 
 __all__ = [
     "ControllerKind",
+    "TrackThresholds",
+    "TrackVerdict",
     "TrackOptions",
     "TrackResult",
     "make_controller",
@@ -63,6 +65,90 @@ class ControllerKind(Enum):
     SMTT_PAPER = "smtt-paper"
     #: Kanayama et al. (1990), for comparison.
     KANAYAMA = "kanayama"
+
+
+@dataclass(frozen=True)
+class TrackThresholds:
+    """When a tracked run counts as outside its limits (``track`` and ``plan --track``
+    exit 5).
+
+    A run passes when all of these hold for the controller's error (estimated pose):
+
+    * it settles (‖(xe, ye)‖ < ``TrackOptions.settle_threshold`` from some instant to the
+      end) no later than ``settle_time_s`` after the start;
+    * after settling, max |xe| and max |ye| stay within ``error_after_settling_m``;
+    * the tracked a_w (eq. 15 with the options' ``k_factor``, over the window of
+      :attr:`TrackResult.table_metrics`) is at most ``aw_max·(1 + aw_tolerance)``.
+
+    Parameters
+    ----------
+    settle_time_s : float
+        Largest settling time, s (15, the reach requirement of the default SM-TT).
+    error_after_settling_m : float
+        Largest |xe| and |ye| after settling, m (0.065, the Table-2 acceptance bound).
+    aw_max : float or None
+        Bound on the tracked a_w, m/s² (0.31, the planner's default); None = not checked.
+    aw_tolerance : float
+        Relative tolerance on ``aw_max`` (0.10). The tracked a_w exceeds the plan's: the
+        command is a 50 ms staircase the PI wheel loops follow within each period, and
+        the errors are corrected on top; measured +4.6 % on the A–L plan (0.324 against
+        0.309 planned, whole run, k = 1.4, typical odometry errors).
+    """
+
+    settle_time_s: float = 15.0
+    error_after_settling_m: float = 0.065
+    aw_max: float | None = 0.31
+    aw_tolerance: float = 0.10
+
+    def __post_init__(self) -> None:
+        for name in ("settle_time_s", "error_after_settling_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if self.aw_max is not None and not (math.isfinite(self.aw_max) and self.aw_max > 0.0):
+            raise ValueError(f"aw_max must be a positive number or None, got {self.aw_max!r}")
+        if not (math.isfinite(self.aw_tolerance) and self.aw_tolerance >= 0.0):
+            raise ValueError(f"aw_tolerance must be >= 0, got {self.aw_tolerance!r}")
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form."""
+        return {
+            "settle_time_s": self.settle_time_s,
+            "error_after_settling_m": self.error_after_settling_m,
+            "aw_max": self.aw_max,
+            "aw_tolerance": self.aw_tolerance,
+        }
+
+
+@dataclass(frozen=True)
+class TrackVerdict:
+    """Whether a tracked run holds its thresholds.
+
+    Attributes
+    ----------
+    ok : bool
+        True when every check passes.
+    reasons : tuple of str
+        One line per failed check (empty when ``ok``).
+    thresholds : TrackThresholds
+        What was checked.
+    """
+
+    ok: bool
+    reasons: tuple[str, ...]
+    thresholds: TrackThresholds
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the report's ``verdict``)."""
+        return {
+            "ok": self.ok,
+            "reasons": list(self.reasons),
+            "thresholds": self.thresholds.as_dict(),
+        }
+
+    def describe(self) -> str:
+        """``"ok"`` or ``"OUTSIDE LIMITS: reason; reason"``."""
+        return "ok" if self.ok else "OUTSIDE LIMITS: " + "; ".join(self.reasons)
 
 
 @dataclass(frozen=True)
@@ -94,7 +180,10 @@ class TrackOptions:
     extra_time : float
         Simulated time after the reference ends, s.
     k_factor : float
-        Eq. 15 factor on x and y.
+        Eq. 15 factor on x and y of the tracked a_w; give the plan's
+        (``Limits.k_factor``) so the tracked and the planned a_w compare.
+    thresholds : TrackThresholds
+        When the run counts as outside its limits (:meth:`TrackResult.verdict`).
     """
 
     controller: ControllerKind = ControllerKind.SMTT
@@ -111,6 +200,7 @@ class TrackOptions:
     settle_threshold: float = SETTLE_THRESHOLD_M
     extra_time: float = 0.0
     k_factor: float = 1.4
+    thresholds: TrackThresholds = field(default_factory=TrackThresholds)
 
     def __post_init__(self) -> None:
         e = tuple(float(v) for v in self.init_error)
@@ -121,6 +211,8 @@ class TrackOptions:
         object.__setattr__(self, "reaching", ReachingLaw(self.reaching))
         if not self.settle_threshold > 0.0:
             raise ValueError("settle_threshold must be positive")
+        if not (math.isfinite(self.k_factor) and self.k_factor > 0.0):
+            raise ValueError(f"k_factor must be a positive number, got {self.k_factor!r}")
 
 
 def make_controller(options: TrackOptions) -> Controller:
@@ -183,6 +275,45 @@ class TrackResult:
             return self.metrics_whole_run
         return self.metrics
 
+    def verdict(self, thresholds: TrackThresholds | None = None) -> TrackVerdict:
+        """Check the run against ``thresholds`` (default ``options.thresholds``).
+
+        Returns
+        -------
+        TrackVerdict
+            ``ok`` and one reason per failed check (settling, error after settling,
+            tracked a_w against the bound with its tolerance).
+        """
+        th = self.options.thresholds if thresholds is None else thresholds
+        reasons = []
+        if self.settle_time_s is None:
+            final = self.simulation
+            err = float(np.hypot(final.xe[0, -1], final.ye[0, -1]))
+            reasons.append(
+                f"never settles (final error {err:.3f} m, threshold "
+                f"{self.options.settle_threshold:g} m)"
+            )
+        else:
+            if self.settle_time_s > th.settle_time_s:
+                reasons.append(
+                    f"settles at {self.settle_time_s:.2f} s, later than {th.settle_time_s:g} s"
+                )
+            m = self.metrics
+            worst = max(m.max_xe, m.max_ye)
+            if worst > th.error_after_settling_m:
+                reasons.append(
+                    f"error after settling {worst:.4f} m above {th.error_after_settling_m:g} m"
+                )
+        if th.aw_max is not None:
+            aw = self.table_metrics.a_w
+            bound = th.aw_max * (1.0 + th.aw_tolerance)
+            if not aw <= bound:
+                reasons.append(
+                    f"tracked a_w {aw:.3f} m/s² (k = {self.options.k_factor:g}) above the "
+                    f"bound {th.aw_max:g} m/s² + {100 * th.aw_tolerance:g} % = {bound:.3f}"
+                )
+        return TrackVerdict(ok=not reasons, reasons=tuple(reasons), thresholds=th)
+
     def navigation_summary(self) -> dict:
         """Plain-JSON summary of the pose estimation (mode, marker detections)."""
         est = self.estimator
@@ -243,6 +374,7 @@ class TrackResult:
             },
             "navigation": self.navigation_summary(),
             "estimation_error": None if self.estimation is None else self.estimation.as_dict(),
+            "verdict": self.verdict().as_dict(),
         }
 
 
@@ -340,5 +472,6 @@ def table2_line(result: TrackResult) -> str:
         f"Max xe {m.max_xe:.4f} RMS xe {m.rms_xe:.4f} m | "
         f"Max ye {m.max_ye:.4f} RMS ye {m.rms_ye:.4f} m | "
         f"Max θe {m.max_theta_e:.4f} RMS θe {m.rms_theta_e:.4f} rad | "
-        f"a_wx {m.a_wx:.4f} a_wy {m.a_wy:.4f} a_wz {m.a_wz:.4f} a_w {m.a_w:.4f} m/s²"
+        f"a_wx {m.a_wx:.4f} a_wy {m.a_wy:.4f} a_wz {m.a_wz:.4f} a_w {m.a_w:.4f} m/s² "
+        f"(k = {o.k_factor:g}) | verdict: {result.verdict().describe()}"
     )

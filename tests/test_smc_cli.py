@@ -29,7 +29,8 @@ METRIC_KEYS = {
 
 @pytest.fixture(scope="module")
 def ref():
-    return route_reference(((8.0, 0.0), (5.0, -np.pi / 2), (5.0, 0.0)), cruise_speed=1.0)
+    # 0.8 m/s keeps the tracked a_w (0.25 m/s²) within the default 0.31 bound of the verdict
+    return route_reference(((8.0, 0.0), (5.0, -np.pi / 2), (5.0, 0.0)), cruise_speed=0.8)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +76,7 @@ def test_paper_law_report_has_no_settling(planner_csv, tmp_path, capsys):
     rep = tmp_path / "paper.json"
     rc = main([str(planner_csv), "--init-error=0,-0.3,0", "--controller", "smtt-paper",
                "--report", str(rep)])  # fmt: skip
-    assert rc == 0
+    assert rc == 5  # EXIT_LIMITS: the run does not settle
     assert "never settles" in capsys.readouterr().out
     report = json.loads(rep.read_text())
     assert report["settle_time_s"] is None and report["metrics"] is None
