@@ -5,7 +5,12 @@
     track traj.csv --navigation markers --markers path1_markers.csv --trials 3 --seed 0
 
 The CSV needs at least ``t,x,y,theta,v,omega`` (the planner's own format
-``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment`` works as is). A Table-2-style line
+``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment`` works as is), in SI units and
+radians (``--degrees`` for angles in degrees). Its columns are checked against each
+other (heading against the direction of motion, v against ds/dt, ω against dθ/dt); a
+mismatch exits 2 naming the likely unit mistake (degrees, km/h, milliseconds). Only
+regular files up to 32 MiB are read; a run longer than
+:data:`smc.simulation.MAX_STEPS` controller steps exits 2 with the figure. A Table-2-style line
 is printed; with ``--trials N`` a table with Table 3's columns per trial (seeds S, S+1,
 …) and their average, plus the true pose errors, and the JSON report becomes
 ``{"trajectory": …, "trials": [report_i, …], "average": {…}}``. ``--navigation
@@ -310,6 +315,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trajectory", help="CSV with at least t,x,y,theta,v,omega (SI units)")
     add_tracking_options(p)
     p.add_argument(
+        "--degrees",
+        action="store_true",
+        help="the angle columns are in degrees: theta (deg), omega (deg/s), omega_dot (deg/s²)",
+    )
+    p.add_argument(
         "--k-factor",
         type=float,
         default=1.4,
@@ -333,7 +343,7 @@ def run(args: argparse.Namespace) -> int:
     from .track import write_track_csv
 
     options = tracking_options(args, route_path=args.trajectory)
-    reference = read_trajectory_csv(args.trajectory)
+    reference = read_trajectory_csv(args.trajectory, degrees=args.degrees)
     outcome = run_tracking(reference, options, args.trials)
     result = first_run(outcome)
     outputs = []

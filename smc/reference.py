@@ -20,18 +20,31 @@ All quantities are SI: s, m, rad, m/s, rad/s, m/s², rad/s².
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, make_interp_spline
 
-__all__ = ["Reference", "ReferencePoint", "TrajectoryFileError", "read_trajectory_csv"]
+__all__ = [
+    "Reference",
+    "ReferencePoint",
+    "TrajectoryFileError",
+    "ReferenceMismatch",
+    "check_consistency",
+    "read_trajectory_csv",
+    "MAX_TRAJECTORY_BYTES",
+]
 
 #: Columns a trajectory CSV must have.
 REQUIRED_COLUMNS = ("t", "x", "y", "theta", "v", "omega")
+#: Largest trajectory file read, bytes (32 MiB: ≈ 160 000 rows of the planner's
+#: 12-column format, 27 min at 10 ms). Larger files are refused before reading.
+MAX_TRAJECTORY_BYTES = 32 * 1024 * 1024
 
 
 class TrajectoryFileError(ValueError):
@@ -90,8 +103,10 @@ class Reference:
         Desired heading, rad; unwrapped on construction.
     v, omega : array_like, shape (n,)
         Desired linear speed (m/s) and yaw rate (rad/s).
-    v_dot, omega_dot : array_like, shape (n,)
-        Their time derivatives, m/s² and rad/s².
+    v_dot, omega_dot : array_like, shape (n,), optional
+        Their time derivatives, m/s² and rad/s². When omitted (None) they are derived
+        from ``v`` and ``omega`` with the interpolating cubic spline (see
+        :func:`_derivative`); give them when they are known exactly (a planner's a_t).
 
     Notes
     -----
@@ -108,20 +123,30 @@ class Reference:
     theta: np.ndarray
     v: np.ndarray
     omega: np.ndarray
-    v_dot: np.ndarray
-    omega_dot: np.ndarray
+    v_dot: np.ndarray | None = None
+    omega_dot: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        names = ("t", "x", "y", "theta", "v", "omega", "v_dot", "omega_dot")
-        for name in names:
+        given = ("t", "x", "y", "theta", "v", "omega")
+        names = (*given, "v_dot", "omega_dot")
+        for name in given:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         n = self.t.size
-        if n < 2 or any(getattr(self, k).shape != (n,) for k in names):
+        if n < 2 or any(getattr(self, k).shape != (n,) for k in given):
             raise ValueError("Reference needs n >= 2 samples of equal length in every array")
-        if not all(np.all(np.isfinite(getattr(self, k))) for k in names):
+        if not all(np.all(np.isfinite(getattr(self, k))) for k in given):
             raise ValueError("Reference values must be finite")
         if not np.all(np.diff(self.t) > 0.0):
             raise ValueError("Reference times must increase strictly")
+        for name, base in (("v_dot", self.v), ("omega_dot", self.omega)):
+            value = getattr(self, name)
+            object.__setattr__(
+                self, name, _frozen(_derivative(self.t, base) if value is None else value)
+            )
+        if any(getattr(self, k).shape != (n,) for k in names[6:]):
+            raise ValueError("Reference needs n >= 2 samples of equal length in every array")
+        if not all(np.all(np.isfinite(getattr(self, k))) for k in names[6:]):
+            raise ValueError("Reference values must be finite")
         object.__setattr__(self, "theta", _frozen(np.unwrap(self.theta)))
 
     # ------------------------------------------------------------------ constructors
@@ -206,6 +231,109 @@ class Reference:
         return cache
 
 
+# ---------------------------------------------------------------------- consistency
+class ReferenceMismatch(ValueError):
+    """The columns of a trajectory contradict each other (likely a unit mistake).
+
+    ``str(error)`` is one line naming the mismatch and the likely cause.
+    """
+
+
+#: Speeds below this are not used to judge the heading (m/s).
+_MOVING_MPS = 0.05
+#: Relative r.m.s. mismatch tolerated between v and ds/dt, ω and dθ/dt.
+_REL_TOL = 0.1
+#: Absolute floors of that comparison (m/s, rad/s): planners' rounding, stops.
+_ABS_TOL_V, _ABS_TOL_W = 0.02, 0.02
+#: Largest r.m.s. heading mismatch against the direction of motion, rad (≈ 11°).
+_HEADING_TOL = 0.2
+
+
+def _ratio(a: np.ndarray, b: np.ndarray) -> float:
+    """Least-squares factor r with a ≈ r·b."""
+    den = float(np.dot(b, b))
+    return float(np.dot(a, b)) / den if den > 0.0 else float("inf")
+
+
+def _unit_hint(r: float, what: str) -> str:
+    for factor, hint in (
+        (3.6, f"{what} looks like km/h (use m/s)"),
+        (1000.0, "t looks like milliseconds (use seconds)"),
+        (1e-3, "t looks like kiloseconds or x, y like millimetres"),
+        (180.0 / np.pi, f"{what} looks like degrees (use radians or --degrees)"),
+        (np.pi / 180.0, f"{what} looks like radians where degrees were declared (drop --degrees)"),
+        (1.0 / 3.6, f"{what} is 1/3.6 of ds/dt: are x, y in km?"),
+    ):
+        if abs(r / factor - 1.0) < 0.05:
+            return hint
+    return f"{what} is {r:.3g} times its value from the pose"
+
+
+def check_consistency(ref: Reference) -> None:
+    """Check that a reference's columns agree with each other.
+
+    Three checks, on the derivatives of the interpolating cubic splines through the
+    sampled x, y and θ (no finite differences):
+
+    * v against ds/dt = ±‖(ẋ, ẏ)‖: r.m.s. difference at most 10 % of r.m.s. v (or
+      0.02 m/s);
+    * ω against dθ/dt: likewise (0.02 rad/s floor);
+    * θ against the direction of motion atan2(ẏ, ẋ) (+π when v < 0), where
+      |v| > 0.05 m/s: r.m.s. wrapped difference at most 0.2 rad.
+
+    Raises
+    ------
+    ReferenceMismatch
+        One line naming the first failed check and the likely unit mistake (degrees,
+        km/h, milliseconds).
+    """
+    t = ref.t
+    if t.size < 3:
+        return
+    xd = _derivative(t, ref.x)
+    yd = _derivative(t, ref.y)
+    speed = np.hypot(xd, yd)
+    moving = np.abs(ref.v) > _MOVING_MPS
+    signed = np.where(ref.v < 0.0, -speed, speed)
+    scale_v = float(np.sqrt(np.mean(ref.v**2)))
+    err_v = float(np.sqrt(np.mean((ref.v - signed) ** 2)))
+    if err_v > max(_REL_TOL * scale_v, _ABS_TOL_V):
+        r = _ratio(np.abs(ref.v), speed)
+        raise ReferenceMismatch(
+            f"v does not match the speed along x, y (r.m.s. mismatch {err_v:.3g} m/s): "
+            + _unit_hint(r, "v")
+        )
+    if np.any(moving):
+        heading = np.arctan2(yd, xd) + np.where(ref.v < 0.0, np.pi, 0.0)
+        diff = np.angle(np.exp(1j * (heading - ref.theta)))[moving]
+        err_h = float(np.sqrt(np.mean(diff**2)))
+        if err_h > _HEADING_TOL:
+
+            def fits(theta):
+                d = np.angle(np.exp(1j * (heading - theta)))[moving]
+                return float(np.sqrt(np.mean(d**2))) <= _HEADING_TOL
+
+            if fits(np.deg2rad(ref.theta)):
+                hint = "theta looks like degrees (use radians or --degrees)"
+            elif fits(np.rad2deg(ref.theta)):
+                hint = "theta looks like radians where degrees were declared (drop --degrees)"
+            else:
+                hint = "theta must be the chair's heading along its motion, rad"
+            raise ReferenceMismatch(
+                f"theta does not follow the direction of motion (r.m.s. "
+                f"{np.rad2deg(err_h):.1f}°): {hint}"
+            )
+    theta_dot = _derivative(t, ref.theta)
+    scale_w = float(np.sqrt(np.mean(ref.omega**2)))
+    err_w = float(np.sqrt(np.mean((ref.omega - theta_dot) ** 2)))
+    if err_w > max(_REL_TOL * scale_w, _ABS_TOL_W):
+        r = _ratio(ref.omega, theta_dot)
+        raise ReferenceMismatch(
+            f"omega does not match dtheta/dt (r.m.s. mismatch {err_w:.3g} rad/s): "
+            + _unit_hint(r, "omega")
+        )
+
+
 # ---------------------------------------------------------------------- CSV reader
 def _derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     """dy/dt of a sampled signal from the interpolating cubic spline through it
@@ -222,7 +350,45 @@ def _derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return make_interp_spline(t, y, k=k).derivative()(t)
 
 
-def read_trajectory_csv(path: str | os.PathLike) -> Reference:
+def _read_capped(p: Path) -> str:
+    """The text of a regular file of at most :data:`MAX_TRAJECTORY_BYTES`.
+
+    Opened non-blocking (a FIFO without a writer cannot block the open), checked with
+    ``fstat`` on the open descriptor (no race with a replaced path), read with a cap.
+    """
+    try:
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise TrajectoryFileError(p, "no such file") from None
+    except IsADirectoryError:
+        raise TrajectoryFileError(p, "is a directory, not a CSV file") from None
+    except OSError as exc:
+        raise TrajectoryFileError(p, f"cannot read: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if stat.S_ISDIR(st.st_mode):
+            raise TrajectoryFileError(p, "is a directory, not a CSV file")
+        if not stat.S_ISREG(st.st_mode):
+            raise TrajectoryFileError(p, "not a regular file (a device, FIFO or socket)")
+        if st.st_size > MAX_TRAJECTORY_BYTES:
+            raise TrajectoryFileError(
+                p, f"{st.st_size} bytes, more than the maximum {MAX_TRAJECTORY_BYTES}"
+            )
+        try:
+            data = f.read(MAX_TRAJECTORY_BYTES + 1)
+        except OSError as exc:
+            raise TrajectoryFileError(p, f"cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_TRAJECTORY_BYTES:
+        raise TrajectoryFileError(p, f"more than the maximum {MAX_TRAJECTORY_BYTES} bytes")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise TrajectoryFileError(p, "not a text (UTF-8) file") from None
+
+
+def read_trajectory_csv(
+    path: str | os.PathLike, *, degrees: bool = False, check: bool = True
+) -> Reference:
     """Read a trajectory CSV into a :class:`Reference`.
 
     The file needs a header with at least ``t,x,y,theta,v,omega`` (s, m, m, rad, m/s,
@@ -232,29 +398,35 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
     taken from an ``omega_dot`` column when present, otherwise from a spline
     derivative of ``omega`` (cubic spline, see :func:`_derivative`). ``theta`` may be
     wrapped; it is unwrapped. A UTF-8 BOM, CRLF line ends, blank lines and ``#`` comment
-    lines are accepted.
+    lines are accepted. Only regular files of at most :data:`MAX_TRAJECTORY_BYTES` are
+    read (a FIFO or device is refused without blocking).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+    degrees : bool
+        The angle columns are in degrees: theta (deg), omega (deg/s) and omega_dot
+        (deg/s²); converted to radians.
+    check : bool
+        Run :func:`check_consistency` (heading against the direction of motion, v
+        against ds/dt, ω against dθ/dt); a mismatch raises with the likely unit mistake.
 
     Raises
     ------
     TrajectoryFileError
-        One-line message naming the file and row: missing file or columns, a value
-        that is not a finite number, a wrong field count, fewer than two rows, or
-        times that do not increase strictly.
+        One-line message naming the file and row: missing, non-regular or oversized
+        file, missing columns, a value that is not a finite number, a wrong field count,
+        fewer than two rows, times that do not increase strictly, or columns that
+        contradict each other (units).
     """
     p = Path(path)
+    text = _read_capped(p)
     try:
-        with p.open(newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
-    except FileNotFoundError:
-        raise TrajectoryFileError(p, "no such file") from None
-    except IsADirectoryError:
-        raise TrajectoryFileError(p, "is a directory, not a CSV file") from None
-    except UnicodeDecodeError:
-        raise TrajectoryFileError(p, "not a text (UTF-8) file") from None
-    except OSError as exc:
-        raise TrajectoryFileError(p, f"cannot read: {exc.strerror or exc}") from None
+        rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error as exc:
         raise TrajectoryFileError(p, f"malformed CSV: {exc}") from None
+    del text
 
     # skip blank lines but keep the file line numbers for messages
     numbered = [
@@ -302,16 +474,23 @@ def read_trajectory_csv(path: str | os.PathLike) -> Reference:
             f"time {float(arr['t'][i])!r} does not increase (previous {float(arr['t'][i - 1])!r})",
             lines[i],
         )
-    t = arr["t"]
-    v_dot = arr["a_t"] if "a_t" in arr else _derivative(t, arr["v"])
-    omega_dot = arr["omega_dot"] if "omega_dot" in arr else _derivative(t, arr["omega"])
-    return Reference(
-        t=t,
+    if degrees:
+        for c in ("theta", "omega", "omega_dot"):
+            if c in arr:
+                arr[c] = np.deg2rad(arr[c])
+    ref = Reference(
+        t=arr["t"],
         x=arr["x"],
         y=arr["y"],
         theta=arr["theta"],
         v=arr["v"],
         omega=arr["omega"],
-        v_dot=v_dot,
-        omega_dot=omega_dot,
+        v_dot=arr.get("a_t"),
+        omega_dot=arr.get("omega_dot"),
     )
+    if check:
+        try:
+            check_consistency(ref)
+        except ReferenceMismatch as exc:
+            raise TrajectoryFileError(p, str(exc)) from None
+    return ref

@@ -28,7 +28,17 @@ from .odometry import Estimator, Odometry
 from .plant import PlantParameters, WheelchairPlant
 from .reference import Reference, ReferencePoint
 
-__all__ = ["SimulationResult", "simulate", "initial_pose"]
+__all__ = ["SimulationResult", "simulate", "initial_pose", "SimulationTooLarge", "MAX_STEPS"]
+
+#: Largest number of controller steps × runs one :func:`simulate` call allocates and
+#: runs (500 000: a 7-hour single run at Ts = 50 ms, or 125 runs of 3.3 min; ≈ 260 MB of
+#: time series, ≈ 3 min of CPU). Beyond it, :class:`SimulationTooLarge` is raised before
+#: anything is allocated.
+MAX_STEPS = 500_000
+
+
+class SimulationTooLarge(ValueError):
+    """The requested run needs more controller steps than :data:`MAX_STEPS`."""
 
 
 def _ro(a) -> np.ndarray:
@@ -189,6 +199,12 @@ def simulate(
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    SimulationTooLarge
+        If (duration + extra_time) / Ts × B exceeds :data:`MAX_STEPS` (the message gives
+        the figure and the maximum).
     """
     plant = PlantParameters() if plant is None else plant
     ts = float(controller.period)
@@ -205,7 +221,16 @@ def simulate(
     if estimator is None:
         estimator = Odometry(wc.track_m)
 
-    n = int(np.ceil((reference.duration + extra_time) / ts - 1e-9)) + 1
+    span = reference.duration + extra_time
+    if not np.isfinite(span) or span / ts * batch > MAX_STEPS:
+        raise SimulationTooLarge(
+            f"simulating {span:.6g} s ({reference.duration:.6g} s of trajectory + "
+            f"{extra_time:.6g} s extra) x {batch} run(s) needs {span / ts * batch:.3g} "
+            f"controller steps of {ts * 1e3:g} ms, more than the maximum {MAX_STEPS} "
+            f"(at most {MAX_STEPS * ts / batch:.6g} s per run); shorten the trajectory or "
+            "the extra time"
+        )
+    n = int(np.ceil(span / ts - 1e-9)) + 1
     t = reference.t0 + ts * np.arange(n)
     ref = reference.at(t)
 

@@ -74,9 +74,11 @@ class TrackThresholds:
 
     A run passes when all of these hold for the controller's error (estimated pose):
 
-    * it settles (‖(xe, ye)‖ < ``TrackOptions.settle_threshold`` from some instant to the
-      end) no later than ``settle_time_s`` after the start;
-    * after settling, max |xe| and max |ye| stay within ``error_after_settling_m``;
+    * ‖(xe, ye)‖ first falls below ``TrackOptions.settle_threshold`` (5 cm) no later
+      than ``settle_time_s`` after the start, and it is below it at the end;
+    * from that instant on, max |xe| and max |ye| stay within ``error_after_settling_m``
+      (brief excursions above 5 cm, e.g. when a marker fix moves the estimate, pass if
+      they stay within it);
     * the tracked a_w (eq. 15 with the options' ``k_factor``, over the window of
       :attr:`TrackResult.table_metrics`) is at most ``aw_max·(1 + aw_tolerance)``.
 
@@ -286,20 +288,20 @@ class TrackResult:
         """
         th = self.options.thresholds if thresholds is None else thresholds
         reasons = []
-        if self.settle_time_s is None:
-            final = self.simulation
-            err = float(np.hypot(final.xe[0, -1], final.ye[0, -1]))
-            reasons.append(
-                f"never settles (final error {err:.3f} m, threshold "
-                f"{self.options.settle_threshold:g} m)"
-            )
+        sim, band = self.simulation, self.options.settle_threshold
+        err = np.hypot(sim.xe[0], sim.ye[0])
+        inside = np.flatnonzero(err < band)
+        if err[-1] >= band or inside.size == 0:
+            reasons.append(f"never settles (final error {err[-1]:.3f} m, threshold {band:g} m)")
         else:
-            if self.settle_time_s > th.settle_time_s:
+            first = int(inside[0])
+            t_in = float(sim.t[first] - sim.t[0])
+            if t_in > th.settle_time_s:
                 reasons.append(
-                    f"settles at {self.settle_time_s:.2f} s, later than {th.settle_time_s:g} s"
+                    f"settles at {t_in:.2f} s (error below {band:g} m), later than "
+                    f"{th.settle_time_s:g} s"
                 )
-            m = self.metrics
-            worst = max(m.max_xe, m.max_ye)
+            worst = float(max(np.max(np.abs(sim.xe[0, first:])), np.max(np.abs(sim.ye[0, first:]))))
             if worst > th.error_after_settling_m:
                 reasons.append(
                     f"error after settling {worst:.4f} m above {th.error_after_settling_m:g} m"

@@ -152,7 +152,7 @@ def test_trials_table_and_report(plans):
         assert avg[c] == pytest.approx(np.mean([r[c] for r in rows]))
     assert avg["accepted"] == sum(r["accepted"] for r in rows)
     rep = trials.report()
-    assert set(rep) == {"trials", "average"} and len(rep["trials"]) == 3
+    assert set(rep) == {"trials", "average", "verdict"} and len(rep["trials"]) == 3
     json.dumps(rep, allow_nan=False)
     assert rep["trials"][0]["navigation"]["mode"] == "markers"
     text = trials.table("Path 1")
@@ -211,7 +211,7 @@ def test_plan_track_markers_trials(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "3 trials, markers navigation" in out and "\n    III " in out and "average" in out
     track = json.loads(rep.read_text())["track"]
-    assert set(track) == {"trials", "average"} and len(track["trials"]) == 3
+    assert set(track) == {"trials", "average", "verdict"} and len(track["trials"]) == 3
     assert [t["seed"] for t in track["trials"]] == [0, 1, 2]
     assert track["average"]["trials"] == 3 and track["average"]["max_position_error"] < 0.28
 
