@@ -131,6 +131,14 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         "ideal one (encoder quantisation only)",
     )
     p.add_argument(
+        "--latency",
+        type=int,
+        default=1,
+        metavar="N",
+        help="controller periods between reading the encoders and the drives applying the "
+        "command (1; 0 = the paper's idealisation)",
+    )
+    p.add_argument(
         "--settle-max",
         type=float,
         default=15.0,
@@ -196,6 +204,8 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         )
     if args.trials < 1:
         raise UsageError(f"{prog}: --trials must be at least 1, got {args.trials}")
+    if not 0 <= args.latency <= 100:
+        raise UsageError(f"{prog}: --latency must be an integer from 0 to 100, got {args.latency}")
     if args.seed < 0:
         raise UsageError(f"{prog}: --seed must be a non-negative integer, got {args.seed}")
     mode = NavigationMode(args.navigation)
@@ -227,6 +237,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         init_error=args.init_error,
         seed=args.seed,
         extra_time=args.extra_time,
+        latency=args.latency,
         plant=PlantParameters(errors=errors),
         k_factor=k_factor,
         thresholds=thresholds,

@@ -93,7 +93,8 @@ class SimulationResult:
     v_r, omega_r : numpy.ndarray, (B, n)
         True body velocity at t_k.
     wheel_ref_right, wheel_ref_left : numpy.ndarray, (B, n)
-        Wheel-speed set-points after the limit (eq. 14), rad/s.
+        Wheel-speed set-points after the limit (eq. 14) applied by the PI loops from t_k
+        (those computed ``latency`` periods earlier), rad/s.
     wheel_right, wheel_left : numpy.ndarray, (B, n)
         True wheel speeds at t_k, rad/s.
     covariance : numpy.ndarray or None, (B, n, 3, 3)
@@ -112,6 +113,8 @@ class SimulationResult:
         Ts and Tc, s.
     seed : int
         The random seed.
+    latency : int
+        Controller periods between sensing and actuation.
     """
 
     t: np.ndarray
@@ -152,6 +155,7 @@ class SimulationResult:
     period: float
     tc: float
     seed: int
+    latency: int = 0
     info: dict = field(default_factory=dict)
 
     @property
@@ -174,6 +178,7 @@ def simulate(
     init_error=(0.0, 0.0, 0.0),
     seed: int = 0,
     extra_time: float = 0.0,
+    latency: int = 0,
 ) -> SimulationResult:
     """Simulate B chairs tracking ``reference`` in closed loop.
 
@@ -195,6 +200,11 @@ def simulate(
         Seed of the random generator.
     extra_time : float
         Time to keep simulating after the reference ends (it then holds still), s.
+    latency : int
+        Controller periods between sensing and actuation (≥ 0): the wheel set-points
+        computed from the encoders read at t_k reach the PI loops at t_{k+latency}
+        (the chair holds still, set-points 0, until the first command arrives). 0 is
+        the paper's idealisation; a real chair has ≥ 1 (computation and bus transfer).
 
     Returns
     -------
@@ -214,6 +224,9 @@ def simulate(
         raise ValueError(f"controller period {ts} s must be a multiple of Tc = {tc} s")
     if not extra_time >= 0.0:
         raise ValueError("extra_time must be non-negative")
+    if int(latency) != latency or latency < 0:
+        raise ValueError(f"latency must be a non-negative integer, got {latency!r}")
+    latency = int(latency)
     pose0 = initial_pose(reference, init_error)
     batch = pose0.shape[0]
     rng = np.random.default_rng(seed)
@@ -256,6 +269,8 @@ def simulate(
     counts_prev = dev.counts
     v_meas = np.zeros(batch)
     w_meas = np.zeros(batch)
+    # set-points in flight: pending[j] reaches the PI loops j periods from now
+    pending = [np.zeros((batch, 2)) for _ in range(latency)]
 
     for k in range(n):
         if k > 0:
@@ -274,7 +289,11 @@ def simulate(
         w_l = (v_c - half_l * w_c) / r_nom
         peak = np.maximum(np.abs(w_r), np.abs(w_l))
         scale = np.where(peak > w_lim, w_lim / np.maximum(peak, 1e-300), 1.0)
-        w_r, w_l = w_r * scale, w_l * scale
+        wheel_cmd = np.stack([w_r * scale, w_l * scale], axis=1)
+        if latency:
+            pending.append(wheel_cmd)
+            wheel_cmd = pending.pop(0)
+        w_r, w_l = wheel_cmd[:, 0], wheel_cmd[:, 1]
 
         v_true, om_true = dev.body_velocity()
         row = slow
@@ -291,7 +310,7 @@ def simulate(
             cov[k] = c
         if k == n - 1:
             break
-        blk = dev.advance(np.stack([w_r, w_l], axis=1), ratio)
+        blk = dev.advance(wheel_cmd, ratio)
         sl = slice(k * ratio + 1, (k + 1) * ratio + 1)
         fast["v_fast"][sl] = blk.v
         fast["omega_fast"][sl] = blk.omega
@@ -329,6 +348,7 @@ def simulate(
         period=ts,
         tc=tc,
         seed=int(seed),
+        latency=latency,
     )
 
 

@@ -181,6 +181,13 @@ class TrackOptions:
         Settling bound on ‖(xe, ye)‖, m.
     extra_time : float
         Simulated time after the reference ends, s.
+    latency : int
+        Controller periods between sensing and actuation (default 1: the encoders read at
+        t_k give a command that the drives apply from t_{k+1}, the time to compute it and
+        send it over the chair's bus; 0 is the paper's idealisation). Measured with the
+        default thresholds (README): SM-TT holds them up to 3 periods on A–L and 2 on
+        path1 (then the tracked a_w exceeds its tolerance; the error bound goes at 7),
+        Kanayama up to 3 on A–L and 2 on path1 (then it oscillates, a_w 0.7–0.9).
     k_factor : float
         Eq. 15 factor on x and y of the tracked a_w; give the plan's
         (``Limits.k_factor``) so the tracked and the planned a_w compare.
@@ -201,6 +208,7 @@ class TrackOptions:
     estimator: Callable[[PlantParameters], Estimator] | None = None
     settle_threshold: float = SETTLE_THRESHOLD_M
     extra_time: float = 0.0
+    latency: int = 1
     k_factor: float = 1.4
     thresholds: TrackThresholds = field(default_factory=TrackThresholds)
 
@@ -213,6 +221,9 @@ class TrackOptions:
         object.__setattr__(self, "reaching", ReachingLaw(self.reaching))
         if not self.settle_threshold > 0.0:
             raise ValueError("settle_threshold must be positive")
+        if isinstance(self.latency, bool) or int(self.latency) != self.latency or self.latency < 0:
+            raise ValueError(f"latency must be a non-negative integer, got {self.latency!r}")
+        object.__setattr__(self, "latency", int(self.latency))
         if not (math.isfinite(self.k_factor) and self.k_factor > 0.0):
             raise ValueError(f"k_factor must be a positive number, got {self.k_factor!r}")
 
@@ -349,6 +360,7 @@ class TrackResult:
             "init_error": list(o.init_error),
             "seed": o.seed,
             "ts_s": sim.period,
+            "latency_periods": o.latency,
             "tc_s": sim.tc,
             "duration_s": float(sim.t[-1] - sim.t[0]),
             "errors_from": "estimated pose (what the controller sees)",
@@ -407,6 +419,7 @@ def track_trajectory(reference: Reference, options: TrackOptions = TrackOptions(
         init_error=options.init_error,
         seed=options.seed,
         extra_time=options.extra_time,
+        latency=options.latency,
     )
     k = options.k_factor
     ts = _none_if_nan(settle_times(sim, options.settle_threshold)[0])

@@ -61,7 +61,7 @@ def test_track_end_to_end(planner_csv, tmp_path, capsys):
     assert report["settle_time_s"] is not None and report["settle_time_s"] <= 10.0
     assert METRIC_KEYS <= set(report["metrics"]) and METRIC_KEYS <= set(report["metrics_whole_run"])
     assert report["metrics"]["max_ye"] <= 0.065
-    assert report["metrics_whole_run"]["max_xe"] == pytest.approx(1.0)
+    assert report["metrics_whole_run"]["max_xe"] == pytest.approx(1.0, rel=1e-3)
     assert report["init_error"] == [-1.0, -1.0, 0.0]
     assert report["controller"]["surface"] == "corrected"
     header = out.read_text().splitlines()[0].split(",")
