@@ -10,9 +10,10 @@ radians (``--degrees`` for angles in degrees). Its columns are checked against e
 other (heading against the direction of motion, v against ds/dt, ω against dθ/dt); a
 mismatch exits 2 naming the likely unit mistake (degrees, km/h, milliseconds). Only
 regular files up to 32 MiB are read; a run longer than
-:data:`smc.simulation.MAX_STEPS` controller steps exits 2 with the figure. A Table-2-style line
-is printed; with ``--trials N`` a table with Table 3's columns per trial (seeds S, S+1,
-…) and their average, plus the true pose errors, and the JSON report becomes
+:data:`smc.simulation.MAX_STEPS` controller steps exits 2 with the figure. A
+Table-2-style line is printed; with ``--trials N`` (one vectorised batch seeded S) a
+table with Table 3's columns per trial and their average, plus the true pose errors,
+and the JSON report becomes
 ``{"trajectory": …, "trials": [report_i, …], "average": {…}}``. ``--navigation
 markers`` fuses magnetic-marker detections in an EKF (:mod:`smc.ekf`); the markers come
 from ``--markers FILE`` or ``<trajectory>_markers.csv`` next to the trajectory. The
@@ -73,6 +74,49 @@ def _triple(text: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
+def _pair(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected R,L in per cent, got {text!r}") from None
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected two finite numbers R,L, got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _plant(args: argparse.Namespace, prog: str):
+    """The simulated chair from ``--odometry-errors`` and its overrides."""
+    import dataclasses
+
+    from .plant import BodyParameters, EncoderParameters, OdometryErrors, PlantParameters
+
+    ideal = args.odometry_errors == "ideal"
+    errors = OdometryErrors() if ideal else OdometryErrors.typical()
+    plant = PlantParameters(errors=errors) if ideal else PlantParameters.realistic(errors)
+    try:
+        if args.wheel_radius_error is not None:
+            r, left = args.wheel_radius_error
+            errors = dataclasses.replace(
+                errors, wheel_radius_right=r / 100.0, wheel_radius_left=left / 100.0
+            )
+        if args.track_error is not None:
+            errors = dataclasses.replace(errors, track_width=args.track_error / 100.0)
+        body = plant.body
+        if args.floor_roughness is not None:
+            body = BodyParameters(rolling_resistance_std=args.floor_roughness)
+        encoder = plant.encoder
+        if args.encoder_counts is not None:
+            if not 1 <= args.encoder_counts <= 10**9:
+                raise ValueError(
+                    f"--encoder-counts must be from 1 to 1e9, got {args.encoder_counts}"
+                )
+            encoder = EncoderParameters(counts_per_wheel_rev=args.encoder_counts)
+        return dataclasses.replace(plant, errors=errors, body=body, encoder=encoder)
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
+
+
 def add_tracking_options(p: argparse.ArgumentParser) -> None:
     """The closed-loop options shared by ``track`` and ``plan --track``."""
     p.add_argument(
@@ -120,15 +164,15 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         metavar="N",
-        help="repeat N times with seeds S, S+1, ... (the paper made 3) and print a Table-3 "
-        "row per trial and the average (1)",
+        help="N trials as one vectorised batch seeded by --seed (the paper made 3); print "
+        "a Table-3 row per trial and the average (1)",
     )
     p.add_argument(
         "--odometry-errors",
         choices=("typical", "ideal"),
         default="typical",
-        help="simulated chair: typical wheel-radius/track mismatch and slip (default) or an "
-        "ideal one (encoder quantisation only)",
+        help="simulated chair: typical wheel-radius/track mismatch, slip and a rough floor "
+        "(default) or an ideal one (encoder quantisation only)",
     )
     p.add_argument(
         "--latency",
@@ -158,6 +202,36 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         default=0.10,
         metavar="F",
         help="verdict: the tracked a_w may exceed the a_w bound by this fraction (0.10)",
+    )
+    p.add_argument(
+        "--wheel-radius-error",
+        type=_pair,
+        default=None,
+        metavar="R,L",
+        help="true wheel radii differ from the nominal by R and L per cent, right and left "
+        "(default from --odometry-errors: 0.3,0.1 typical); write --wheel-radius-error=2,0",
+    )
+    p.add_argument(
+        "--track-error",
+        type=float,
+        default=None,
+        metavar="P",
+        help="true track width differs from the nominal by P per cent (1 typical)",
+    )
+    p.add_argument(
+        "--encoder-counts",
+        type=int,
+        default=None,
+        metavar="N",
+        help="encoder counts per wheel revolution (64000: 500 lines x 4 x 32:1 gear)",
+    )
+    p.add_argument(
+        "--floor-roughness",
+        type=float,
+        default=None,
+        metavar="S",
+        help="relative random variation of the rolling resistance per 5 ms step, seen by "
+        "the encoders (0.5; 0 with --odometry-errors ideal)",
     )
     p.add_argument(
         "--false-rate",
@@ -195,7 +269,6 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     from .controller import ReachingLaw
     from .msr import MagneticRuler
     from .navigation import NavigationMode, with_navigation
-    from .plant import OdometryErrors, PlantParameters
     from .track import ControllerKind, TrackOptions, TrackThresholds
 
     if not (math.isfinite(args.extra_time) and args.extra_time >= 0.0):
@@ -214,7 +287,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
                             ("--miss-rate", args.miss_rate)):  # fmt: skip
             if value is not None:
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
-    errors = OdometryErrors.typical() if args.odometry_errors == "typical" else OdometryErrors()
+    plant = _plant(args, prog)
     if limits is not None:
         k_factor, aw_max = limits.k_factor, limits.aw_max
     else:
@@ -238,7 +311,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         seed=args.seed,
         extra_time=args.extra_time,
         latency=args.latency,
-        plant=PlantParameters(errors=errors),
+        plant=plant,
         k_factor=k_factor,
         thresholds=thresholds,
     )

@@ -5,7 +5,7 @@
 * :class:`MarkerNavigation` — the estimator factory for
   :attr:`smc.track.TrackOptions.estimator`; :func:`with_navigation` sets a mode on
   options;
-* :func:`run_trials` — repeat :func:`~smc.track.track_trajectory` with seeds S, S+1, …
+* :func:`run_trials` — N trials as one vectorised batch (:func:`~smc.track.track_batch`)
   (the paper made three trials per path) and tabulate Table 3's columns per trial and
   their average, plus the true pose error the simulation knows;
 * :data:`PAPER_TABLE2`, :data:`PAPER_TABLE3` — the paper's measured rows, to compare.
@@ -29,7 +29,7 @@ from .ekf import EKFParameters, MarkerEKF
 from .msr import MagneticRuler
 from .plant import PlantParameters
 from .reference import Reference
-from .track import TrackOptions, TrackResult, TrackThresholds, TrackVerdict, track_trajectory
+from .track import TrackOptions, TrackResult, TrackThresholds, TrackVerdict, track_batch
 
 __all__ = [
     "NavigationMode",
@@ -162,7 +162,11 @@ PAPER_TABLE3 = {
 
 def _row(result: TrackResult) -> dict:
     m = result.table_metrics
-    row = {"seed": result.options.seed, **{c: float(getattr(m, c)) for c in TABLE3_COLUMNS}}
+    row = {
+        "seed": result.options.seed,
+        "run": result.run,
+        **{c: float(getattr(m, c)) for c in TABLE3_COLUMNS},
+    }
     est = result.estimation
     row["max_position_error"] = float(est.max_position) if est is not None else float("nan")
     row["max_true_tracking_error"] = (
@@ -180,7 +184,7 @@ def _row(result: TrackResult) -> dict:
 
 @dataclass(frozen=True, eq=False)
 class TrialsResult:
-    """Repeated runs of one reference with seeds S, S+1, … (one :class:`TrackResult` each).
+    """Repeated runs of one reference, one batch seeded S (one :class:`TrackResult` each).
 
     Attributes
     ----------
@@ -212,7 +216,7 @@ class TrialsResult:
         rows = self.rows()
         out = {}
         for key in rows[0]:
-            if key == "seed":
+            if key in ("seed", "run"):
                 continue
             vals = [r[key] for r in rows]
             out[key] = int(sum(vals)) if key in _COUNT_COLUMNS else float(np.mean(vals))
@@ -224,7 +228,7 @@ class TrialsResult:
         every trial is; the reasons name the trial and its seed."""
         verdicts = [r.verdict(thresholds) for r in self.results]
         reasons = tuple(
-            f"trial {i + 1} (seed {r.options.seed}): {why}"
+            f"trial {i + 1} (seed {r.options.seed}, run {r.run}): {why}"
             for i, (r, v) in enumerate(zip(self.results, verdicts, strict=True))
             for why in v.reasons
         )
@@ -245,14 +249,14 @@ class TrialsResult:
         true errors (and detections accepted/rejected with markers)."""
         markers = self.mode is NavigationMode.MARKERS
         head = (
-            f"{'trial':>7} {'seed':>5} {'Max xe':>7} {'RMS xe':>7} {'Max ye':>7} {'RMS ye':>7} "
+            f"{'trial':>7} {'seed:run':>8} {'Max xe':>7} {'RMS xe':>7} {'Max ye':>7} {'RMS ye':>7} "
             f"{'Max θe':>7} {'RMS θe':>7} {'a_wx':>6} {'a_wy':>6} {'a_wz':>6} {'a_w':>6} "
             f"{'max|Δp|':>8} {'true err':>8}"
         )
         if markers:
             head += f" {'acc/rej':>8} {'false rej':>9}"
         units = (
-            f"{'':>7} {'':>5} {'[m]':>7} {'[m]':>7} {'[m]':>7} {'[m]':>7} {'[rad]':>7} "
+            f"{'':>7} {'':>8} {'[m]':>7} {'[m]':>7} {'[m]':>7} {'[m]':>7} {'[rad]':>7} "
             f"{'[rad]':>7} {'[m/s²]':>6} {'[m/s²]':>6} {'[m/s²]':>6} {'[m/s²]':>6} "
             f"{'[m]':>8} {'[m]':>8}"
         )
@@ -260,7 +264,7 @@ class TrialsResult:
         lines += [head, units]
 
         def fmt(label, seed, r):
-            s = f"{label:>7} {seed:>5} " + " ".join(
+            s = f"{label:>7} {seed:>8} " + " ".join(
                 f"{r[c]:{6 if c.startswith('a_w') else 7}.4f}" for c in TABLE3_COLUMNS
             )
             s += f" {r['max_position_error']:8.4f} {r['max_true_tracking_error']:8.4f}"
@@ -271,9 +275,8 @@ class TrialsResult:
 
         rows = self.rows()
         for i, r in enumerate(rows):
-            lines.append(fmt(_roman(i + 1), r["seed"], r))
+            lines.append(fmt(_roman(i + 1), f"{r['seed']}:{r['run']}", r))
         lines.append(fmt("average", "", self.average()))
-        lines.append(f"verdict: {self.verdict().describe()}")
         lines.append(
             "max|Δp|: max ‖true − estimated position‖; true err: max ‖(xe, ye)‖ of the true "
             "pose"
@@ -281,6 +284,7 @@ class TrialsResult:
                 "; acc/rej: detections; false rej: false markers rejected/all" if markers else ""
             )  # fmt: skip
         )
+        lines.append(f"verdict: {self.verdict().describe()}")
         return "\n".join(lines)
 
 
@@ -301,18 +305,20 @@ def run_trials(
     trials: int = 3,
     seed: int | None = None,
 ) -> TrialsResult:
-    """Track ``reference`` ``trials`` times; trial i uses seed ``seed + i``.
+    """Track ``reference`` ``trials`` times as one vectorised batch
+    (:func:`smc.track.track_batch`).
 
     Parameters
     ----------
     reference : Reference
         The trajectory.
     options : TrackOptions
-        Controller, plant, estimator (navigation mode) …; its seed is replaced.
+        Controller, plant, estimator (navigation mode) …
     trials : int
         Number of trials (≥ 1); the paper made three per path.
     seed : int, optional
-        First seed S; default ``options.seed``.
+        Seed of the batch; default ``options.seed``. Trial i is column i of the batch
+        (``result.run``), with its own random draws.
 
     Returns
     -------
@@ -320,10 +326,6 @@ def run_trials(
     """
     if int(trials) != trials or trials < 1:
         raise ValueError(f"trials must be a positive integer, got {trials!r}")
-    s0 = options.seed if seed is None else int(seed)
-    return TrialsResult(
-        tuple(
-            track_trajectory(reference, dataclasses.replace(options, seed=s0 + i))
-            for i in range(int(trials))
-        )
-    )
+    if seed is not None:
+        options = dataclasses.replace(options, seed=int(seed))
+    return TrialsResult(track_batch(reference, options, int(trials)))

@@ -117,12 +117,26 @@ class BodyParameters:
         Rolling-resistance coefficient c_rr (dimensionless).
     friction_speed : float
         ε of the tanh regularisation of rolling resistance, rad/s (wheel speed).
+    rolling_resistance_std : float
+        Floor roughness: relative random variation of each wheel's rolling-resistance
+        torque per Tc step, τ_w = −τ_rr (tanh(ω_w/ε) + n), n ~ N(0, σ²) from the
+        simulation's seeded generator (default 0: a uniform floor). Unlike slip, it moves
+        the wheels themselves, so the encoders — and the controller — see it and trials
+        with different random draws differ in what the controller measures.
+        :meth:`PlantParameters.realistic` uses 0.5.
     """
 
     mass: float = 120.0
     yaw_inertia: float = 8.0
     rolling_resistance: float = 0.015
     friction_speed: float = 0.05
+    rolling_resistance_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.rolling_resistance_std) and self.rolling_resistance_std >= 0):
+            raise ValueError(
+                f"rolling_resistance_std must be >= 0, got {self.rolling_resistance_std!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -247,6 +261,16 @@ class PlantParameters:
             raise ValueError(f"tc must be positive, got {self.tc!r}")
         if self.encoder.counts_per_wheel_rev < 1:
             raise ValueError("counts_per_wheel_rev must be at least 1")
+
+    @classmethod
+    def realistic(cls, errors: OdometryErrors | None = None) -> PlantParameters:
+        """The chair ``track`` simulates by default: :meth:`OdometryErrors.typical`
+        geometry errors and slip (or ``errors``) and a rough floor
+        (``rolling_resistance_std`` = 0.5)."""
+        return cls(
+            errors=OdometryErrors.typical() if errors is None else errors,
+            body=BodyParameters(rolling_resistance_std=0.5),
+        )
 
     @property
     def true_geometry(self) -> tuple[float, float, float]:
@@ -453,11 +477,13 @@ class WheelchairPlant:
         cnt, prev = self._cnt_buf, self._pi_prev.copy()
         uf = self._uf_buf
         neg = -vmax
+        rough = p.body.rolling_resistance_std
+        noise = rough * self._rng.standard_normal((steps, self.batch, 2)) if rough > 0.0 else None
         # Hand-written loop: the encoder quantisation, PWM clipping and friction are
         # non-linear, so the cycles cannot be lifted into one linear map. Each cycle is
         # nine numpy calls on pre-made views of the whole batch (row j holds the state
         # at the start of cycle j and receives that cycle's inputs).
-        for S, phi, err, integ, volt, w, th, nxt in views:
+        for j, (S, phi, err, integ, volt, w, th, nxt) in enumerate(views):
             np.floor(phi, out=cnt)
             np.subtract(cnt, prev, out=prev)  # count increment over the last cycle
             np.subtract(ref_counts, prev, out=err)
@@ -466,6 +492,8 @@ class WheelchairPlant:
             np.minimum(uf, vmax, out=uf)
             np.maximum(uf, neg, out=volt)
             np.tanh(w, out=th)
+            if noise is not None:  # floor roughness: τ = −τ_rr (tanh + n)
+                np.add(th, noise[j], out=th)
             np.matmul(S, G, out=nxt)
             cnt, prev = prev, cnt
         self._cnt_buf = cnt

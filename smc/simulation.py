@@ -163,6 +163,19 @@ class SimulationResult:
         """Number of runs B."""
         return int(self.xe.shape[0])
 
+    def select(self, run: int) -> SimulationResult:
+        """Run ``run`` of the batch as a batch of one (views, no copies)."""
+        if not 0 <= run < self.batch:
+            raise IndexError(f"run {run} outside the batch of {self.batch}")
+        sel = slice(run, run + 1)
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.ndim >= 2 and value.shape[0] == self.batch:
+                value = value[sel]
+            out[f.name] = value
+        return SimulationResult(**out)
+
     @property
     def a_lat_fast(self) -> np.ndarray:
         """Lateral (centripetal) acceleration v·ω of the true motion, m/s², (B, m)."""

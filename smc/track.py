@@ -38,7 +38,7 @@ from .metrics import (
 )
 from .metrics import tracking_metrics as _metrics
 from .odometry import Estimator, Odometry
-from .plant import OdometryErrors, PlantParameters
+from .plant import PlantParameters
 from .reference import Reference
 from .simulation import SimulationResult, simulate
 
@@ -50,6 +50,7 @@ __all__ = [
     "TrackResult",
     "make_controller",
     "track_trajectory",
+    "track_batch",
     "write_track_csv",
     "table2_line",
     "TRACK_CSV_COLUMNS",
@@ -170,8 +171,8 @@ class TrackOptions:
     period : float
         Controller period Ts, s.
     plant : PlantParameters
-        The simulated chair; default a chair with :meth:`OdometryErrors.typical`
-        wheel-radius and track mismatch and slip.
+        The simulated chair; default :meth:`PlantParameters.realistic` (typical
+        wheel-radius and track mismatch, slip, a rough floor).
     smtt_gains, kanayama_gains
         Controller gains.
     estimator : callable or None
@@ -200,9 +201,7 @@ class TrackOptions:
     init_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     period: float = 0.05
-    plant: PlantParameters = field(
-        default_factory=lambda: PlantParameters(errors=OdometryErrors.typical())
-    )
+    plant: PlantParameters = field(default_factory=PlantParameters.realistic)
     smtt_gains: SMTTGains = field(default_factory=SMTTGains)
     kanayama_gains: KanayamaGains = field(default_factory=KanayamaGains)
     estimator: Callable[[PlantParameters], Estimator] | None = None
@@ -266,6 +265,8 @@ class TrackResult:
     estimator : Estimator or None
         The estimator after the run (a :class:`~smc.ekf.MarkerEKF` keeps its detection
         log), None if not kept.
+    run : int
+        Index of this run in the batch the estimator served (:func:`track_batch`).
     """
 
     reference: Reference
@@ -278,6 +279,7 @@ class TrackResult:
     metrics_true: TrackingMetrics | None
     estimation: EstimationMetrics | None = None
     estimator: Estimator | None = None
+    run: int = 0
 
     @property
     def table_metrics(self) -> TrackingMetrics:
@@ -331,7 +333,7 @@ class TrackResult:
         """Plain-JSON summary of the pose estimation (mode, marker detections)."""
         est = self.estimator
         if isinstance(est, MarkerEKF):
-            return est.summary(0)
+            return est.summary(self.run)
         if est is None or isinstance(est, Odometry):
             return {"mode": "odometry"}
         return {"mode": type(est).__name__}
@@ -359,6 +361,7 @@ class TrackResult:
             "controller": controller,
             "init_error": list(o.init_error),
             "seed": o.seed,
+            "run": self.run,
             "ts_s": sim.period,
             "latency_periods": o.latency,
             "tc_s": sim.tc,
@@ -385,6 +388,8 @@ class TrackResult:
                 "wheel_radius_left": o.plant.errors.wheel_radius_left,
                 "track_width": o.plant.errors.track_width,
                 "slip_std": o.plant.errors.slip_std,
+                "floor_roughness": o.plant.body.rolling_resistance_std,
+                "encoder_counts_per_rev": o.plant.encoder.counts_per_wheel_rev,
             },
             "navigation": self.navigation_summary(),
             "estimation_error": None if self.estimation is None else self.estimation.as_dict(),
@@ -410,34 +415,66 @@ def track_trajectory(reference: Reference, options: TrackOptions = TrackOptions(
     -------
     TrackResult
     """
+    return track_batch(reference, options, 1)[0]
+
+
+def track_batch(
+    reference: Reference, options: TrackOptions = TrackOptions(), runs: int = 1
+) -> tuple[TrackResult, ...]:
+    """Simulate ``runs`` trials of ``options`` as one vectorised batch.
+
+    All runs start from ``options.init_error``; they differ in their random draws
+    (encoder phases, wheel slip, floor disturbances, marker sensing), which come from one
+    generator seeded with ``options.seed`` — run i is column i of the batch, so trial i
+    of a batch is not the same draw as a single run with seed ``seed + i``.
+
+    Returns
+    -------
+    tuple of TrackResult
+        One per run, ``result.run`` its index; each has ``options`` unchanged.
+    """
+    if int(runs) != runs or runs < 1:
+        raise ValueError(f"runs must be a positive integer, got {runs!r}")
+    runs = int(runs)
     estimator = None if options.estimator is None else options.estimator(options.plant)
-    sim = simulate(
+    batch = simulate(
         reference,
         make_controller(options),
         plant=options.plant,
         estimator=estimator,
-        init_error=options.init_error,
+        init_error=np.tile(np.asarray(options.init_error, dtype=float), (runs, 1)),
         seed=options.seed,
         extra_time=options.extra_time,
         latency=options.latency,
     )
     k = options.k_factor
-    ts = _none_if_nan(settle_times(sim, options.settle_threshold)[0])
-    ts_true = _none_if_nan(settle_times(sim, options.settle_threshold, ErrorSource.TRUE)[0])
-    return TrackResult(
-        reference=reference,
-        options=options,
-        simulation=sim,
-        settle_time_s=ts,
-        metrics=None if ts is None else _metrics(sim, start=ts, k=k),
-        metrics_whole_run=_metrics(sim, k=k),
-        settle_time_true_s=ts_true,
-        metrics_true=(
-            None if ts_true is None else _metrics(sim, start=ts_true, source=ErrorSource.TRUE, k=k)
-        ),  # fmt: skip
-        estimation=estimation_metrics(sim),
-        estimator=estimator,
-    )
+    settle = settle_times(batch, options.settle_threshold)
+    settle_true = settle_times(batch, options.settle_threshold, ErrorSource.TRUE)
+    out = []
+    for i in range(runs):
+        sim = batch.select(i)
+        ts = _none_if_nan(settle[i])
+        ts_true = _none_if_nan(settle_true[i])
+        out.append(
+            TrackResult(
+                reference=reference,
+                options=options,
+                simulation=sim,
+                settle_time_s=ts,
+                metrics=None if ts is None else _metrics(sim, start=ts, k=k),
+                metrics_whole_run=_metrics(sim, k=k),
+                settle_time_true_s=ts_true,
+                metrics_true=(
+                    None
+                    if ts_true is None
+                    else _metrics(sim, start=ts_true, source=ErrorSource.TRUE, k=k)
+                ),  # fmt: skip
+                estimation=estimation_metrics(sim),
+                estimator=estimator,
+                run=i,
+            )
+        )
+    return tuple(out)
 
 
 #: Columns of the track CSV (one row per controller instant; SI units).

@@ -145,7 +145,7 @@ def test_trials_table_and_report(plans):
     markers = load_markers(markers_path_for(bundled("path1.csv")))
     opts = with_navigation(TrackOptions(), NavigationMode.MARKERS, markers)
     trials = run_trials(ref, opts, trials=3, seed=7)
-    assert [r.options.seed for r in trials.results] == [7, 8, 9]
+    assert [(r.options.seed, r.run) for r in trials.results] == [(7, 0), (7, 1), (7, 2)]
     assert trials.mode is NavigationMode.MARKERS
     rows, avg = trials.rows(), trials.average()
     for c in TABLE3_COLUMNS:
@@ -212,7 +212,7 @@ def test_plan_track_markers_trials(tmp_path, capsys):
     assert "3 trials, markers navigation" in out and "\n    III " in out and "average" in out
     track = json.loads(rep.read_text())["track"]
     assert set(track) == {"trials", "average", "verdict"} and len(track["trials"]) == 3
-    assert [t["seed"] for t in track["trials"]] == [0, 1, 2]
+    assert [(t["seed"], t["run"]) for t in track["trials"]] == [(0, 0), (0, 1), (0, 2)]
     assert track["average"]["trials"] == 3 and track["average"]["max_position_error"] < 0.28
 
 
