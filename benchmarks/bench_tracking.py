@@ -8,6 +8,16 @@ DC drives, encoders and odometry (Tc = 5 ms, 12 000 plant cycles) on the analyti
 and of the full :func:`smc.track.track_trajectory` (simulation plus Table-2 metrics, B = 1).
 Target (issue 4): B = 1 in ≤ 0.5 s.
 
+Issue 11 adds two figures, in CPU time (the machine is shared):
+
+* batch trials: :func:`smc.navigation.run_trials` with N = 1 and N = 100 (one vectorised
+  batch; target: 100 trials in at most 10× the time of one);
+* reach: the 125 starts xe, ye ∈ {−2, …, 2} m × θe ∈ {±1.5, ±0.75, 0} rad on the A–L
+  plan (CasADi, default limits) and on a ruckig timing of a ``path_from_polyline``
+  zig-zag, one batch each, for the default SM-TT, SM-TT with the unbounded lateral term
+  (lateral_scale = ∞) and Kanayama: starts settled within 15 s, worst settling time,
+  CPU time.
+
 Usage::
 
     python benchmarks/bench_tracking.py [--repeat N] [--batch 1 100] [--json rows.json]
@@ -16,12 +26,17 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
 
 import numpy as np
 
-from smc.controller import SMTTController
+from smc.controller import KanayamaController, SMTTController, SMTTGains
+from smc.metrics import settle_times
+from smc.navigation import run_trials
+from smc.plant import PlantParameters
+from smc.reference import Reference
 from smc.simulation import simulate
 from smc.synthetic import DEFAULT_LEGS, route_reference
 from smc.track import TrackOptions, track_trajectory
@@ -85,6 +100,75 @@ def run(batches=(1, 100), repeat: int = 3) -> list[dict]:
     return rows
 
 
+def _cpu(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def trials_rows(repeat: int = 3) -> list[dict]:
+    """CPU time of N = 1 and N = 100 trials (one batch) on the 60 s route."""
+    ref = sixty_second_route()
+    opts = TrackOptions()
+    one = _cpu(lambda: run_trials(ref, opts, 1), repeat)
+    hundred = _cpu(lambda: run_trials(ref, opts, 100), repeat)
+    return [
+        {"what": "trials", "trials": 1, "cpu_s": one, "ratio": 1.0},
+        {"what": "trials", "trials": 100, "cpu_s": hundred, "ratio": hundred / one},
+    ]
+
+
+REACH_GRID = np.array(
+    list(itertools.product([-2.0, -1.0, 0.0, 1.0, 2.0], [-2.0, -1.0, 0.0, 1.0, 2.0],
+                           [-1.5, -0.75, 0.0, 0.75, 1.5]))
+)  # fmt: skip
+
+
+def reach_rows() -> list[dict]:
+    """Reach over the 125-start grid, per reference and controller."""
+    import comfort_planner as cp
+    import waypoints
+
+    al = cp.plan(waypoints.bundled("AL.csv"), cp.Limits())
+    zig = cp.time_parameterize(
+        cp.path_from_polyline([(0, 0), (5, 0), (5, -4), (10, -4)], rounding_m=0.5),
+        cp.Limits(),
+        cp.get_method("ruckig"),
+    )
+    refs = {"A-L casadi": al, "zig-zag ruckig": zig}
+    laws = {
+        "smtt": lambda: SMTTController(),
+        "smtt unbounded": lambda: SMTTController(SMTTGains(lateral_scale=np.inf)),
+        "kanayama": lambda: KanayamaController(),
+    }
+    rows = []
+    for rname, traj in refs.items():
+        ref = Reference.from_trajectory(traj, dt=0.01)
+        for lname, make in laws.items():
+            t0 = time.process_time()
+            sim = simulate(ref, make(), plant=PlantParameters.realistic(),
+                           init_error=REACH_GRID, seed=1, latency=1)  # fmt: skip
+            cpu = time.process_time() - t0
+            st = settle_times(sim)
+            ok = st <= 15.0
+            rows.append(
+                {
+                    "what": "reach",
+                    "reference": rname,
+                    "controller": lname,
+                    "settled_15s": int(ok.sum()),
+                    "starts": len(REACH_GRID),
+                    "worst_settle_s": float(np.nanmax(st)) if np.any(ok) else None,
+                    "max_yaw_rate": float(np.max(np.abs(sim.omega_fast))),
+                    "cpu_s": cpu,
+                }
+            )
+    return rows
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=3, help="runs per measurement, best kept")
@@ -98,9 +182,23 @@ def main() -> None:
             f"{r['what']:<17} {r['batch']:>4} {r['sim_time_s']:>8.1f} {r['plant_cycles']:>7} "
             f"{r['wall_s']:>9.3f} {r['wall_per_run_s']:>12.4f}"
         )
+    trials = trials_rows(args.repeat)
+    print(f"\n{'trials':>7} {'CPU [s]':>8} {'ratio':>6}")
+    for r in trials:
+        print(f"{r['trials']:>7} {r['cpu_s']:>8.3f} {r['ratio']:>6.2f}")
+    reach = reach_rows()
+    print(f"\n{'reference':<15} {'controller':<15} {'settled':>8} {'worst [s]':>9} "
+          f"{'max |ω| [rad/s]':>15} {'CPU [s]':>8}")  # fmt: skip
+    for r in reach:
+        worst = "-" if r["worst_settle_s"] is None else f"{r['worst_settle_s']:.2f}"
+        print(
+            f"{r['reference']:<15} {r['controller']:<15} "
+            f"{str(r['settled_15s']) + '/' + str(r['starts']):>8} {worst:>9} "
+            f"{r['max_yaw_rate']:>15.2f} {r['cpu_s']:>8.2f}"
+        )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(rows, f, indent=2)
+            json.dump(rows + trials + reach, f, indent=2)
 
 
 if __name__ == "__main__":
