@@ -91,6 +91,12 @@ class MotorParameters:
         Inertia of the drive wheel and gearbox output, kg·m² (wheel side).
     viscous_friction : float
         b, wheel-side viscous friction, N·m·s/rad.
+    current_limit : float
+        Motor current limit of the power stage, A (default 60 A, the class of a 24 V
+        wheelchair controller such as PG Drives' VR2/R-net at 50–80 A; the stall current
+        at 24 V is 96 A). The stage clamps the PWM voltage to back-EMF ± Ra·I_max each
+        Tc cycle (with La/Ra = 2 ms < Tc the current then stays within ≈ I_max); the
+        PI's anti-windup sees the clamped voltage. ``math.inf`` disables it.
     """
 
     supply_voltage: float = 24.0
@@ -101,6 +107,11 @@ class MotorParameters:
     rotor_inertia: float = 2.0e-4
     wheel_inertia: float = 0.05
     viscous_friction: float = 0.1
+    current_limit: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not self.current_limit > 0.0:
+            raise ValueError(f"current_limit must be positive, got {self.current_limit!r}")
 
 
 @dataclass(frozen=True)
@@ -315,7 +326,9 @@ class BlockRecord:
     """What the plant did over one controller period, at every Tc step end.
 
     Arrays have shape ``(steps, B)``: body speed v (m/s), yaw rate ω (rad/s),
-    longitudinal acceleration dv/dt (m/s²), wheel speeds (rad/s) and PWM voltages (V).
+    longitudinal acceleration dv/dt (m/s²), wheel speeds (rad/s), PWM voltages (V),
+    motor currents (A) and whether the current limit clamped the voltage, (steps, B)
+    true if on either wheel.
     """
 
     v: np.ndarray
@@ -325,6 +338,9 @@ class BlockRecord:
     wheel_left: np.ndarray
     volt_right: np.ndarray
     volt_left: np.ndarray
+    current_right: np.ndarray | None = None
+    current_left: np.ndarray | None = None
+    current_limited: np.ndarray | None = None
 
 
 # Columns of the per-cycle state row S (one row per chair). The physical state is
@@ -390,6 +406,9 @@ class WheelchairPlant:
         acc[_TANH] = b[2:4, 2:4].T * -self._tau_rr
         self._acc = acc
         self._vmax = mo.supply_voltage
+        # current limit: |V − Ke N ω| ≤ Ra I_max, ω = ε·(scaled speed)
+        self._emf = mo.torque_constant * mo.gear_ratio * self._eps
+        self._ri = mo.resistance * mo.current_limit
         self._rR, self._rL, self._L = params.true_geometry
         self.reset(np.zeros((self.batch, 3)))
 
@@ -477,6 +496,9 @@ class WheelchairPlant:
         cnt, prev = self._cnt_buf, self._pi_prev.copy()
         uf = self._uf_buf
         neg = -vmax
+        limited = np.isfinite(self._ri)
+        emf, ri = self._emf, self._ri
+        lo, hi = np.empty((self.batch, 2)), np.empty((self.batch, 2))
         rough = p.body.rolling_resistance_std
         noise = rough * self._rng.standard_normal((steps, self.batch, 2)) if rough > 0.0 else None
         # Hand-written loop: the encoder quantisation, PWM clipping and friction are
@@ -491,6 +513,12 @@ class WheelchairPlant:
             np.add(uf, integ, out=uf)
             np.minimum(uf, vmax, out=uf)
             np.maximum(uf, neg, out=volt)
+            if limited:  # the stage's current limit: V within back-EMF ± Ra·I_max
+                np.multiply(w, emf, out=lo)
+                np.add(lo, ri, out=hi)
+                np.subtract(lo, ri, out=lo)
+                np.minimum(volt, hi, out=volt)
+                np.maximum(volt, lo, out=volt)
             np.tanh(w, out=th)
             if noise is not None:  # floor roughness: τ = −τ_rr (tanh + n)
                 np.add(th, noise[j], out=th)
@@ -527,6 +555,12 @@ class WheelchairPlant:
         w = ends[:, :, _W] * self._eps
         acc = ends @ self._acc
         wr, wl = w[:, :, 0], w[:, :, 1]
+        if limited:
+            back = full[:-1, :, 2:4] * emf
+            clamp = np.abs(full[:-1, :, 8:10] - back) >= ri * (1.0 - 1e-9)
+            clamp = clamp[:, :, 0] | clamp[:, :, 1]
+        else:
+            clamp = np.zeros(wr.shape, dtype=bool)
         return BlockRecord(
             v=0.5 * (self._rR * wr + self._rL * wl),
             omega=(self._rR * wr - self._rL * wl) / self._L,
@@ -535,4 +569,7 @@ class WheelchairPlant:
             wheel_left=wl,
             volt_right=full[:-1, :, 8],
             volt_left=full[:-1, :, 9],
+            current_right=ends[:, :, 0],
+            current_left=ends[:, :, 1],
+            current_limited=clamp,
         )

@@ -105,6 +105,10 @@ class SimulationResult:
         True speed (m/s), yaw rate (rad/s), longitudinal acceleration dv/dt (m/s²).
     volt_right_fast, volt_left_fast : numpy.ndarray, (B, m)
         PWM voltages, V.
+    current_right_fast, current_left_fast : numpy.ndarray, (B, m)
+        Motor currents, A.
+    current_limited_fast : numpy.ndarray, (B, m)
+        1.0 where the power stage's current limit clamped either wheel's voltage.
     init_error : numpy.ndarray, (B, 3)
         Initial (xe, ye, θe).
     controller : str
@@ -150,6 +154,9 @@ class SimulationResult:
     a_long_fast: np.ndarray
     volt_right_fast: np.ndarray
     volt_left_fast: np.ndarray
+    current_right_fast: np.ndarray
+    current_left_fast: np.ndarray
+    current_limited_fast: np.ndarray
     init_error: np.ndarray
     controller: str
     period: float
@@ -274,7 +281,16 @@ def simulate(
     m = (n - 1) * ratio + 1
     fast = {
         k: np.zeros((m, batch))
-        for k in ("v_fast", "omega_fast", "a_long_fast", "volt_right_fast", "volt_left_fast")
+        for k in (
+            "v_fast",
+            "omega_fast",
+            "a_long_fast",
+            "volt_right_fast",
+            "volt_left_fast",
+            "current_right_fast",
+            "current_left_fast",
+            "current_limited_fast",
+        )  # fmt: skip
     }
     meters_per_count = dev.rad_per_count * wc.wheel_radius_m
     w_lim = wc.wheel_speed_max
@@ -330,6 +346,9 @@ def simulate(
         fast["a_long_fast"][sl] = blk.a_long
         fast["volt_right_fast"][sl] = blk.volt_right
         fast["volt_left_fast"][sl] = blk.volt_left
+        fast["current_right_fast"][sl] = blk.current_right
+        fast["current_left_fast"][sl] = blk.current_left
+        fast["current_limited_fast"][sl] = blk.current_limited
 
     est_pose = np.stack([slow["x_est"], slow["y_est"], slow["theta_est"]], axis=-1)
     tru_pose = np.stack([slow["x_true"], slow["y_true"], slow["theta_true"]], axis=-1)

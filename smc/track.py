@@ -382,6 +382,14 @@ class TrackResult:
             },
             "max_speed_mps": float(np.max(np.abs(sim.v_fast[0]))),
             "voltage_saturated_fraction": float(np.mean(np.abs(volt) >= vmax * (1 - 1e-9))),
+            "current_limited_fraction": float(np.mean(sim.current_limited_fast[0])),
+            "current_limit_a": o.plant.motor.current_limit,
+            "max_motor_current_a": float(
+                max(
+                    np.max(np.abs(sim.current_right_fast[0])),
+                    np.max(np.abs(sim.current_left_fast[0])),
+                )
+            ),  # fmt: skip
             "k_factor": o.k_factor,
             "odometry_errors": {
                 "wheel_radius_right": o.plant.errors.wheel_radius_right,

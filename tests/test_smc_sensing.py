@@ -87,3 +87,24 @@ def test_trials_run_as_one_batch(ref):
 def test_floor_roughness_validation():
     with pytest.raises(ValueError):
         BodyParameters(rolling_resistance_std=-0.1)
+
+
+def test_motor_current_limit_holds_and_is_reported(ref):
+    """A hard recovery start: the default 60 A limit binds briefly on Kanayama; the
+    current stays within it (La/Ra = 2 ms < Tc: within 2 %), and without the limit the
+    same run draws more."""
+    import dataclasses
+
+    from smc.track import ControllerKind, track_trajectory
+
+    opts = TrackOptions(controller=ControllerKind.KANAYAMA, init_error=(0.0, 2.0, -1.5))
+    rep = track_trajectory(ref, opts).report()
+    assert rep["current_limit_a"] == 60.0
+    assert 0.0 < rep["current_limited_fraction"] < 0.05
+    assert rep["max_motor_current_a"] <= 60.0 * 1.02
+    free = dataclasses.replace(
+        opts.plant, motor=dataclasses.replace(opts.plant.motor, current_limit=np.inf)
+    )
+    rep_free = track_trajectory(ref, dataclasses.replace(opts, plant=free)).report()
+    assert rep_free["current_limited_fraction"] == 0.0
+    assert rep_free["max_motor_current_a"] > 62.0
