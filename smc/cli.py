@@ -192,9 +192,10 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--error-max",
         type=float,
-        default=0.065,
+        default=None,
         metavar="M",
-        help="verdict: max |xe|, |ye| after settling, m (0.065)",
+        help="verdict: max |xe|, |ye| after settling, m (0.065; 0.15 with --navigation "
+        "markers, whose fixes move the estimate)",
     )
     p.add_argument(
         "--aw-tolerance",
@@ -298,7 +299,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     try:
         thresholds = TrackThresholds(
             settle_time_s=args.settle_max,
-            error_after_settling_m=args.error_max,
+            error_after_settling_m=0.065 if args.error_max is None else args.error_max,
             aw_max=aw_max,
             aw_tolerance=args.aw_tolerance,
         )
@@ -339,7 +340,10 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         markers = load_markers(path)
     except WaypointError as exc:
         raise UsageError(f"{prog}: {exc}") from None
-    return with_navigation(options, mode, markers, ruler=ruler)
+    options = with_navigation(options, mode, markers, ruler=ruler)
+    if args.error_max is not None:  # given explicitly: it holds with markers too
+        options = dataclasses.replace(options, thresholds=thresholds)
+    return options
 
 
 def run_tracking(reference, options, trials: int = 1):

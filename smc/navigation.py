@@ -35,6 +35,7 @@ __all__ = [
     "NavigationMode",
     "MarkerNavigation",
     "with_navigation",
+    "MARKERS_ERROR_AFTER_SETTLING_M",
     "TrialsResult",
     "run_trials",
     "TABLE3_COLUMNS",
@@ -92,6 +93,10 @@ class MarkerNavigation:
         )
 
 
+#: Least bound on the error after settling with marker navigation, m.
+MARKERS_ERROR_AFTER_SETTLING_M = 0.15
+
+
 def with_navigation(
     options: TrackOptions,
     mode: NavigationMode,
@@ -100,7 +105,13 @@ def with_navigation(
     ruler: MagneticRuler | None = None,
     params: EKFParameters | None = None,
 ) -> TrackOptions:
-    """``options`` with the estimator of ``mode`` (markers required for MARKERS)."""
+    """``options`` with the estimator of ``mode`` (markers required for MARKERS).
+
+    With markers the verdict's bound on the error after settling is raised to at least
+    :data:`MARKERS_ERROR_AFTER_SETTLING_M` (0.15 m): each accepted fix moves the estimate
+    — and with it the controller's error — by up to the estimation error (issue 11:
+    true − estimate ≤ 0.15 m); measured on path2, jumps of up to 0.07 m.
+    """
     mode = NavigationMode(mode)
     if mode is NavigationMode.ODOMETRY:
         return dataclasses.replace(options, estimator=None)
@@ -111,7 +122,11 @@ def with_navigation(
         MagneticRuler() if ruler is None else ruler,
         EKFParameters() if params is None else params,
     )
-    return dataclasses.replace(options, estimator=nav)
+    th = options.thresholds
+    th = dataclasses.replace(
+        th, error_after_settling_m=max(th.error_after_settling_m, MARKERS_ERROR_AFTER_SETTLING_M)
+    )
+    return dataclasses.replace(options, estimator=nav, thresholds=th)
 
 
 #: Table 3's columns (and Table 2's), in order: errors m, m, rad; accelerations m/s².

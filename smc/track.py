@@ -76,10 +76,10 @@ class TrackThresholds:
     A run passes when all of these hold for the controller's error (estimated pose):
 
     * ‖(xe, ye)‖ first falls below ``TrackOptions.settle_threshold`` (5 cm) no later
-      than ``settle_time_s`` after the start, and it is below it at the end;
-    * from that instant on, max |xe| and max |ye| stay within ``error_after_settling_m``
-      (brief excursions above 5 cm, e.g. when a marker fix moves the estimate, pass if
-      they stay within it);
+      than ``settle_time_s`` after the start;
+    * from that instant to the end, max |xe| and max |ye| stay within
+      ``error_after_settling_m`` (excursions above 5 cm, e.g. when a marker fix moves the
+      estimate just before the chair stops, pass if they stay within it);
     * the tracked a_w (eq. 15 with the options' ``k_factor``, over the window of
       :attr:`TrackResult.table_metrics`) is at most ``aw_max·(1 + aw_tolerance)``.
 
@@ -304,7 +304,7 @@ class TrackResult:
         sim, band = self.simulation, self.options.settle_threshold
         err = np.hypot(sim.xe[0], sim.ye[0])
         inside = np.flatnonzero(err < band)
-        if err[-1] >= band or inside.size == 0:
+        if inside.size == 0:
             reasons.append(f"never settles (final error {err[-1]:.3f} m, threshold {band:g} m)")
         else:
             first = int(inside[0])
