@@ -95,12 +95,31 @@ class EKFParameters:
         Standard deviations of the initial (x, y, θ), m, m, rad.
     gate_probability : float
         Chi-square quantile of the innovation gate (2 degrees of freedom), in (0, 1).
+    calibrate : bool
+        Estimate the odometry's systematic errors online as three more states
+        (δ_R, δ_L, δ_T): true wheel travels d_w (1 + δ_w), true track L (1 + δ_T)
+        (see "Online calibration" in the module notes).
+    calibration_std : tuple of float
+        Initial standard deviations of (δ_R, δ_L, δ_T) (dimensionless).
+    calibration_walk : float
+        Random-walk variance of each calibration state per metre driven, 1/m.
+    reacquire_after : int
+        After this many consecutive rejected detections, the position and heading
+        uncertainty is widened by ``reacquire_std`` and the detection gated again
+        (re-acquisition); 0 disables it.
+    reacquire_std : tuple of float
+        Standard deviations added to (x, y, θ) on re-acquisition, m, m, rad.
     """
 
     wheel_noise: float = 2.0e-5
     heading_noise: float = 1.0e-4
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
+    calibrate: bool = True
+    calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.03)
+    calibration_walk: float = 1.0e-7
+    reacquire_after: int = 0
+    reacquire_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
@@ -113,6 +132,15 @@ class EKFParameters:
         object.__setattr__(self, "initial_std", std)
         if not 0.0 < self.gate_probability < 1.0:
             raise ValueError(f"gate_probability must be in (0, 1), got {self.gate_probability}")
+        for name in ("calibration_std", "reacquire_std"):
+            v = tuple(float(a) for a in getattr(self, name))
+            if len(v) != 3 or not all(math.isfinite(a) and a >= 0.0 for a in v):
+                raise ValueError(f"{name} must be three numbers >= 0, got {v!r}")
+            object.__setattr__(self, name, v)
+        if not (math.isfinite(self.calibration_walk) and self.calibration_walk >= 0.0):
+            raise ValueError(f"calibration_walk must be >= 0, got {self.calibration_walk!r}")
+        if int(self.reacquire_after) != self.reacquire_after or self.reacquire_after < 0:
+            raise ValueError(f"reacquire_after must be an integer >= 0, got {self.reacquire_after}")
 
     @property
     def gate(self) -> float:
@@ -127,6 +155,10 @@ class EKFParameters:
             "initial_std": list(self.initial_std),
             "gate_probability": self.gate_probability,
             "gate_chi2": self.gate,
+            "calibrate": self.calibrate,
+            "calibration_std": list(self.calibration_std),
+            "reacquire_after": int(self.reacquire_after),
+            "reacquire_std": list(self.reacquire_std),
         }
 
 
@@ -322,6 +354,7 @@ class MarkerEKF:
         self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
         self._gate = self.params.gate
+        self._n = 6 if self.params.calibrate else 3
         self._rng_given = rng
         self.reset(np.zeros((1, 3)))
 
@@ -332,8 +365,15 @@ class MarkerEKF:
         if pose0.ndim != 2 or pose0.shape[1] != 3:
             raise ValueError(f"pose0 must have shape (B, 3), got {pose0.shape}")
         b = pose0.shape[0]
-        self._x = pose0.copy()
-        self._P = np.broadcast_to(np.diag(np.square(self.params.initial_std)), (b, 3, 3)).copy()
+        n = self._n
+        self._x = np.zeros((b, n))
+        self._x[:, :3] = pose0
+        var = list(np.square(self.params.initial_std))
+        if n > 3:
+            var += list(np.square(self.params.calibration_std))
+        self._P = np.broadcast_to(np.diag(var), (b, n, n)).copy()
+        self._rejects = np.zeros(b, dtype=int)
+        self._cal_hist: list[tuple[float, np.ndarray]] = []
         self._ds = np.zeros(b)
         self._dth = np.zeros(b)
         self._t_prev: float | None = None
@@ -345,22 +385,41 @@ class MarkerEKF:
         """Propagate state and covariance by the wheel travels (B,), m."""
         d_right = np.asarray(d_right, dtype=float)
         d_left = np.asarray(d_left, dtype=float)
-        ds = 0.5 * (d_right + d_left)
-        dth = (d_right - d_left) / self.track_m
+        n, L = self._n, self.track_m
+        if n > 3:  # calibrated travels and track
+            cal = self._x[:, 3:6]
+            d_r, d_l, lt = d_right * (1 + cal[:, 0]), d_left * (1 + cal[:, 1]), L * (1 + cal[:, 2])
+        else:
+            d_r, d_l, lt = d_right, d_left, np.full(d_right.shape, L)
+        ds = 0.5 * (d_r + d_l)
+        dth = (d_r - d_l) / lt
         th = self._x[:, 2]
-        f = arc_step_jacobian(th, ds, dth)
+        b = th.shape[0]
+        f = np.zeros((b, n, n))
+        f[:, :3, :3] = arc_step_jacobian(th, ds, dth)
         w = arc_step_input_jacobian(th, ds, dth)
+        if n > 3:
+            g = np.zeros((b, 2, 3))  # ∂(ds, dθ)/∂(δ_R, δ_L, δ_T)
+            g[:, 0, 0], g[:, 0, 1] = 0.5 * d_right, 0.5 * d_left
+            g[:, 1, 0], g[:, 1, 1] = d_right / lt, -d_left / lt
+            g[:, 1, 2] = -dth / (1 + self._x[:, 5])
+            f[:, :3, 3:] = w @ g
+            f[:, 3:, 3:] = np.eye(3)
         kw = self.params.wheel_noise
         var_r, var_l = kw * np.abs(d_right), kw * np.abs(d_left)
-        inv_l = 1.0 / self.track_m
+        inv_l = 1.0 / lt
         su = np.empty(ds.shape + (2, 2))
         su[:, 0, 0] = 0.25 * (var_r + var_l)
         su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
         su[:, 1, 1] = inv_l**2 * (var_r + var_l)
-        P = f @ self._P @ np.swapaxes(f, 1, 2) + w @ su @ np.swapaxes(w, 1, 2)
+        P = f @ self._P @ np.swapaxes(f, 1, 2)
+        P[:, :3, :3] += w @ su @ np.swapaxes(w, 1, 2)
         P[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        if n > 3:
+            P[:, 3:, 3:] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
         x, y, t = arc_step(self._x[:, 0], self._x[:, 1], th, ds, dth)
-        self._x = np.stack([x, y, t], axis=1)
+        self._x = self._x.copy()
+        self._x[:, 0], self._x[:, 1], self._x[:, 2] = x, y, t
         self._P = 0.5 * (P + np.swapaxes(P, 1, 2))
         self._ds, self._dth = ds, dth
 
@@ -373,12 +432,30 @@ class MarkerEKF:
     @property
     def pose(self) -> np.ndarray:
         """Estimated poses (B, 3), m, m, rad (a copy)."""
-        return self._x.copy()
+        return self._x[:, :3].copy()
 
     @property
     def covariance(self) -> np.ndarray:
         """Pose covariance (B, 3, 3), m², m·rad, rad² (a copy)."""
-        return self._P.copy()
+        return self._P[:, :3, :3].copy()
+
+    @property
+    def calibration(self) -> np.ndarray | None:
+        """Estimated (δ_R, δ_L, δ_T) per chair (B, 3), or None without calibration."""
+        return self._x[:, 3:6].copy() if self._n > 3 else None
+
+    @property
+    def calibration_history(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Times (k,) of the readings with detections, s, and the calibration estimate
+        after each (k, B, 3); None without calibration."""
+        if self._n == 3:
+            return None
+        if not self._cal_hist:
+            return np.zeros(0), np.zeros((0, self._x.shape[0], 3))
+        return (
+            np.array([t for t, _ in self._cal_hist]),
+            np.stack([c for _, c in self._cal_hist]),
+        )
 
     # ---------------------------------------------------------------- update
     def update(self, reading: RulerReading) -> None:
@@ -412,33 +489,55 @@ class MarkerEKF:
         else:
             order = np.zeros((valid_all.shape[0], 1), dtype=int)
         used = np.zeros((valid_all.shape[0], self._xy.shape[0]), dtype=bool)
-        eye = np.eye(3)
+        eye = np.eye(self._n)
+        p = self.params
+        widen = np.diag(np.square(p.reacquire_std))
         for rank in range(n_slots):
             j = order[:, rank]
             valid = valid_all[rows, j]
             if not valid.any():
                 continue
-            H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
-            d2 = np.where(used, np.inf, d2)
-            best = np.argmin(d2, axis=1)
-            d2b = d2[rows, best]
-            accept = valid & (d2b <= self._gate)
-            used[rows[accept], best[accept]] = True
-            Hb, Sb, nub, Rb = H[rows, best], S[rows, best], nu[rows, best], R[rows, best]
-            K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)  # P Hᵀ S⁻¹, (B, 3, 2)
-            x_new = self._x + (K @ nub[..., None])[..., 0]
-            ikh = eye - K @ Hb
-            P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
-            P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
-            before = self._x.copy()
-            self._x = np.where(accept[:, None], x_new, self._x)
-            self._P = np.where(accept[:, None, None], P_new, self._P)
+            before = self._x[:, :3].copy()
+            todo = valid.copy()
+            accept = np.zeros_like(valid)
+            best = np.zeros(valid.shape, dtype=int)
+            d2b = np.full(valid.shape, np.inf)
+            nub = np.zeros((valid.shape[0], 2))
+            for attempt in (0, 1):
+                H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
+                d2 = np.where(used, np.inf, d2)
+                bst = np.argmin(d2, axis=1)
+                d2t = d2[rows, bst]
+                acc = todo & (d2t <= self._gate)
+                used[rows[acc], bst[acc]] = True
+                Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
+                K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)  # P Hᵀ S⁻¹
+                x_new = self._x + (K @ nut[..., None])[..., 0]
+                ikh = eye - K @ Hb
+                P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+                P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+                self._x = np.where(acc[:, None], x_new, self._x)
+                self._P = np.where(acc[:, None, None], P_new, self._P)
+                best = np.where(todo, bst, best)
+                d2b = np.where(todo, d2t, d2b)
+                nub = np.where(todo[:, None], nut, nub)
+                accept |= acc
+                rejected = todo & ~acc
+                self._rejects = np.where(acc, 0, self._rejects + rejected)
+                retry = rejected & (self._rejects >= p.reacquire_after)
+                if attempt or p.reacquire_after == 0 or not retry.any():
+                    break
+                # re-acquisition: widen the pose uncertainty and gate the detection again
+                self._P[retry, :3, :3] += widen
+                todo = retry
             for b in np.flatnonzero(valid):
                 self._events.append(
                     (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
                      bool(accept[b]), int(reading.truth[b, j[b]]), nub[b].copy(), before[b],
-                     self._x[b].copy())
+                     self._x[b, :3].copy())
                 )  # fmt: skip
+        if self._n > 3:
+            self._cal_hist.append((t, self._x[:, 3:6].copy()))
 
     def _innovations(self, lateral: np.ndarray, age: np.ndarray, res: float, dt: float):
         """H, R, ν, S, d² of one detection per chair against every map marker."""
@@ -446,7 +545,13 @@ class MarkerEKF:
         bfrac = np.clip((age + 0.5 * res) / dt, 0.0, 1.0)
         bds, bth = -bfrac * self._ds, -bfrac * self._dth
         h, hc, jb = _measure(self._x, self._xy, r.offset, bds, bth)
-        H = hc @ jb[:, None]
+        H3 = hc @ jb[:, None]
+        if self._n > 3:  # the calibration states do not enter h (the back-step's
+            # dependence on them, through ds and dθ of one period, is neglected)
+            H = np.zeros(H3.shape[:-1] + (self._n,))
+            H[..., :3] = H3
+        else:
+            H = H3
         # crossing-time uncertainty: b uniform over res/dt, its effect ∂h/∂b = H_c ∂q_c/∂b
         wb = arc_step_input_jacobian(self._x[:, 2], bds, bth)
         dq_db = wb @ np.stack([-self._ds, -self._dth], axis=1)[:, :, None]  # (B, 3, 1)
@@ -491,6 +596,7 @@ class MarkerEKF:
         log = self.log
         counts = log.counts(run)
         p = self._P[run]
+        cal = self.calibration
         return {
             "mode": "markers",
             "markers": len(self.markers),
@@ -505,4 +611,11 @@ class MarkerEKF:
             },
             "final_position_std_m": float(math.sqrt(max(p[0, 0] + p[1, 1], 0.0))),
             "final_heading_std_rad": float(math.sqrt(max(p[2, 2], 0.0))),
+            "calibration": None
+            if cal is None
+            else {
+                "wheel_radius_right": float(cal[run, 0]),
+                "wheel_radius_left": float(cal[run, 1]),
+                "track_width": float(cal[run, 2]),
+            },
         }

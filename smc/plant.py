@@ -206,6 +206,15 @@ class OdometryErrors:
         ground travel of a wheel over one step is R_true·Δφ·(1 + ε), ε ~ N(0, σ²),
         independent per wheel and step, drawn from the simulation's seeded generator.
 
+    slip_burst_rate : float
+        Slip bursts per second per wheel (Poisson, decided once per controller period;
+        default 0): during a burst the wheel turns (the encoder counts) but its ground
+        travel is reduced by ``slip_burst`` — a wet tile, a threshold, loose gravel.
+    slip_burst : float
+        Relative loss of ground travel during a burst (0.05 = 5 %).
+    slip_burst_duration : float
+        Length of a burst, s.
+
     Raises
     ------
     ValueError
@@ -217,6 +226,9 @@ class OdometryErrors:
     wheel_radius_left: float = 0.0
     track_width: float = 0.0
     slip_std: float = 0.0
+    slip_burst_rate: float = 0.0
+    slip_burst: float = 0.05
+    slip_burst_duration: float = 0.5
 
     def __post_init__(self) -> None:
         rel = (self.wheel_radius_right, self.wheel_radius_left, self.track_width)
@@ -224,6 +236,12 @@ class OdometryErrors:
             raise ValueError(f"relative geometry errors must be finite and > -1, got {rel}")
         if not (np.isfinite(self.slip_std) and self.slip_std >= 0.0):
             raise ValueError(f"slip_std must be finite and >= 0, got {self.slip_std!r}")
+        if not (np.isfinite(self.slip_burst_rate) and self.slip_burst_rate >= 0.0):
+            raise ValueError(f"slip_burst_rate must be >= 0, got {self.slip_burst_rate!r}")
+        if not (np.isfinite(self.slip_burst) and 0.0 <= self.slip_burst < 1.0):
+            raise ValueError(f"slip_burst must be in [0, 1), got {self.slip_burst!r}")
+        if not (np.isfinite(self.slip_burst_duration) and self.slip_burst_duration > 0.0):
+            raise ValueError(f"slip_burst_duration must be > 0, got {self.slip_burst_duration!r}")
 
     @classmethod
     def typical(cls) -> OdometryErrors:
@@ -425,6 +443,7 @@ class WheelchairPlant:
         self._cnt = np.floor(self._S[:, _PHI])
         self._pi_prev = self._cnt.copy()
         self._pose = pose0.copy()
+        self._burst = np.zeros((self.batch, 2))  # remaining slip-burst time per wheel, s
 
     @property
     def pose(self) -> np.ndarray:
@@ -534,6 +553,14 @@ class WheelchairPlant:
         dphi = np.diff(full[:, :, _PHI], axis=0) * self._rad_per_count
         if p.errors.slip_std > 0.0:
             dphi = dphi * (1.0 + p.errors.slip_std * self._rng.standard_normal(dphi.shape))
+        e = p.errors
+        if e.slip_burst_rate > 0.0:  # bursts decided once per block
+            span = steps * p.tc
+            start = (self._burst <= 0.0) & (
+                self._rng.random(self._burst.shape) < e.slip_burst_rate * span
+            )
+            self._burst = np.where(start, e.slip_burst_duration, self._burst - span)
+            dphi = dphi * np.where(self._burst > 0.0, 1.0 - e.slip_burst, 1.0)
         d_r = self._rR * dphi[:, :, 0]
         d_l = self._rL * dphi[:, :, 1]
         ds = 0.5 * (d_r + d_l)

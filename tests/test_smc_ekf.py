@@ -94,7 +94,8 @@ def test_gate_is_the_chi_square_quantile():
 
 
 def test_prediction_is_odometry_and_covariance_grows():
-    ekf, odo = MarkerEKF([Marker("M", 100.0, 100.0)], QUIET), Odometry()
+    plain = EKFParameters(calibrate=False)  # the 3-state filter: prediction = odometry
+    ekf, odo = MarkerEKF([Marker("M", 100.0, 100.0)], QUIET, plain), Odometry()
     assert isinstance(ekf, Estimator)
     pose0 = np.array([[0.0, 0.0, 0.2], [1.0, -1.0, -2.0]])
     ekf.reset(pose0)
