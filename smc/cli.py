@@ -235,6 +235,12 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         "the encoders (0.5; 0 with --odometry-errors ideal)",
     )
     p.add_argument(
+        "--ekf-calibrate",
+        action="store_true",
+        help="with --navigation markers: estimate the wheel-radius and track errors online "
+        "as augmented EKF states (see README)",
+    )
+    p.add_argument(
         "--false-rate",
         type=float,
         default=None,
@@ -285,7 +291,8 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     mode = NavigationMode(args.navigation)
     if mode is not NavigationMode.MARKERS:
         for flag, value in (("--markers", args.markers), ("--false-rate", args.false_rate),
-                            ("--miss-rate", args.miss_rate)):  # fmt: skip
+                            ("--miss-rate", args.miss_rate),
+                            ("--ekf-calibrate", args.ekf_calibrate or None)):  # fmt: skip
             if value is not None:
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
     plant = _plant(args, prog)
@@ -340,7 +347,10 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         markers = load_markers(path)
     except WaypointError as exc:
         raise UsageError(f"{prog}: {exc}") from None
-    options = with_navigation(options, mode, markers, ruler=ruler)
+    from .ekf import EKFParameters
+
+    params = EKFParameters(calibrate=bool(args.ekf_calibrate))
+    options = with_navigation(options, mode, markers, ruler=ruler, params=params)
     if args.error_max is not None:  # given explicitly: it holds with markers too
         options = dataclasses.replace(options, thresholds=thresholds)
     return options

@@ -38,6 +38,23 @@ The longitudinal pseudo-measurement ℓ = 0 is what corrects the along-track err
 uncertainty: b is uniform over ``resolution``/Ts, whose effect ∂h/∂b is added to R
 (for both components). The lateral noise is ``noise_std² + pitch²/12``.
 
+Online calibration
+------------------
+With ``EKFParameters.calibrate`` the state is augmented with (δ_R, δ_L, δ_T): the
+prediction uses the calibrated travels d_w (1 + δ_w) and track L (1 + δ_T), so
+ds = (d_R' + d_L')/2, dθ = (d_R' − d_L')/L' and
+
+    ∂(ds, dθ)/∂(δ_R, δ_L, δ_T) = [[d_R/2, d_L/2, 0], [d_R/L', −d_L/L', −dθ/(1 + δ_T)]],
+
+which enters F through W = ∂f/∂(ds, dθ); the calibration states are a random walk
+(``calibration_walk`` per metre). They do not enter h directly (the back-step's
+dependence on them over one period is neglected): they are observed through their
+correlation with the pose built up while driving between markers.
+
+Re-acquisition (``reacquire_after`` > 0): after that many consecutive rejected
+detections the pose covariance is widened by ``reacquire_std`` and the detection is gated
+again.
+
 Association and gating
 ----------------------
 The map marker a detection belongs to is not reported. Every map marker m gives an
@@ -98,7 +115,10 @@ class EKFParameters:
     calibrate : bool
         Estimate the odometry's systematic errors online as three more states
         (δ_R, δ_L, δ_T): true wheel travels d_w (1 + δ_w), true track L (1 + δ_T)
-        (see "Online calibration" in the module notes).
+        (see "Online calibration" in the module notes). Off by default: it fixes
+        radius errors of 2 % on path1, but on the 53 m A–L route with false markers a
+        single accepted false marker corrupts the calibration too and the filter can
+        be lost (1 m), which the 3-state filter is not.
     calibration_std : tuple of float
         Initial standard deviations of (δ_R, δ_L, δ_T) (dimensionless).
     calibration_walk : float
@@ -115,7 +135,7 @@ class EKFParameters:
     heading_noise: float = 1.0e-4
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
-    calibrate: bool = True
+    calibrate: bool = False
     calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.03)
     calibration_walk: float = 1.0e-7
     reacquire_after: int = 0

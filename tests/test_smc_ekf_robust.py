@@ -44,7 +44,7 @@ def test_radius_errors_are_calibrated_online(path1, right, left):
     errors = dataclasses.replace(
         OdometryErrors.typical(), wheel_radius_right=right, wheel_radius_left=left
     )
-    runs = _run(path1, errors)
+    runs = _run(path1, errors, EKFParameters(calibrate=True))
     for r in runs:
         assert r.estimation.max_position <= 0.15
     ekf = runs[0].estimator
@@ -61,7 +61,7 @@ def test_radius_errors_are_calibrated_online(path1, right, left):
 
 
 def test_without_calibration_the_filter_is_lost(path1):
-    """The 3-state filter on the same +2 % right radius: metres off (the test can fail)."""
+    """The 3-state filter (the default) on the same +2 % right radius: metres off."""
     errors = dataclasses.replace(OdometryErrors.typical(), wheel_radius_right=0.02)
     runs = _run(path1, errors, EKFParameters(calibrate=False), trials=1)
     assert runs[0].estimation.max_position > 1.0
