@@ -183,6 +183,14 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         "command (1; 0 = the paper's idealisation)",
     )
     p.add_argument(
+        "--yaw-rate-max",
+        type=float,
+        default=1.0,
+        metavar="W",
+        help="comfort limit on the SM-TT recovery yaw rate, rad/s (1; the reference's own "
+        "yaw rate always passes)",
+    )
+    p.add_argument(
         "--settle-max",
         type=float,
         default=15.0,
@@ -273,7 +281,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
 
     from waypoints import WaypointError, load_markers, markers_path_for
 
-    from .controller import ReachingLaw
+    from .controller import ReachingLaw, SMTTGains
     from .msr import MagneticRuler
     from .navigation import NavigationMode, with_navigation
     from .track import ControllerKind, TrackOptions, TrackThresholds
@@ -297,10 +305,12 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
     plant = _plant(args, prog)
     if limits is not None:
-        k_factor, aw_max = limits.k_factor, limits.aw_max
+        k_factor, aw_max, a_max = limits.k_factor, limits.aw_max, limits.a_max
     else:
         k_factor, aw_max = getattr(args, "k_factor", 1.4), getattr(args, "aw_max", 0.31)
-    for flag, value in (("--k-factor", k_factor), ("--aw-max", aw_max)):
+        a_max = getattr(args, "a_max", 1.0)
+    for flag, value in (("--k-factor", k_factor), ("--aw-max", aw_max), ("--a-max", a_max),
+                        ("--yaw-rate-max", args.yaw_rate_max)):  # fmt: skip
         if not (math.isfinite(value) and value > 0.0):
             raise UsageError(f"{prog}: {flag} must be a positive number, got {value}")
     try:
@@ -322,6 +332,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         plant=plant,
         k_factor=k_factor,
         thresholds=thresholds,
+        smtt_gains=SMTTGains(accel_limit=a_max, yaw_rate_limit=args.yaw_rate_max),
     )
     if mode is NavigationMode.ODOMETRY:
         return options
@@ -428,6 +439,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.31,
         help="verdict: bound on the tracked a_w, m/s² (0.31, the planner's default)",
+    )
+    p.add_argument(
+        "--a-max",
+        type=float,
+        default=1.0,
+        help="comfort limit on the SM-TT recovery: |dv_c/dt| and |v_c ω_c|, m/s² (1.0, "
+        "the planner's default)",
     )
     p.add_argument("-o", "--output", help="write the tracking time series CSV here")
     p.add_argument("--report", help="write the JSON report here")

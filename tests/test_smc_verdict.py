@@ -106,3 +106,14 @@ def test_thresholds_validate():
     with pytest.raises(ValueError):
         TrackThresholds(aw_max=-1.0)
     assert TrackThresholds(aw_max=None).aw_max is None
+
+
+def test_recovery_comfort_limits_from_the_cli(csv, tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    assert main([str(csv), "--init-error=-1,-1,0", "--yaw-rate-max", "0.4", "--a-max", "0.5",
+                 "-o", str(out)]) == 0  # fmt: skip
+    tab = np.genfromtxt(out, delimiter=",", names=True)
+    assert np.all(np.abs(tab["omega_c"]) <= np.maximum(0.4, np.abs(tab["omega_d"])) + 1e-9)
+    assert np.max(np.abs(np.diff(tab["v_c"]))) <= 0.5 * 0.05 + 1e-9
+    for bad in (["--yaw-rate-max", "0"], ["--a-max", "-1"]):
+        assert main([str(csv), *bad]) == 2
