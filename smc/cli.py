@@ -89,7 +89,7 @@ def _plant(args: argparse.Namespace, prog: str):
     """The simulated chair from ``--odometry-errors`` and its overrides."""
     import dataclasses
 
-    from .plant import BodyParameters, EncoderParameters, OdometryErrors, PlantParameters
+    from .plant import EncoderParameters, OdometryErrors, PlantParameters
 
     ideal = args.odometry_errors == "ideal"
     errors = OdometryErrors() if ideal else OdometryErrors.typical()
@@ -104,7 +104,7 @@ def _plant(args: argparse.Namespace, prog: str):
             errors = dataclasses.replace(errors, track_width=args.track_error / 100.0)
         body = plant.body
         if args.floor_roughness is not None:
-            body = BodyParameters(rolling_resistance_std=args.floor_roughness)
+            body = dataclasses.replace(body, rolling_resistance_std=args.floor_roughness)
         encoder = plant.encoder
         if args.encoder_counts is not None:
             if not 1 <= args.encoder_counts <= 10**9:

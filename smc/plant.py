@@ -128,6 +128,13 @@ class BodyParameters:
         Rolling-resistance coefficient c_rr (dimensionless).
     friction_speed : float
         ε of the tanh regularisation of rolling resistance, rad/s (wheel speed).
+    traction_accel : float
+        Traction limit: the largest ground acceleration of each wheel, m/s² (default
+        5.9 = 0.6 g, a rubber tyre on a dry indoor floor). When the drive turns a wheel
+        faster than that, the tyre slips: the wheel (and its encoder) turns, the ground
+        speed follows at the limit. The wheel's dynamics are not changed by the slip (a
+        slipping wheel would spin up as its load drops; not modelled). ``math.inf``
+        disables it.
     rolling_resistance_std : float
         Floor roughness: relative random variation of each wheel's rolling-resistance
         torque per Tc step, τ_w = −τ_rr (tanh(ω_w/ε) + n), n ~ N(0, σ²) from the
@@ -142,8 +149,11 @@ class BodyParameters:
     rolling_resistance: float = 0.015
     friction_speed: float = 0.05
     rolling_resistance_std: float = 0.0
+    traction_accel: float = 0.6 * GRAVITY
 
     def __post_init__(self) -> None:
+        if not self.traction_accel > 0.0:
+            raise ValueError(f"traction_accel must be positive, got {self.traction_accel!r}")
         if not (np.isfinite(self.rolling_resistance_std) and self.rolling_resistance_std >= 0):
             raise ValueError(
                 f"rolling_resistance_std must be >= 0, got {self.rolling_resistance_std!r}"
@@ -359,6 +369,7 @@ class BlockRecord:
     current_right: np.ndarray | None = None
     current_left: np.ndarray | None = None
     current_limited: np.ndarray | None = None
+    traction_limited: np.ndarray | None = None
 
 
 # Columns of the per-cycle state row S (one row per chair). The physical state is
@@ -444,6 +455,8 @@ class WheelchairPlant:
         self._pi_prev = self._cnt.copy()
         self._pose = pose0.copy()
         self._burst = np.zeros((self.batch, 2))  # remaining slip-burst time per wheel, s
+        self._vg = np.zeros((self.batch, 2))  # ground speed of each wheel, m/s
+        self._trac_slip = np.zeros((self.batch, 2), dtype=bool)
 
     @property
     def pose(self) -> np.ndarray:
@@ -551,6 +564,28 @@ class WheelchairPlant:
         self._S = last.copy()
         # true pose along the wheel-angle increments
         dphi = np.diff(full[:, :, _PHI], axis=0) * self._rad_per_count
+        trac = p.body.traction_accel
+        limited_trac = np.zeros((steps, self.batch), dtype=bool)
+        if np.isfinite(trac):
+            # traction: the ground speed of each wheel changes by at most a_trac·Tc per
+            # cycle; beyond it the tyre slips (the wheel turns, the chair does not follow)
+            radii = np.array([self._rR, self._rL])
+            v_wheel = full[1:, :, 2:4] * (self._eps * radii)  # ground speed if no slip
+            step_lim = trac * p.tc
+            travel = np.empty_like(v_wheel)
+            vg = self._vg
+            for j in range(steps):
+                dv = v_wheel[j] - vg
+                clipped = np.abs(dv) > step_lim
+                vg_new = vg + np.clip(dv, -step_lim, step_lim)
+                travel[j] = np.where(
+                    clipped | self._trac_slip, 0.5 * (vg + vg_new) * p.tc, radii * dphi[j]
+                )
+                limited_trac[j] = clipped[:, 0] | clipped[:, 1]
+                self._trac_slip = clipped
+                vg = vg_new
+            self._vg = vg
+            dphi = travel / radii  # ground travel expressed as wheel angle
         if p.errors.slip_std > 0.0:
             dphi = dphi * (1.0 + p.errors.slip_std * self._rng.standard_normal(dphi.shape))
         e = p.errors
@@ -599,4 +634,5 @@ class WheelchairPlant:
             current_right=ends[:, :, 0],
             current_left=ends[:, :, 1],
             current_limited=clamp,
+            traction_limited=limited_trac,
         )

@@ -109,6 +109,8 @@ class SimulationResult:
         Motor currents, A.
     current_limited_fast : numpy.ndarray, (B, m)
         1.0 where the power stage's current limit clamped either wheel's voltage.
+    traction_limited_fast : numpy.ndarray, (B, m)
+        1.0 where either wheel's ground acceleration was at the traction limit (slip).
     init_error : numpy.ndarray, (B, 3)
         Initial (xe, ye, θe).
     controller : str
@@ -157,6 +159,7 @@ class SimulationResult:
     current_right_fast: np.ndarray
     current_left_fast: np.ndarray
     current_limited_fast: np.ndarray
+    traction_limited_fast: np.ndarray
     init_error: np.ndarray
     controller: str
     period: float
@@ -290,6 +293,7 @@ def simulate(
             "current_right_fast",
             "current_left_fast",
             "current_limited_fast",
+            "traction_limited_fast",
         )  # fmt: skip
     }
     meters_per_count = dev.rad_per_count * wc.wheel_radius_m
@@ -349,6 +353,7 @@ def simulate(
         fast["current_right_fast"][sl] = blk.current_right
         fast["current_left_fast"][sl] = blk.current_left
         fast["current_limited_fast"][sl] = blk.current_limited
+        fast["traction_limited_fast"][sl] = blk.traction_limited
 
     est_pose = np.stack([slow["x_est"], slow["y_est"], slow["theta_est"]], axis=-1)
     tru_pose = np.stack([slow["x_true"], slow["y_true"], slow["theta_true"]], axis=-1)

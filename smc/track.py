@@ -384,6 +384,8 @@ class TrackResult:
             "voltage_saturated_fraction": float(np.mean(np.abs(volt) >= vmax * (1 - 1e-9))),
             "current_limited_fraction": float(np.mean(sim.current_limited_fast[0])),
             "current_limit_a": o.plant.motor.current_limit,
+            "traction_limited_fraction": float(np.mean(sim.traction_limited_fast[0])),
+            "traction_limit_mps2": o.plant.body.traction_accel,
             "max_motor_current_a": float(
                 max(
                     np.max(np.abs(sim.current_right_fast[0])),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -165,8 +167,12 @@ def test_arc_step_is_exact_for_constant_v_omega(th, ds, dth):
     assert jac[1, 2] == pytest.approx((yp - ym) / (2 * h), abs=1e-6)
 
 
-def _odometry_drift(errors: OdometryErrors, seconds=20.0, seed=0) -> float:
+def _odometry_drift(errors: OdometryErrors, seconds=20.0, seed=0, traction=np.inf) -> float:
+    # set-point steps: without the traction limit (default 0.6 g) the tyres never slip
     params = PlantParameters(errors=errors)
+    params = dataclasses.replace(
+        params, body=dataclasses.replace(params.body, traction_accel=traction)
+    )
     dev = _plant(params=params, seed=seed)
     odo = Odometry(params.wheelchair.track_m)
     odo.reset(dev.pose)
@@ -189,6 +195,10 @@ def test_odometry_follows_the_chair_and_errors_make_it_drift():
     track = _odometry_drift(OdometryErrors(track_width=0.02))
     slip = _odometry_drift(OdometryErrors(slip_std=0.05))
     assert radius > 10 * exact and track > 10 * exact and slip > 3 * exact
+    # with the traction limit the set-point steps spin the tyres: the chair lags the
+    # encoders (the wheels turn, the ground speed follows at 0.6 g)
+    spun = _odometry_drift(OdometryErrors(), traction=0.6 * 9.81)
+    assert spun > 10 * exact
 
 
 def test_odometry_is_an_estimator():

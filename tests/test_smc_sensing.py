@@ -108,3 +108,25 @@ def test_motor_current_limit_holds_and_is_reported(ref):
     rep_free = track_trajectory(ref, dataclasses.replace(opts, plant=free)).report()
     assert rep_free["current_limited_fraction"] == 0.0
     assert rep_free["max_motor_current_a"] > 62.0
+
+
+def test_traction_limit_bounds_the_ground_acceleration(ref):
+    """With a 0.5 m/s² traction limit the chair's true speed (from its true positions)
+    changes by at most 0.5 m/s² although the drives ask for more; the report gives the
+    fraction of time it binds."""
+    import dataclasses
+
+    from smc.track import ControllerKind, track_trajectory
+
+    base = PlantParameters()  # no random slip: the true speed is the traction's alone
+    plant = dataclasses.replace(base, body=dataclasses.replace(base.body, traction_accel=0.5))
+    opts = TrackOptions(controller=ControllerKind.KANAYAMA, init_error=(-1.0, -1.0, 0.0),
+                        plant=plant)  # fmt: skip
+    res = track_trajectory(ref, opts)
+    sim = res.simulation
+    speed = np.hypot(np.diff(sim.x_true[0]), np.diff(sim.y_true[0])) / sim.period
+    assert np.max(np.abs(np.diff(speed))) / sim.period <= 0.5 * 1.02
+    rep = res.report()
+    assert rep["traction_limit_mps2"] == 0.5 and rep["traction_limited_fraction"] > 0.01
+    default = track_trajectory(ref, dataclasses.replace(opts, plant=base)).report()
+    assert default["traction_limited_fraction"] < rep["traction_limited_fraction"]
