@@ -39,8 +39,8 @@ EXIT_INPUT = 2
 EXIT_PLANNER = 3
 #: Exit code of a planned or driven footprint that touches an obstacle.
 EXIT_COLLISION = 4
-#: Exit code of a result outside its limits (verification failed, a violating baseline,
-#: a tracked run that does not settle).
+#: Exit code of a result outside its limits (a baseline that violates, verification
+#: failed, a tracked run that does not settle or exceeds its documented thresholds).
 EXIT_LIMITS = 5
 #: Exit code after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130

@@ -5,15 +5,27 @@
     track traj.csv --navigation markers --markers path1_markers.csv --trials 3 --seed 0
 
 The CSV needs at least ``t,x,y,theta,v,omega`` (the planner's own format
-``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment`` works as is). A Table-2-style line
-is printed; with ``--trials N`` a table with Table 3's columns per trial (seeds S, S+1,
-…) and their average, plus the true pose errors, and the JSON report becomes
+``t,s,x,y,theta,kappa,v,omega,a_t,a_n,jerk,segment`` works as is), in SI units and
+radians (``--degrees`` for angles in degrees). Its columns are checked against each
+other (heading against the direction of motion, v against ds/dt, ω against dθ/dt); a
+mismatch exits 2 naming the likely unit mistake (degrees, km/h, milliseconds). Only
+regular files up to 32 MiB are read; a run longer than
+:data:`smc.simulation.MAX_STEPS` controller steps exits 2 with the figure. A
+Table-2-style line is printed; with ``--trials N`` (one vectorised batch seeded S) a
+table with Table 3's columns per trial and their average, plus the true pose errors,
+and the JSON report becomes
 ``{"trajectory": …, "trials": [report_i, …], "average": {…}}``. ``--navigation
 markers`` fuses magnetic-marker detections in an EKF (:mod:`smc.ekf`); the markers come
 from ``--markers FILE`` or ``<trajectory>_markers.csv`` next to the trajectory. The
 simulated chair has typical odometry errors unless ``--odometry-errors ideal``.
-Exit codes: 0 success; 2 bad input (one line on stderr naming the file and row).
-Outputs are written only on success, all together, atomically.
+The run is judged against documented, configurable thresholds
+(:class:`smc.track.TrackThresholds`: ``--settle-max``, ``--error-max``, ``--aw-max``
+with ``--aw-tolerance``, the tracked a_w with ``--k-factor``); the printed line and the
+JSON ``verdict`` carry the outcome and the reasons.
+Exit codes: 0 the run holds its thresholds; 2 bad input (one line on stderr naming the
+file and row, nothing written); 5 the run does not settle or exceeds a threshold (the
+outputs are written, the reason is printed on stderr). Outputs are written all together,
+atomically.
 """
 
 from __future__ import annotations
@@ -24,7 +36,14 @@ import math
 import sys
 from pathlib import Path
 
-from comfort_planner._cli import EXIT_INPUT, Parser, UsageError, run_main, write_outputs
+from comfort_planner._cli import (
+    EXIT_INPUT,
+    EXIT_LIMITS,
+    Parser,
+    UsageError,
+    run_main,
+    write_outputs,
+)
 
 __all__ = [
     "main",
@@ -53,6 +72,49 @@ def _triple(text: str) -> tuple[float, float, float]:
             f"expected three finite numbers xe,ye,theta_e, got {text!r}"
         )
     return values  # type: ignore[return-value]
+
+
+def _pair(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected R,L in per cent, got {text!r}") from None
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected two finite numbers R,L, got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _plant(args: argparse.Namespace, prog: str):
+    """The simulated chair from ``--odometry-errors`` and its overrides."""
+    import dataclasses
+
+    from .plant import EncoderParameters, OdometryErrors, PlantParameters
+
+    ideal = args.odometry_errors == "ideal"
+    errors = OdometryErrors() if ideal else OdometryErrors.typical()
+    plant = PlantParameters(errors=errors) if ideal else PlantParameters.realistic(errors)
+    try:
+        if args.wheel_radius_error is not None:
+            r, left = args.wheel_radius_error
+            errors = dataclasses.replace(
+                errors, wheel_radius_right=r / 100.0, wheel_radius_left=left / 100.0
+            )
+        if args.track_error is not None:
+            errors = dataclasses.replace(errors, track_width=args.track_error / 100.0)
+        body = plant.body
+        if args.floor_roughness is not None:
+            body = dataclasses.replace(body, rolling_resistance_std=args.floor_roughness)
+        encoder = plant.encoder
+        if args.encoder_counts is not None:
+            if not 1 <= args.encoder_counts <= 10**9:
+                raise ValueError(
+                    f"--encoder-counts must be from 1 to 1e9, got {args.encoder_counts}"
+                )
+            encoder = EncoderParameters(counts_per_wheel_rev=args.encoder_counts)
+        return dataclasses.replace(plant, errors=errors, body=body, encoder=encoder)
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
 
 
 def add_tracking_options(p: argparse.ArgumentParser) -> None:
@@ -108,15 +170,89 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         metavar="N",
-        help="repeat N times with seeds S, S+1, ... (the paper made 3) and print a Table-3 "
-        "row per trial and the average (1)",
+        help="N trials as one vectorised batch seeded by --seed (the paper made 3); print "
+        "a Table-3 row per trial and the average (1)",
     )
     p.add_argument(
         "--odometry-errors",
         choices=("typical", "ideal"),
         default="typical",
-        help="simulated chair: typical wheel-radius/track mismatch and slip (default) or an "
-        "ideal one (encoder quantisation only)",
+        help="simulated chair: typical wheel-radius/track mismatch, slip and a rough floor "
+        "(default) or an ideal one (encoder quantisation only)",
+    )
+    p.add_argument(
+        "--latency",
+        type=int,
+        default=1,
+        metavar="N",
+        help="controller periods between reading the encoders and the drives applying the "
+        "command (1; 0 = the paper's idealisation)",
+    )
+    p.add_argument(
+        "--yaw-rate-max",
+        type=float,
+        default=1.0,
+        metavar="W",
+        help="comfort limit on the SM-TT recovery yaw rate, rad/s (1; the reference's own "
+        "yaw rate always passes)",
+    )
+    p.add_argument(
+        "--settle-max",
+        type=float,
+        default=15.0,
+        metavar="S",
+        help="verdict: the run must settle (|(xe, ye)| < 5 cm to the end) within S s (15)",
+    )
+    p.add_argument(
+        "--error-max",
+        type=float,
+        default=None,
+        metavar="M",
+        help="verdict: max |xe|, |ye| after settling, m (0.065; 0.15 with --navigation "
+        "markers, whose fixes move the estimate)",
+    )
+    p.add_argument(
+        "--aw-tolerance",
+        type=float,
+        default=0.10,
+        metavar="F",
+        help="verdict: the tracked a_w may exceed the a_w bound by this fraction (0.10)",
+    )
+    p.add_argument(
+        "--wheel-radius-error",
+        type=_pair,
+        default=None,
+        metavar="R,L",
+        help="true wheel radii differ from the nominal by R and L per cent, right and left "
+        "(default from --odometry-errors: 0.3,0.1 typical); write --wheel-radius-error=2,0",
+    )
+    p.add_argument(
+        "--track-error",
+        type=float,
+        default=None,
+        metavar="P",
+        help="true track width differs from the nominal by P per cent (1 typical)",
+    )
+    p.add_argument(
+        "--encoder-counts",
+        type=int,
+        default=None,
+        metavar="N",
+        help="encoder counts per wheel revolution (64000: 500 lines x 4 x 32:1 gear)",
+    )
+    p.add_argument(
+        "--floor-roughness",
+        type=float,
+        default=None,
+        metavar="S",
+        help="relative random variation of the rolling resistance per 5 ms step, seen by "
+        "the encoders (0.5; 0 with --odometry-errors ideal)",
+    )
+    p.add_argument(
+        "--ekf-calibrate",
+        action="store_true",
+        help="with --navigation markers: estimate the wheel-radius and track errors online "
+        "as augmented EKF states (see README)",
     )
     p.add_argument(
         "--false-rate",
@@ -134,8 +270,13 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=None):
+def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=None, limits=None):
     """:class:`~smc.track.TrackOptions` from parsed :func:`add_tracking_options` flags.
+
+    The tracked a_w uses the eq.-15 factor and is judged against the a_w bound of
+    ``limits`` (a :class:`comfort_planner.limits.Limits`; ``plan`` passes its own) or,
+    without it, ``args.k_factor`` and ``args.aw_max`` (both CLIs define them; 1.4 and
+    0.31 if absent).
 
     ``route_path`` is the route (``plan``) or trajectory (``track``) file: with
     ``--navigation markers`` and no ``--markers``, the markers are read from
@@ -155,11 +296,10 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
 
     from waypoints import WaypointError, load_markers, markers_path_for
 
-    from .controller import ReachingLaw
+    from .controller import ReachingLaw, SMTTGains
     from .msr import MagneticRuler
     from .navigation import NavigationMode, with_navigation
-    from .plant import OdometryErrors, PlantParameters
-    from .track import ControllerKind, TrackOptions
+    from .track import ControllerKind, TrackOptions, TrackThresholds
 
     if not (math.isfinite(args.extra_time) and args.extra_time >= 0.0):
         raise UsageError(
@@ -167,22 +307,47 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         )
     if args.trials < 1:
         raise UsageError(f"{prog}: --trials must be at least 1, got {args.trials}")
+    if not 0 <= args.latency <= 100:
+        raise UsageError(f"{prog}: --latency must be an integer from 0 to 100, got {args.latency}")
     if args.seed < 0:
         raise UsageError(f"{prog}: --seed must be a non-negative integer, got {args.seed}")
     mode = NavigationMode(args.navigation)
     if mode is not NavigationMode.MARKERS:
         for flag, value in (("--markers", args.markers), ("--false-rate", args.false_rate),
-                            ("--miss-rate", args.miss_rate)):  # fmt: skip
+                            ("--miss-rate", args.miss_rate),
+                            ("--ekf-calibrate", args.ekf_calibrate or None)):  # fmt: skip
             if value is not None:
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
-    errors = OdometryErrors.typical() if args.odometry_errors == "typical" else OdometryErrors()
+    plant = _plant(args, prog)
+    if limits is not None:
+        k_factor, aw_max, a_max = limits.k_factor, limits.aw_max, limits.a_max
+    else:
+        k_factor, aw_max = getattr(args, "k_factor", 1.4), getattr(args, "aw_max", 0.31)
+        a_max = getattr(args, "a_max", 1.0)
+    for flag, value in (("--k-factor", k_factor), ("--aw-max", aw_max), ("--a-max", a_max),
+                        ("--yaw-rate-max", args.yaw_rate_max)):  # fmt: skip
+        if not (math.isfinite(value) and value > 0.0):
+            raise UsageError(f"{prog}: {flag} must be a positive number, got {value}")
+    try:
+        thresholds = TrackThresholds(
+            settle_time_s=args.settle_max,
+            error_after_settling_m=0.065 if args.error_max is None else args.error_max,
+            aw_max=aw_max,
+            aw_tolerance=args.aw_tolerance,
+        )
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
     options = TrackOptions(
         controller=ControllerKind(args.controller),
         reaching=ReachingLaw(args.reaching),
         init_error=args.init_error,
         seed=args.seed,
         extra_time=args.extra_time,
-        plant=PlantParameters(errors=errors),
+        latency=args.latency,
+        plant=plant,
+        k_factor=k_factor,
+        thresholds=thresholds,
+        smtt_gains=SMTTGains(accel_limit=a_max, yaw_rate_limit=args.yaw_rate_max),
     )
     if mode is NavigationMode.ODOMETRY:
         return options
@@ -208,7 +373,13 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         markers = load_markers(path)
     except WaypointError as exc:
         raise UsageError(f"{prog}: {exc}") from None
-    return with_navigation(options, mode, markers, ruler=ruler)
+    from .ekf import EKFParameters
+
+    params = EKFParameters(calibrate=bool(args.ekf_calibrate))
+    options = with_navigation(options, mode, markers, ruler=ruler, params=params)
+    if args.error_max is not None:  # given explicitly: it holds with markers too
+        options = dataclasses.replace(options, thresholds=thresholds)
+    return options
 
 
 def run_tracking(reference, options, trials: int = 1):
@@ -295,6 +466,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("trajectory", help="CSV with at least t,x,y,theta,v,omega (SI units)")
     add_tracking_options(p)
+    p.add_argument(
+        "--degrees",
+        action="store_true",
+        help="the angle columns are in degrees: theta (deg), omega (deg/s), omega_dot (deg/s²)",
+    )
+    p.add_argument(
+        "--k-factor",
+        type=float,
+        default=1.4,
+        help="eq. 15 factor on x and y of the tracked a_w (1.4 as in the paper; give the plan's)",
+    )
+    p.add_argument(
+        "--aw-max",
+        type=float,
+        default=0.31,
+        help="verdict: bound on the tracked a_w, m/s² (0.31, the planner's default)",
+    )
+    p.add_argument(
+        "--a-max",
+        type=float,
+        default=1.0,
+        help="comfort limit on the SM-TT recovery: |dv_c/dt| and |v_c ω_c|, m/s² (1.0, "
+        "the planner's default)",
+    )
     p.add_argument("-o", "--output", help="write the tracking time series CSV here")
     p.add_argument("--report", help="write the JSON report here")
     p.add_argument("--plot", help="write a PNG with errors and velocities (Figs. 9, 11, 12)")
@@ -307,7 +502,7 @@ def run(args: argparse.Namespace) -> int:
     from .track import write_track_csv
 
     options = tracking_options(args, route_path=args.trajectory)
-    reference = read_trajectory_csv(args.trajectory)
+    reference = read_trajectory_csv(args.trajectory, degrees=args.degrees)
     outcome = run_tracking(reference, options, args.trials)
     result = first_run(outcome)
     outputs = []
@@ -327,6 +522,10 @@ def run(args: argparse.Namespace) -> int:
         outputs.append((args.plot, lambda p: plot_tracking(result, p)))
     write_outputs("track", outputs)
     print(tracking_text(outcome))
+    verdict = outcome.verdict()
+    if not verdict.ok:
+        print(f"track: {args.trajectory}: {verdict.describe()}", file=sys.stderr)
+        return EXIT_LIMITS
     return EXIT_OK
 
 

@@ -91,6 +91,12 @@ class MotorParameters:
         Inertia of the drive wheel and gearbox output, kg·m² (wheel side).
     viscous_friction : float
         b, wheel-side viscous friction, N·m·s/rad.
+    current_limit : float
+        Motor current limit of the power stage, A (default 60 A, the class of a 24 V
+        wheelchair controller such as PG Drives' VR2/R-net at 50–80 A; the stall current
+        at 24 V is 96 A). The stage clamps the PWM voltage to back-EMF ± Ra·I_max each
+        Tc cycle (with La/Ra = 2 ms < Tc the current then stays within ≈ I_max); the
+        PI's anti-windup sees the clamped voltage. ``math.inf`` disables it.
     """
 
     supply_voltage: float = 24.0
@@ -101,6 +107,11 @@ class MotorParameters:
     rotor_inertia: float = 2.0e-4
     wheel_inertia: float = 0.05
     viscous_friction: float = 0.1
+    current_limit: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not self.current_limit > 0.0:
+            raise ValueError(f"current_limit must be positive, got {self.current_limit!r}")
 
 
 @dataclass(frozen=True)
@@ -117,12 +128,36 @@ class BodyParameters:
         Rolling-resistance coefficient c_rr (dimensionless).
     friction_speed : float
         ε of the tanh regularisation of rolling resistance, rad/s (wheel speed).
+    traction_accel : float
+        Traction limit: the largest ground acceleration of each wheel, m/s² (default
+        5.9 = 0.6 g, a rubber tyre on a dry indoor floor). When the drive turns a wheel
+        faster than that, the tyre slips: the wheel (and its encoder) turns, the ground
+        speed follows at the limit. The wheel's dynamics are not changed by the slip (a
+        slipping wheel would spin up as its load drops; not modelled). ``math.inf``
+        disables it.
+    rolling_resistance_std : float
+        Floor roughness: relative random variation of each wheel's rolling-resistance
+        torque per Tc step, τ_w = −τ_rr (tanh(ω_w/ε) + n), n ~ N(0, σ²) from the
+        simulation's seeded generator (default 0: a uniform floor). Unlike slip, it moves
+        the wheels themselves, so the encoders — and the controller — see it and trials
+        with different random draws differ in what the controller measures.
+        :meth:`PlantParameters.realistic` uses 0.5.
     """
 
     mass: float = 120.0
     yaw_inertia: float = 8.0
     rolling_resistance: float = 0.015
     friction_speed: float = 0.05
+    rolling_resistance_std: float = 0.0
+    traction_accel: float = 0.6 * GRAVITY
+
+    def __post_init__(self) -> None:
+        if not self.traction_accel > 0.0:
+            raise ValueError(f"traction_accel must be positive, got {self.traction_accel!r}")
+        if not (np.isfinite(self.rolling_resistance_std) and self.rolling_resistance_std >= 0):
+            raise ValueError(
+                f"rolling_resistance_std must be >= 0, got {self.rolling_resistance_std!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -181,6 +216,15 @@ class OdometryErrors:
         ground travel of a wheel over one step is R_true·Δφ·(1 + ε), ε ~ N(0, σ²),
         independent per wheel and step, drawn from the simulation's seeded generator.
 
+    slip_burst_rate : float
+        Slip bursts per second per wheel (Poisson, decided once per controller period;
+        default 0): during a burst the wheel turns (the encoder counts) but its ground
+        travel is reduced by ``slip_burst`` — a wet tile, a threshold, loose gravel.
+    slip_burst : float
+        Relative loss of ground travel during a burst (0.05 = 5 %).
+    slip_burst_duration : float
+        Length of a burst, s.
+
     Raises
     ------
     ValueError
@@ -192,6 +236,9 @@ class OdometryErrors:
     wheel_radius_left: float = 0.0
     track_width: float = 0.0
     slip_std: float = 0.0
+    slip_burst_rate: float = 0.0
+    slip_burst: float = 0.05
+    slip_burst_duration: float = 0.5
 
     def __post_init__(self) -> None:
         rel = (self.wheel_radius_right, self.wheel_radius_left, self.track_width)
@@ -199,6 +246,12 @@ class OdometryErrors:
             raise ValueError(f"relative geometry errors must be finite and > -1, got {rel}")
         if not (np.isfinite(self.slip_std) and self.slip_std >= 0.0):
             raise ValueError(f"slip_std must be finite and >= 0, got {self.slip_std!r}")
+        if not (np.isfinite(self.slip_burst_rate) and self.slip_burst_rate >= 0.0):
+            raise ValueError(f"slip_burst_rate must be >= 0, got {self.slip_burst_rate!r}")
+        if not (np.isfinite(self.slip_burst) and 0.0 <= self.slip_burst < 1.0):
+            raise ValueError(f"slip_burst must be in [0, 1), got {self.slip_burst!r}")
+        if not (np.isfinite(self.slip_burst_duration) and self.slip_burst_duration > 0.0):
+            raise ValueError(f"slip_burst_duration must be > 0, got {self.slip_burst_duration!r}")
 
     @classmethod
     def typical(cls) -> OdometryErrors:
@@ -248,6 +301,16 @@ class PlantParameters:
         if self.encoder.counts_per_wheel_rev < 1:
             raise ValueError("counts_per_wheel_rev must be at least 1")
 
+    @classmethod
+    def realistic(cls, errors: OdometryErrors | None = None) -> PlantParameters:
+        """The chair ``track`` simulates by default: :meth:`OdometryErrors.typical`
+        geometry errors and slip (or ``errors``) and a rough floor
+        (``rolling_resistance_std`` = 0.5)."""
+        return cls(
+            errors=OdometryErrors.typical() if errors is None else errors,
+            body=BodyParameters(rolling_resistance_std=0.5),
+        )
+
     @property
     def true_geometry(self) -> tuple[float, float, float]:
         """True ``(R_right, R_left, L)``, m."""
@@ -291,7 +354,8 @@ class BlockRecord:
     """What the plant did over one controller period, at every Tc step end.
 
     Arrays have shape ``(steps, B)``: body speed v (m/s), yaw rate ω (rad/s),
-    longitudinal acceleration dv/dt (m/s²), wheel speeds (rad/s) and PWM voltages (V).
+    longitudinal acceleration dv/dt (m/s²), wheel speeds (rad/s), PWM voltages (V),
+    motor currents (A) and whether the current or traction limit clamped the drive.
 
     Attributes
     ----------
@@ -303,6 +367,11 @@ class BlockRecord:
         Wheel speeds, rad/s, (steps, B).
     volt_right, volt_left : numpy.ndarray
         PWM voltages, V, (steps, B).
+    current_right, current_left : numpy.ndarray or None
+        Motor currents, A, (steps, B).
+    current_limited, traction_limited : numpy.ndarray or None
+        True where the current limit clamped the voltage, or the traction limit the
+        ground acceleration, on either wheel, (steps, B).
     """
 
     v: np.ndarray
@@ -312,6 +381,10 @@ class BlockRecord:
     wheel_left: np.ndarray
     volt_right: np.ndarray
     volt_left: np.ndarray
+    current_right: np.ndarray | None = None
+    current_left: np.ndarray | None = None
+    current_limited: np.ndarray | None = None
+    traction_limited: np.ndarray | None = None
 
 
 # Columns of the per-cycle state row S (one row per chair). The physical state is
@@ -377,6 +450,9 @@ class WheelchairPlant:
         acc[_TANH] = b[2:4, 2:4].T * -self._tau_rr
         self._acc = acc
         self._vmax = mo.supply_voltage
+        # current limit: |V − Ke N ω| ≤ Ra I_max, ω = ε·(scaled speed)
+        self._emf = mo.torque_constant * mo.gear_ratio * self._eps
+        self._ri = mo.resistance * mo.current_limit
         self._rR, self._rL, self._L = params.true_geometry
         self.reset(np.zeros((self.batch, 3)))
 
@@ -399,6 +475,9 @@ class WheelchairPlant:
         self._cnt = np.floor(self._S[:, _PHI])
         self._pi_prev = self._cnt.copy()
         self._pose = pose0.copy()
+        self._burst = np.zeros((self.batch, 2))  # remaining slip-burst time per wheel, s
+        self._vg = np.zeros((self.batch, 2))  # ground speed of each wheel, m/s
+        self._trac_slip = np.zeros((self.batch, 2), dtype=bool)
 
     @property
     def pose(self) -> np.ndarray:
@@ -477,11 +556,16 @@ class WheelchairPlant:
         cnt, prev = self._cnt_buf, self._pi_prev.copy()
         uf = self._uf_buf
         neg = -vmax
+        limited = np.isfinite(self._ri)
+        emf, ri = self._emf, self._ri
+        lo, hi = np.empty((self.batch, 2)), np.empty((self.batch, 2))
+        rough = p.body.rolling_resistance_std
+        noise = rough * self._rng.standard_normal((steps, self.batch, 2)) if rough > 0.0 else None
         # Hand-written loop: the encoder quantisation, PWM clipping and friction are
         # non-linear, so the cycles cannot be lifted into one linear map. Each cycle is
         # nine numpy calls on pre-made views of the whole batch (row j holds the state
         # at the start of cycle j and receives that cycle's inputs).
-        for S, phi, err, integ, volt, w, th, nxt in views:
+        for j, (S, phi, err, integ, volt, w, th, nxt) in enumerate(views):
             np.floor(phi, out=cnt)
             np.subtract(cnt, prev, out=prev)  # count increment over the last cycle
             np.subtract(ref_counts, prev, out=err)
@@ -489,7 +573,15 @@ class WheelchairPlant:
             np.add(uf, integ, out=uf)
             np.minimum(uf, vmax, out=uf)
             np.maximum(uf, neg, out=volt)
+            if limited:  # the stage's current limit: V within back-EMF ± Ra·I_max
+                np.multiply(w, emf, out=lo)
+                np.add(lo, ri, out=hi)
+                np.subtract(lo, ri, out=lo)
+                np.minimum(volt, hi, out=volt)
+                np.maximum(volt, lo, out=volt)
             np.tanh(w, out=th)
+            if noise is not None:  # floor roughness: τ = −τ_rr (tanh + n)
+                np.add(th, noise[j], out=th)
             np.matmul(S, G, out=nxt)
             cnt, prev = prev, cnt
         self._cnt_buf = cnt
@@ -500,8 +592,38 @@ class WheelchairPlant:
         self._S = last.copy()
         # true pose along the wheel-angle increments
         dphi = np.diff(full[:, :, _PHI], axis=0) * self._rad_per_count
+        trac = p.body.traction_accel
+        limited_trac = np.zeros((steps, self.batch), dtype=bool)
+        if np.isfinite(trac):
+            # traction: the ground speed of each wheel changes by at most a_trac·Tc per
+            # cycle; beyond it the tyre slips (the wheel turns, the chair does not follow)
+            radii = np.array([self._rR, self._rL])
+            v_wheel = full[1:, :, 2:4] * (self._eps * radii)  # ground speed if no slip
+            step_lim = trac * p.tc
+            travel = np.empty_like(v_wheel)
+            vg = self._vg
+            for j in range(steps):
+                dv = v_wheel[j] - vg
+                clipped = np.abs(dv) > step_lim
+                vg_new = vg + np.clip(dv, -step_lim, step_lim)
+                travel[j] = np.where(
+                    clipped | self._trac_slip, 0.5 * (vg + vg_new) * p.tc, radii * dphi[j]
+                )
+                limited_trac[j] = clipped[:, 0] | clipped[:, 1]
+                self._trac_slip = clipped
+                vg = vg_new
+            self._vg = vg
+            dphi = travel / radii  # ground travel expressed as wheel angle
         if p.errors.slip_std > 0.0:
             dphi = dphi * (1.0 + p.errors.slip_std * self._rng.standard_normal(dphi.shape))
+        e = p.errors
+        if e.slip_burst_rate > 0.0:  # bursts decided once per block
+            span = steps * p.tc
+            start = (self._burst <= 0.0) & (
+                self._rng.random(self._burst.shape) < e.slip_burst_rate * span
+            )
+            self._burst = np.where(start, e.slip_burst_duration, self._burst - span)
+            dphi = dphi * np.where(self._burst > 0.0, 1.0 - e.slip_burst, 1.0)
         d_r = self._rR * dphi[:, :, 0]
         d_l = self._rL * dphi[:, :, 1]
         ds = 0.5 * (d_r + d_l)
@@ -523,6 +645,12 @@ class WheelchairPlant:
         w = ends[:, :, _W] * self._eps
         acc = ends @ self._acc
         wr, wl = w[:, :, 0], w[:, :, 1]
+        if limited:
+            back = full[:-1, :, 2:4] * emf
+            clamp = np.abs(full[:-1, :, 8:10] - back) >= ri * (1.0 - 1e-9)
+            clamp = clamp[:, :, 0] | clamp[:, :, 1]
+        else:
+            clamp = np.zeros(wr.shape, dtype=bool)
         return BlockRecord(
             v=0.5 * (self._rR * wr + self._rL * wl),
             omega=(self._rR * wr - self._rL * wl) / self._L,
@@ -531,4 +659,8 @@ class WheelchairPlant:
             wheel_left=wl,
             volt_right=full[:-1, :, 8],
             volt_left=full[:-1, :, 9],
+            current_right=ends[:, :, 0],
+            current_left=ends[:, :, 1],
+            current_limited=clamp,
+            traction_limited=limited_trac,
         )

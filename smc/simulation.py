@@ -28,7 +28,17 @@ from .odometry import Estimator, Odometry
 from .plant import PlantParameters, WheelchairPlant
 from .reference import Reference, ReferencePoint
 
-__all__ = ["SimulationResult", "simulate", "initial_pose"]
+__all__ = ["SimulationResult", "simulate", "initial_pose", "SimulationTooLarge", "MAX_STEPS"]
+
+#: Largest number of controller steps × runs one :func:`simulate` call allocates and
+#: runs (500 000: a 7-hour single run at Ts = 50 ms, or 125 runs of 3.3 min; ≈ 260 MB of
+#: time series, ≈ 3 min of CPU). Beyond it, :class:`SimulationTooLarge` is raised before
+#: anything is allocated.
+MAX_STEPS = 500_000
+
+
+class SimulationTooLarge(ValueError):
+    """The requested run needs more controller steps than :data:`MAX_STEPS`."""
 
 
 def _ro(a) -> np.ndarray:
@@ -83,7 +93,8 @@ class SimulationResult:
     v_r, omega_r : numpy.ndarray, (B, n)
         True body velocity at t_k.
     wheel_ref_right, wheel_ref_left : numpy.ndarray, (B, n)
-        Wheel-speed set-points after the limit (eq. 14), rad/s.
+        Wheel-speed set-points after the limit (eq. 14) applied by the PI loops from t_k
+        (those computed ``latency`` periods earlier), rad/s.
     wheel_right, wheel_left : numpy.ndarray, (B, n)
         True wheel speeds at t_k, rad/s.
     covariance : numpy.ndarray or None, (B, n, 3, 3)
@@ -94,6 +105,12 @@ class SimulationResult:
         True speed (m/s), yaw rate (rad/s), longitudinal acceleration dv/dt (m/s²).
     volt_right_fast, volt_left_fast : numpy.ndarray, (B, m)
         PWM voltages, V.
+    current_right_fast, current_left_fast : numpy.ndarray, (B, m)
+        Motor currents, A.
+    current_limited_fast : numpy.ndarray, (B, m)
+        1.0 where the power stage's current limit clamped either wheel's voltage.
+    traction_limited_fast : numpy.ndarray, (B, m)
+        1.0 where either wheel's ground acceleration was at the traction limit (slip).
     init_error : numpy.ndarray, (B, 3)
         Initial (xe, ye, θe).
     controller : str
@@ -102,6 +119,8 @@ class SimulationResult:
         Ts and Tc, s.
     seed : int
         The random seed.
+    latency : int
+        Controller periods between sensing and actuation.
     info : dict
         Run diagnostics (plain JSON values).
     """
@@ -139,17 +158,35 @@ class SimulationResult:
     a_long_fast: np.ndarray
     volt_right_fast: np.ndarray
     volt_left_fast: np.ndarray
+    current_right_fast: np.ndarray
+    current_left_fast: np.ndarray
+    current_limited_fast: np.ndarray
+    traction_limited_fast: np.ndarray
     init_error: np.ndarray
     controller: str
     period: float
     tc: float
     seed: int
+    latency: int = 0
     info: dict = field(default_factory=dict)
 
     @property
     def batch(self) -> int:
         """Number of runs B."""
         return int(self.xe.shape[0])
+
+    def select(self, run: int) -> SimulationResult:
+        """Run ``run`` of the batch as a batch of one (views, no copies)."""
+        if not 0 <= run < self.batch:
+            raise IndexError(f"run {run} outside the batch of {self.batch}")
+        sel = slice(run, run + 1)
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.ndim >= 2 and value.shape[0] == self.batch:
+                value = value[sel]
+            out[f.name] = value
+        return SimulationResult(**out)
 
     @property
     def a_lat_fast(self) -> np.ndarray:
@@ -166,6 +203,7 @@ def simulate(
     init_error=(0.0, 0.0, 0.0),
     seed: int = 0,
     extra_time: float = 0.0,
+    latency: int = 0,
 ) -> SimulationResult:
     """Simulate B chairs tracking ``reference`` in closed loop.
 
@@ -187,10 +225,21 @@ def simulate(
         Seed of the random generator.
     extra_time : float
         Time to keep simulating after the reference ends (it then holds still), s.
+    latency : int
+        Controller periods between sensing and actuation (≥ 0): the wheel set-points
+        computed from the encoders read at t_k reach the PI loops at t_{k+latency}
+        (the chair holds still, set-points 0, until the first command arrives). 0 is
+        the paper's idealisation; a real chair has ≥ 1 (computation and bus transfer).
 
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    SimulationTooLarge
+        If (duration + extra_time) / Ts × B exceeds :data:`MAX_STEPS` (the message gives
+        the figure and the maximum).
     """
     plant = PlantParameters() if plant is None else plant
     ts = float(controller.period)
@@ -200,6 +249,9 @@ def simulate(
         raise ValueError(f"controller period {ts} s must be a multiple of Tc = {tc} s")
     if not extra_time >= 0.0:
         raise ValueError("extra_time must be non-negative")
+    if int(latency) != latency or latency < 0:
+        raise ValueError(f"latency must be a non-negative integer, got {latency!r}")
+    latency = int(latency)
     pose0 = initial_pose(reference, init_error)
     batch = pose0.shape[0]
     rng = np.random.default_rng(seed)
@@ -207,7 +259,16 @@ def simulate(
     if estimator is None:
         estimator = Odometry(wc.track_m)
 
-    n = int(np.ceil((reference.duration + extra_time) / ts - 1e-9)) + 1
+    span = reference.duration + extra_time
+    if not np.isfinite(span) or span / ts * batch > MAX_STEPS:
+        raise SimulationTooLarge(
+            f"simulating {span:.6g} s ({reference.duration:.6g} s of trajectory + "
+            f"{extra_time:.6g} s extra) x {batch} run(s) needs {span / ts * batch:.3g} "
+            f"controller steps of {ts * 1e3:g} ms, more than the maximum {MAX_STEPS} "
+            f"(at most {MAX_STEPS * ts / batch:.6g} s per run); shorten the trajectory or "
+            "the extra time"
+        )
+    n = int(np.ceil(span / ts - 1e-9)) + 1
     t = reference.t0 + ts * np.arange(n)
     ref = reference.at(t)
 
@@ -225,7 +286,17 @@ def simulate(
     m = (n - 1) * ratio + 1
     fast = {
         k: np.zeros((m, batch))
-        for k in ("v_fast", "omega_fast", "a_long_fast", "volt_right_fast", "volt_left_fast")
+        for k in (
+            "v_fast",
+            "omega_fast",
+            "a_long_fast",
+            "volt_right_fast",
+            "volt_left_fast",
+            "current_right_fast",
+            "current_left_fast",
+            "current_limited_fast",
+            "traction_limited_fast",
+        )  # fmt: skip
     }
     meters_per_count = dev.rad_per_count * wc.wheel_radius_m
     w_lim = wc.wheel_speed_max
@@ -233,6 +304,8 @@ def simulate(
     counts_prev = dev.counts
     v_meas = np.zeros(batch)
     w_meas = np.zeros(batch)
+    # set-points in flight: pending[j] reaches the PI loops j periods from now
+    pending = [np.zeros((batch, 2)) for _ in range(latency)]
 
     for k in range(n):
         if k > 0:
@@ -251,7 +324,11 @@ def simulate(
         w_l = (v_c - half_l * w_c) / r_nom
         peak = np.maximum(np.abs(w_r), np.abs(w_l))
         scale = np.where(peak > w_lim, w_lim / np.maximum(peak, 1e-300), 1.0)
-        w_r, w_l = w_r * scale, w_l * scale
+        wheel_cmd = np.stack([w_r * scale, w_l * scale], axis=1)
+        if latency:
+            pending.append(wheel_cmd)
+            wheel_cmd = pending.pop(0)
+        w_r, w_l = wheel_cmd[:, 0], wheel_cmd[:, 1]
 
         v_true, om_true = dev.body_velocity()
         row = slow
@@ -268,13 +345,17 @@ def simulate(
             cov[k] = c
         if k == n - 1:
             break
-        blk = dev.advance(np.stack([w_r, w_l], axis=1), ratio)
+        blk = dev.advance(wheel_cmd, ratio)
         sl = slice(k * ratio + 1, (k + 1) * ratio + 1)
         fast["v_fast"][sl] = blk.v
         fast["omega_fast"][sl] = blk.omega
         fast["a_long_fast"][sl] = blk.a_long
         fast["volt_right_fast"][sl] = blk.volt_right
         fast["volt_left_fast"][sl] = blk.volt_left
+        fast["current_right_fast"][sl] = blk.current_right
+        fast["current_left_fast"][sl] = blk.current_left
+        fast["current_limited_fast"][sl] = blk.current_limited
+        fast["traction_limited_fast"][sl] = blk.traction_limited
 
     est_pose = np.stack([slow["x_est"], slow["y_est"], slow["theta_est"]], axis=-1)
     tru_pose = np.stack([slow["x_true"], slow["y_true"], slow["theta_true"]], axis=-1)
@@ -306,6 +387,7 @@ def simulate(
         period=ts,
         tc=tc,
         seed=int(seed),
+        latency=latency,
     )
 
 

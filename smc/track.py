@@ -38,16 +38,19 @@ from .metrics import (
 )
 from .metrics import tracking_metrics as _metrics
 from .odometry import Estimator, Odometry
-from .plant import OdometryErrors, PlantParameters
+from .plant import PlantParameters
 from .reference import Reference
 from .simulation import SimulationResult, simulate
 
 __all__ = [
     "ControllerKind",
+    "TrackThresholds",
+    "TrackVerdict",
     "TrackOptions",
     "TrackResult",
     "make_controller",
     "track_trajectory",
+    "track_batch",
     "write_track_csv",
     "table2_line",
     "TRACK_CSV_COLUMNS",
@@ -63,6 +66,92 @@ class ControllerKind(Enum):
     SMTT_PAPER = "smtt-paper"
     #: Kanayama et al. (1990), for comparison.
     KANAYAMA = "kanayama"
+
+
+@dataclass(frozen=True)
+class TrackThresholds:
+    """When a tracked run counts as outside its limits (``track`` and ``plan --track``
+    exit 5).
+
+    A run passes when all of these hold for the controller's error (estimated pose):
+
+    * ‖(xe, ye)‖ first falls below ``TrackOptions.settle_threshold`` (5 cm) no later
+      than ``settle_time_s`` after the start;
+    * from that instant to the end, max |xe| and max |ye| stay within
+      ``error_after_settling_m`` (excursions above 5 cm, e.g. when a marker fix moves the
+      estimate just before the chair stops, pass if they stay within it);
+    * the tracked a_w (eq. 15 with the options' ``k_factor``, over the window of
+      :attr:`TrackResult.table_metrics`) is at most ``aw_max·(1 + aw_tolerance)``.
+
+    Parameters
+    ----------
+    settle_time_s : float
+        Largest settling time, s (15, the reach requirement of the default SM-TT).
+    error_after_settling_m : float
+        Largest |xe| and |ye| after settling, m (0.065, the Table-2 acceptance bound).
+    aw_max : float or None
+        Bound on the tracked a_w, m/s² (0.31, the planner's default); None = not checked.
+    aw_tolerance : float
+        Relative tolerance on ``aw_max`` (0.10). The tracked a_w exceeds the plan's: the
+        command is a 50 ms staircase the PI wheel loops follow within each period, and
+        the errors are corrected on top; measured +4.6 % on the A–L plan (0.324 against
+        0.309 planned, whole run, k = 1.4, typical odometry errors).
+    """
+
+    settle_time_s: float = 15.0
+    error_after_settling_m: float = 0.065
+    aw_max: float | None = 0.31
+    aw_tolerance: float = 0.10
+
+    def __post_init__(self) -> None:
+        for name in ("settle_time_s", "error_after_settling_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if self.aw_max is not None and not (math.isfinite(self.aw_max) and self.aw_max > 0.0):
+            raise ValueError(f"aw_max must be a positive number or None, got {self.aw_max!r}")
+        if not (math.isfinite(self.aw_tolerance) and self.aw_tolerance >= 0.0):
+            raise ValueError(f"aw_tolerance must be >= 0, got {self.aw_tolerance!r}")
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form."""
+        return {
+            "settle_time_s": self.settle_time_s,
+            "error_after_settling_m": self.error_after_settling_m,
+            "aw_max": self.aw_max,
+            "aw_tolerance": self.aw_tolerance,
+        }
+
+
+@dataclass(frozen=True)
+class TrackVerdict:
+    """Whether a tracked run holds its thresholds.
+
+    Attributes
+    ----------
+    ok : bool
+        True when every check passes.
+    reasons : tuple of str
+        One line per failed check (empty when ``ok``).
+    thresholds : TrackThresholds
+        What was checked.
+    """
+
+    ok: bool
+    reasons: tuple[str, ...]
+    thresholds: TrackThresholds
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the report's ``verdict``)."""
+        return {
+            "ok": self.ok,
+            "reasons": list(self.reasons),
+            "thresholds": self.thresholds.as_dict(),
+        }
+
+    def describe(self) -> str:
+        """``"ok"`` or ``"OUTSIDE LIMITS: reason; reason"``."""
+        return "ok" if self.ok else "OUTSIDE LIMITS: " + "; ".join(self.reasons)
 
 
 @dataclass(frozen=True)
@@ -82,8 +171,8 @@ class TrackOptions:
     period : float
         Controller period Ts, s.
     plant : PlantParameters
-        The simulated chair; default a chair with :meth:`OdometryErrors.typical`
-        wheel-radius and track mismatch and slip.
+        The simulated chair; default :meth:`PlantParameters.realistic` (typical
+        wheel-radius and track mismatch, slip, a rough floor).
     smtt_gains, kanayama_gains
         Controller gains.
     estimator : callable or None
@@ -93,8 +182,18 @@ class TrackOptions:
         Settling bound on ‖(xe, ye)‖, m.
     extra_time : float
         Simulated time after the reference ends, s.
+    latency : int
+        Controller periods between sensing and actuation (default 1: the encoders read at
+        t_k give a command that the drives apply from t_{k+1}, the time to compute it and
+        send it over the chair's bus; 0 is the paper's idealisation). Measured with the
+        default thresholds (README): SM-TT holds them up to 3 periods on A–L and 2 on
+        path1 (then the tracked a_w exceeds its tolerance; the error bound goes at 7),
+        Kanayama up to 3 on A–L and 2 on path1 (then it oscillates, a_w 0.7–0.9).
     k_factor : float
-        Eq. 15 factor on x and y.
+        Eq. 15 factor on x and y of the tracked a_w; give the plan's
+        (``Limits.k_factor``) so the tracked and the planned a_w compare.
+    thresholds : TrackThresholds
+        When the run counts as outside its limits (:meth:`TrackResult.verdict`).
     """
 
     controller: ControllerKind = ControllerKind.SMTT
@@ -102,15 +201,15 @@ class TrackOptions:
     init_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     period: float = 0.05
-    plant: PlantParameters = field(
-        default_factory=lambda: PlantParameters(errors=OdometryErrors.typical())
-    )
+    plant: PlantParameters = field(default_factory=PlantParameters.realistic)
     smtt_gains: SMTTGains = field(default_factory=SMTTGains)
     kanayama_gains: KanayamaGains = field(default_factory=KanayamaGains)
     estimator: Callable[[PlantParameters], Estimator] | None = None
     settle_threshold: float = SETTLE_THRESHOLD_M
     extra_time: float = 0.0
+    latency: int = 1
     k_factor: float = 1.4
+    thresholds: TrackThresholds = field(default_factory=TrackThresholds)
 
     def __post_init__(self) -> None:
         e = tuple(float(v) for v in self.init_error)
@@ -121,6 +220,11 @@ class TrackOptions:
         object.__setattr__(self, "reaching", ReachingLaw(self.reaching))
         if not self.settle_threshold > 0.0:
             raise ValueError("settle_threshold must be positive")
+        if isinstance(self.latency, bool) or int(self.latency) != self.latency or self.latency < 0:
+            raise ValueError(f"latency must be a non-negative integer, got {self.latency!r}")
+        object.__setattr__(self, "latency", int(self.latency))
+        if not (math.isfinite(self.k_factor) and self.k_factor > 0.0):
+            raise ValueError(f"k_factor must be a positive number, got {self.k_factor!r}")
 
 
 def make_controller(options: TrackOptions) -> Controller:
@@ -167,6 +271,8 @@ class TrackResult:
     estimator : Estimator or None
         The estimator after the run (a :class:`~smc.ekf.MarkerEKF` keeps its detection
         log), None if not kept.
+    run : int
+        Index of this run in the batch the estimator served (:func:`track_batch`).
     """
 
     reference: Reference
@@ -179,6 +285,7 @@ class TrackResult:
     metrics_true: TrackingMetrics | None
     estimation: EstimationMetrics | None = None
     estimator: Estimator | None = None
+    run: int = 0
 
     @property
     def table_metrics(self) -> TrackingMetrics:
@@ -189,11 +296,50 @@ class TrackResult:
             return self.metrics_whole_run
         return self.metrics
 
+    def verdict(self, thresholds: TrackThresholds | None = None) -> TrackVerdict:
+        """Check the run against ``thresholds`` (default ``options.thresholds``).
+
+        Returns
+        -------
+        TrackVerdict
+            ``ok`` and one reason per failed check (settling, error after settling,
+            tracked a_w against the bound with its tolerance).
+        """
+        th = self.options.thresholds if thresholds is None else thresholds
+        reasons = []
+        sim, band = self.simulation, self.options.settle_threshold
+        err = np.hypot(sim.xe[0], sim.ye[0])
+        inside = np.flatnonzero(err < band)
+        if inside.size == 0:
+            reasons.append(f"never settles (final error {err[-1]:.3f} m, threshold {band:g} m)")
+        else:
+            first = int(inside[0])
+            t_in = float(sim.t[first] - sim.t[0])
+            if t_in > th.settle_time_s:
+                reasons.append(
+                    f"settles at {t_in:.2f} s (error below {band:g} m), later than "
+                    f"{th.settle_time_s:g} s"
+                )
+            worst = float(max(np.max(np.abs(sim.xe[0, first:])), np.max(np.abs(sim.ye[0, first:]))))
+            if worst > th.error_after_settling_m:
+                reasons.append(
+                    f"error after settling {worst:.4f} m above {th.error_after_settling_m:g} m"
+                )
+        if th.aw_max is not None:
+            aw = self.table_metrics.a_w
+            bound = th.aw_max * (1.0 + th.aw_tolerance)
+            if not aw <= bound:
+                reasons.append(
+                    f"tracked a_w {aw:.3f} m/s² (k = {self.options.k_factor:g}) above the "
+                    f"bound {th.aw_max:g} m/s² + {100 * th.aw_tolerance:g} % = {bound:.3f}"
+                )
+        return TrackVerdict(ok=not reasons, reasons=tuple(reasons), thresholds=th)
+
     def navigation_summary(self) -> dict:
         """Plain-JSON summary of the pose estimation (mode, marker detections)."""
         est = self.estimator
         if isinstance(est, MarkerEKF):
-            return est.summary(0)
+            return est.summary(self.run)
         if est is None or isinstance(est, Odometry):
             return {"mode": "odometry"}
         return {"mode": type(est).__name__}
@@ -221,7 +367,9 @@ class TrackResult:
             "controller": controller,
             "init_error": list(o.init_error),
             "seed": o.seed,
+            "run": self.run,
             "ts_s": sim.period,
+            "latency_periods": o.latency,
             "tc_s": sim.tc,
             "duration_s": float(sim.t[-1] - sim.t[0]),
             "errors_from": "estimated pose (what the controller sees)",
@@ -240,15 +388,28 @@ class TrackResult:
             },
             "max_speed_mps": float(np.max(np.abs(sim.v_fast[0]))),
             "voltage_saturated_fraction": float(np.mean(np.abs(volt) >= vmax * (1 - 1e-9))),
+            "current_limited_fraction": float(np.mean(sim.current_limited_fast[0])),
+            "current_limit_a": o.plant.motor.current_limit,
+            "traction_limited_fraction": float(np.mean(sim.traction_limited_fast[0])),
+            "traction_limit_mps2": o.plant.body.traction_accel,
+            "max_motor_current_a": float(
+                max(
+                    np.max(np.abs(sim.current_right_fast[0])),
+                    np.max(np.abs(sim.current_left_fast[0])),
+                )
+            ),  # fmt: skip
             "k_factor": o.k_factor,
             "odometry_errors": {
                 "wheel_radius_right": o.plant.errors.wheel_radius_right,
                 "wheel_radius_left": o.plant.errors.wheel_radius_left,
                 "track_width": o.plant.errors.track_width,
                 "slip_std": o.plant.errors.slip_std,
+                "floor_roughness": o.plant.body.rolling_resistance_std,
+                "encoder_counts_per_rev": o.plant.encoder.counts_per_wheel_rev,
             },
             "navigation": self.navigation_summary(),
             "estimation_error": None if self.estimation is None else self.estimation.as_dict(),
+            "verdict": self.verdict().as_dict(),
         }
 
 
@@ -270,33 +431,66 @@ def track_trajectory(reference: Reference, options: TrackOptions = TrackOptions(
     -------
     TrackResult
     """
+    return track_batch(reference, options, 1)[0]
+
+
+def track_batch(
+    reference: Reference, options: TrackOptions = TrackOptions(), runs: int = 1
+) -> tuple[TrackResult, ...]:
+    """Simulate ``runs`` trials of ``options`` as one vectorised batch.
+
+    All runs start from ``options.init_error``; they differ in their random draws
+    (encoder phases, wheel slip, floor disturbances, marker sensing), which come from one
+    generator seeded with ``options.seed`` — run i is column i of the batch, so trial i
+    of a batch is not the same draw as a single run with seed ``seed + i``.
+
+    Returns
+    -------
+    tuple of TrackResult
+        One per run, ``result.run`` its index; each has ``options`` unchanged.
+    """
+    if int(runs) != runs or runs < 1:
+        raise ValueError(f"runs must be a positive integer, got {runs!r}")
+    runs = int(runs)
     estimator = None if options.estimator is None else options.estimator(options.plant)
-    sim = simulate(
+    batch = simulate(
         reference,
         make_controller(options),
         plant=options.plant,
         estimator=estimator,
-        init_error=options.init_error,
+        init_error=np.tile(np.asarray(options.init_error, dtype=float), (runs, 1)),
         seed=options.seed,
         extra_time=options.extra_time,
+        latency=options.latency,
     )
     k = options.k_factor
-    ts = _none_if_nan(settle_times(sim, options.settle_threshold)[0])
-    ts_true = _none_if_nan(settle_times(sim, options.settle_threshold, ErrorSource.TRUE)[0])
-    return TrackResult(
-        reference=reference,
-        options=options,
-        simulation=sim,
-        settle_time_s=ts,
-        metrics=None if ts is None else _metrics(sim, start=ts, k=k),
-        metrics_whole_run=_metrics(sim, k=k),
-        settle_time_true_s=ts_true,
-        metrics_true=(
-            None if ts_true is None else _metrics(sim, start=ts_true, source=ErrorSource.TRUE, k=k)
-        ),  # fmt: skip
-        estimation=estimation_metrics(sim),
-        estimator=estimator,
-    )
+    settle = settle_times(batch, options.settle_threshold)
+    settle_true = settle_times(batch, options.settle_threshold, ErrorSource.TRUE)
+    out = []
+    for i in range(runs):
+        sim = batch.select(i)
+        ts = _none_if_nan(settle[i])
+        ts_true = _none_if_nan(settle_true[i])
+        out.append(
+            TrackResult(
+                reference=reference,
+                options=options,
+                simulation=sim,
+                settle_time_s=ts,
+                metrics=None if ts is None else _metrics(sim, start=ts, k=k),
+                metrics_whole_run=_metrics(sim, k=k),
+                settle_time_true_s=ts_true,
+                metrics_true=(
+                    None
+                    if ts_true is None
+                    else _metrics(sim, start=ts_true, source=ErrorSource.TRUE, k=k)
+                ),  # fmt: skip
+                estimation=estimation_metrics(sim),
+                estimator=estimator,
+                run=i,
+            )
+        )
+    return tuple(out)
 
 
 #: Columns of the track CSV (one row per controller instant; SI units).
@@ -359,5 +553,6 @@ def table2_line(result: TrackResult) -> str:
         f"Max xe {m.max_xe:.4f} RMS xe {m.rms_xe:.4f} m | "
         f"Max ye {m.max_ye:.4f} RMS ye {m.rms_ye:.4f} m | "
         f"Max θe {m.max_theta_e:.4f} RMS θe {m.rms_theta_e:.4f} rad | "
-        f"a_wx {m.a_wx:.4f} a_wy {m.a_wy:.4f} a_wz {m.a_wz:.4f} a_w {m.a_w:.4f} m/s²"
+        f"a_wx {m.a_wx:.4f} a_wy {m.a_wy:.4f} a_wz {m.a_wz:.4f} a_w {m.a_w:.4f} m/s² "
+        f"(k = {o.k_factor:g}) | verdict: {result.verdict().describe()}"
     )

@@ -29,7 +29,8 @@ METRIC_KEYS = {
 
 @pytest.fixture(scope="module")
 def ref():
-    return route_reference(((8.0, 0.0), (5.0, -np.pi / 2), (5.0, 0.0)), cruise_speed=1.0)
+    # 0.8 m/s keeps the tracked a_w (0.25 m/s²) within the default 0.31 bound of the verdict
+    return route_reference(((8.0, 0.0), (5.0, -np.pi / 2), (5.0, 0.0)), cruise_speed=0.8)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +61,7 @@ def test_track_end_to_end(planner_csv, tmp_path, capsys):
     assert report["settle_time_s"] is not None and report["settle_time_s"] <= 10.0
     assert METRIC_KEYS <= set(report["metrics"]) and METRIC_KEYS <= set(report["metrics_whole_run"])
     assert report["metrics"]["max_ye"] <= 0.065
-    assert report["metrics_whole_run"]["max_xe"] == pytest.approx(1.0)
+    assert report["metrics_whole_run"]["max_xe"] == pytest.approx(1.0, rel=1e-3)
     assert report["init_error"] == [-1.0, -1.0, 0.0]
     assert report["controller"]["surface"] == "corrected"
     header = out.read_text().splitlines()[0].split(",")
@@ -75,7 +76,7 @@ def test_paper_law_report_has_no_settling(planner_csv, tmp_path, capsys):
     rep = tmp_path / "paper.json"
     rc = main([str(planner_csv), "--init-error=0,-0.3,0", "--controller", "smtt-paper",
                "--report", str(rep)])  # fmt: skip
-    assert rc == 0
+    assert rc == 5  # EXIT_LIMITS: the run does not settle
     assert "never settles" in capsys.readouterr().out
     report = json.loads(rep.read_text())
     assert report["settle_time_s"] is None and report["metrics"] is None
