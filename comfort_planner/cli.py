@@ -323,7 +323,9 @@ def cases(args) -> list:
     start, end = _boundary(args)
     try:
         track_opts = (
-            tracking_options(args, prog="plan", route_path=args.waypoints) if args.track else None
+            tracking_options(args, prog="plan", route_path=args.waypoints, limits=limits)
+            if args.track
+            else None
         )
     except ValueError as exc:  # a UsageError from tracking_options passes as it is
         raise UsageError(str(exc)) from None

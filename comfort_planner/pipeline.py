@@ -71,7 +71,8 @@ class Status(Enum):
     LIMITS_VIOLATED = "limits_violated"
     #: The swept footprint touches an obstacle.
     COLLISION = "collision"
-    #: The closed-loop run (or one of its trials) never settles.
+    #: The closed-loop run (or one of its trials) is outside its thresholds
+    #: (:class:`smc.track.TrackThresholds`: settling, error after settling, tracked a_w).
     TRACKING_FAILED = "tracking_failed"
 
     @property
@@ -364,13 +365,11 @@ def run_case(case: Case) -> CaseResult:
             tracking = _track(traj, case)
             partial["tracking"] = tracking
             report["track"] = tracking.report()
-            unsettled = [r.options.seed for r in _tracks(tracking) if r.settle_time_s is None]
-            if unsettled:
-                seeds = ", ".join(str(s) for s in unsettled)
-                track_failure = (
-                    f"{source}: {name}: tracking never settles within "
-                    f"{case.track.settle_threshold:g} m (seed {seeds})"
-                )
+            # The tracker's own verdict (smc.track.TrackThresholds): settles in time,
+            # stays within the error bound, tracked a_w within the bound's tolerance.
+            verdict = tracking.verdict()
+            if not verdict.ok:
+                track_failure = f"{source}: {name}: tracking {verdict.describe()}"
         except Exception as exc:  # noqa: BLE001
             track_failure = f"{source}: {name}: tracking: unexpected {type(exc).__name__}: {exc}"
     # The report's verification is the one truth (an unbounded jerk is "unbounded" there,
