@@ -800,8 +800,11 @@ def _certify(traj: Trajectory) -> None:
 
     result = verify(traj)
     if not result.ok:
-        bad = "; ".join(f"{c.name} {c.value:.4g} (limit {c.limit:.4g})" for c in result.failures())
-        raise PlanningError(f"the planned trajectory fails verification: {bad}", "verification")
+        raise PlanningError(
+            f"{traj.method}: the trajectory fails the independent verification: "
+            f"{result.describe()}",
+            status="limits",
+        )
 
 
 def _shrunk(limits: Limits, margin: float) -> Limits:

@@ -288,10 +288,19 @@ def cases(args) -> list:
     from .pipeline import Case
     from .plots import FigureFormatError, figure_format
 
+    track_only = _given(args, getattr(args, "_track_only", ()))
+    casadi_only = _given(args, _CASADI_ONLY)
     check_outputs(  # before any work: no output on an input, on another output, on a device
         "plan",
         [
-            ("-o", args.output),
+            *(
+                ("-o", out)
+                for out in (
+                    _trajectory_files(args.output, list(method_names()), args.method == "all")
+                    if args.output
+                    else [None]
+                )
+            ),
             ("--report", args.report),
             ("--plot", args.plot),
             ("--track-output", args.track_output),
@@ -299,8 +308,6 @@ def cases(args) -> list:
         ],
         [args.waypoints, args.obstacles, getattr(args, "markers", None)],
     )
-    track_only = _given(args, getattr(args, "_track_only", ()))
-    casadi_only = _given(args, _CASADI_ONLY)
     if not 1e-4 <= args.dt <= 1.0:
         raise UsageError(f"plan: --dt must be between 1e-4 and 1 s, got {args.dt}")
     if (args.track_output or args.track_plot) and not args.track:

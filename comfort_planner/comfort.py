@@ -27,7 +27,8 @@ __all__ = [
 ]
 
 #: A jump of the tangential acceleration larger than this (m/s²) at a profile knot, or
-#: from or to rest at the ends, makes the tangential jerk unbounded (a Dirac).
+#: from or to the declared boundary states at the ends, makes the tangential jerk
+#: unbounded (a Dirac).
 ACCELERATION_JUMP_TOL = 1e-9
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(6)
@@ -198,7 +199,8 @@ def acceleration_jump(traj: Trajectory) -> float:
     """Largest jump of the tangential acceleration of ``traj``, m/s².
 
     Measured at every interior knot of the time profile (left limit against right
-    value) and at both ends against rest (a = 0 before the start and after the end).
+    value) and at both ends against the trajectory's declared boundary states
+    (``traj.start``, ``traj.end``: rest by default; a free end, ``None``, is not a jump).
 
     Parameters
     ----------
@@ -213,7 +215,11 @@ def acceleration_jump(traj: Trajectory) -> float:
     p = traj.profile
     h = np.diff(p.t)
     a_left = p.a + p.jerk * h  # value at the end of each interval
-    jumps = [abs(float(p.a[0])), abs(float(a_left[-1]))]
+    start, end = getattr(traj, "start", None), getattr(traj, "end", None)
+    a0 = 0.0 if start is None else float(start.a)
+    jumps = [abs(float(p.a[0]) - a0)]
+    if end is not None:
+        jumps.append(abs(float(a_left[-1]) - float(end.a)))
     if p.jerk.size > 1:
         jumps.append(float(np.max(np.abs(p.a[1:] - a_left[:-1]))))
     return max(jumps)

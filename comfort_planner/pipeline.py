@@ -260,6 +260,9 @@ class CaseResult:
         Swept footprint against the obstacles (None without obstacles).
     tracking : TrackResult or TrialsResult or None
         The closed-loop run(s) (None without ``case.track``).
+    driven_clearance : tuple of SweepResult
+        With obstacles and tracking: the footprint swept along the *true* pose each
+        run drove (one per run), which a collision of the driven motion is judged on.
     elapsed_s : float
         Wall time of the whole case, s.
     """
@@ -273,6 +276,7 @@ class CaseResult:
     report: dict | None = None
     clearance: SweepResult | None = None
     tracking: TrackResult | TrialsResult | None = None
+    driven_clearance: tuple = ()
     elapsed_s: float = 0.0
 
     @property
@@ -370,6 +374,17 @@ def run_case(case: Case) -> CaseResult:
             verdict = tracking.verdict()
             if not verdict.ok:
                 track_failure = f"{source}: {name}: tracking {verdict.describe()}"
+            if obstacles is not None:  # the pose the chair drove, not only the plan's
+                driven = _driven_sweeps(traj, tracking, obstacles, path.segment_names)
+                partial["driven_clearance"] = driven
+                report["obstacles"]["driven"] = [d.as_dict() for d in driven]
+                hit = next((d for d in driven if d.first_collision is not None), None)
+                if hit is not None:
+                    return done(
+                        Status.COLLISION,
+                        f"{source}: {name}: driven (true pose, tracked): "
+                        f"{hit.first_collision.describe()}",
+                    )
         except Exception as exc:  # noqa: BLE001
             track_failure = f"{source}: {name}: tracking: unexpected {type(exc).__name__}: {exc}"
     # The report's verification is the one truth (an unbounded jerk is "unbounded" there,
@@ -530,6 +545,42 @@ def _track(traj: Trajectory, case: Case):
     if case.trials == 1:
         return track_trajectory(ref, case.track)
     return run_trials(ref, case.track, case.trials)
+
+
+@dataclass(frozen=True)
+class _DrivenPoses:
+    """True poses of one tracked run in the form :func:`footprint.sweep` reads."""
+
+    t: Any
+    x: Any
+    y: Any
+    theta: Any
+    segment: Any
+
+
+def _driven_sweeps(traj: Trajectory, tracking, obstacles, segment_names) -> tuple:
+    """The footprint swept along the true pose of every tracked run (one per run).
+
+    Each instant is attributed to the waypoint segment the reference is in at that time.
+    """
+    import numpy as np
+
+    from .footprint import sweep
+
+    out = []
+    for result in _tracks(tracking):
+        sim, run = result.simulation, getattr(result, "run", 0)
+        t = np.asarray(sim.t, dtype=float)
+        ref = traj.at(np.clip(t + traj.start_time, traj.start_time, traj.end_time))
+        poses = _DrivenPoses(
+            t=t,
+            x=np.asarray(sim.x_true[run], dtype=float),
+            y=np.asarray(sim.y_true[run], dtype=float),
+            theta=np.asarray(sim.theta_true[run], dtype=float),
+            segment=np.asarray(ref.segment, dtype=int),
+        )
+        out.append(sweep(poses, obstacles, segment_names=segment_names))
+    return tuple(out)
 
 
 def _tracks(tracking) -> tuple:

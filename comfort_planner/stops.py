@@ -105,7 +105,7 @@ def parameterize_with_stops(
         rest |= {j.s for j in report.jumps if _MERGE < j.s < length - _MERGE}
     cuts = _merged(sorted(rest))
     if not cuts:
-        traj = method.parameterize(path, limits, start=start, end=end)
+        traj = _timed(method, path, limits, start, end)
         legs = [traj]
     else:
         edges = [0.0, *cuts, length]
@@ -116,7 +116,7 @@ def parameterize_with_stops(
             en = end if i == len(edges) - 2 else REST
             require_feasible(leg, limits, st, en)
             try:
-                legs.append(method.parameterize(leg, limits, start=st, end=en))
+                legs.append(_timed(method, leg, limits, st, en))
             except PlanningError as exc:
                 raise PlanningError(
                     f"leg {i + 1} ({a:.3g}–{b:.3g} m): {exc}", status=exc.status
@@ -173,3 +173,11 @@ def _merged(cuts: list[float]) -> list[float]:
 
 def _dwell_near(dwell_at: dict[float, float], s: float) -> float:
     return float(sum(d for k, d in dwell_at.items() if abs(k - s) <= _MERGE))
+
+
+def _timed(method, path, limits, start, end):
+    """``method.parameterize`` with the boundary states; a rest-to-rest call keeps the
+    two-argument form, so a method written before boundary states still works."""
+    if start == REST and end == REST:
+        return method.parameterize(path, limits)
+    return method.parameterize(path, limits, start=start, end=end)

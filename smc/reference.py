@@ -445,11 +445,6 @@ def read_trajectory_csv(
         Run :func:`check_consistency` (heading against the direction of motion, v
         against ds/dt, ω against dθ/dt); a mismatch raises with the likely unit mistake.
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The CSV file.
-
     Raises
     ------
     TrajectoryFileError

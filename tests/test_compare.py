@@ -147,7 +147,7 @@ def test_progress_prints_only_when_enabled_and_late(monkeypatch):
     quiet = io.StringIO()  # not a TTY: auto mode prints nothing
     with prog.Progress("tuning", None, stream=quiet) as p:
         p.advance(5)
-    assert quiet.getvalue() == "" and p.done == 5
+    assert quiet.getvalue() == "" and p.count == 5
 
     early = io.StringIO()  # enabled, but the work ended before the delay
     with prog.Progress("tuning", 10, stream=early, enabled=True) as p:

@@ -134,7 +134,7 @@ def test_tracking_settles_or_fails(route_file):
     strict = TrackOptions(init_error=(-0.5, -0.5, 0.0), settle_threshold=1e-6)
     bad = run_case(Case(route_file, track=strict, trials=2))
     assert bad.status is Status.TRACKING_FAILED and bad.status.exit_code == 5
-    assert "never settles" in bad.error and "seed 0, 1" in bad.error
+    assert "never settle" in bad.error and "trial 1" in bad.error and "trial 2" in bad.error
     assert len(bad.tracking.results) == 2 and bad.settle_time_s is None
 
 

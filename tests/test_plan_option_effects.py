@@ -80,7 +80,7 @@ def test_method_all_reports_and_compares_every_method(tmp_path, capsys):
     assert methods["toppra"]["verification"]["ok"] is False
     assert code == 5
     assert report["status"] != "ok"
-    # The written trajectory is the first method's (casadi) and holds its limits.
-    data = np.genfromtxt(out, delimiter=",", names=True)
+    # One file per method: casadi's holds its limits.
+    data = np.genfromtxt(tmp_path / "t.casadi.csv", delimiter=",", names=True)
     assert data["t"][-1] == pytest.approx(methods["casadi"]["duration_s"], abs=1e-9)
     _aw(data, Limits())

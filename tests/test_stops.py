@@ -185,7 +185,9 @@ def test_toppra_legs_join_and_say_what_they_ignore():
         strategy=TuningStrategy.PER_SEGMENT,
         lateral_ratio=RatioSearch(fixed=2.0),
     )
-    traj = cp.time_parameterize(PATH, method=toppra, start=cp.PathState(0.5, 0.1), stops=[Stop(2)])
+    traj = cp.time_parameterize(
+        PATH, method=toppra, start=cp.PathState(0.5, 0.1), stops=[Stop(2)], certify=False
+    )
     s = PATH.segment_bounds[2]
     t_arrive = traj.profile.time_at(np.array([s]))[0]
     assert abs(traj.at(np.array([t_arrive])).v[0]) < 1e-9  # rest at the stop
