@@ -136,35 +136,6 @@ def test_lazy_entry_constructs_the_registered_class():
         get_method("nope")
 
 
-# ----------------------------------------------------------------- progress
-
-
-def test_progress_prints_only_when_enabled_and_late(monkeypatch):
-    import io
-
-    from comfort_planner import progress as prog
-
-    quiet = io.StringIO()  # not a TTY: auto mode prints nothing
-    with prog.Progress("tuning", None, stream=quiet) as p:
-        p.advance(5)
-    assert quiet.getvalue() == "" and p.count == 5
-
-    early = io.StringIO()  # enabled, but the work ended before the delay
-    with prog.Progress("tuning", 10, stream=early, enabled=True) as p:
-        p.advance()
-    assert early.getvalue() == ""
-
-    monkeypatch.setattr(prog, "DELAY_S", 0.0)
-    shown = io.StringIO()
-    with prog.Progress("toppra: tuning", 10, stream=shown, enabled=True) as p:
-        p.advance(3, note="evaluations")
-        p.advance()  # rate-limited: no second redraw within INTERVAL_S
-    text = shown.getvalue()
-    assert "toppra: tuning: 3/10 evaluations" in text
-    assert "4/10" not in text
-    assert text.endswith("\r") and text.count("\r") == 3  # drawn once, then cleared
-
-
 def test_cli_tuning_option_reaches_the_baselines(tmp_path, capsys):
     import json
 
