@@ -178,6 +178,21 @@ def replan(trajectory, t, path=None, limits=None, method=None, **options):
     """Re-time the rest of a motion from its state at time ``t``.
 
     See :func:`comfort_planner.replanning.replan`.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The motion being driven.
+    t : float
+        Clock at which the new plan takes over, s.
+    path : PathLike, optional
+        A new path from the chair's pose at ``t``; default the rest of ``trajectory``'s.
+    limits : Limits, optional
+        Default ``trajectory.limits``.
+    method : TimeParameterizer, optional
+        Default the CasADi planner.
+    **options
+        ``horizon`` (m) and ``end``, as :func:`comfort_planner.replanning.replan`.
     """
     from . import replanning as _replan
 
@@ -188,6 +203,13 @@ def splice(prefix, tail):
     """The driven prefix and a re-planned tail as one trajectory.
 
     See :func:`comfort_planner.replanning.splice`.
+
+    Parameters
+    ----------
+    prefix : Trajectory
+        The motion that was being driven.
+    tail : Trajectory
+        A result of :func:`replan` on ``prefix``.
     """
     from . import replanning as _replan
 

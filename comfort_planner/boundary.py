@@ -183,6 +183,17 @@ def boundary_problems(
     the acceleration and jerk bounds (:func:`brake_distance`; the a_w bound is left to
     the solver, which reports infeasibility itself).
 
+    Parameters
+    ----------
+    path : PathLike
+        Arc-length parameterised path (m, rad).
+    limits : Limits
+        Comfort and actuator limits.
+    start : PathState
+        Speed (m/s) and tangential acceleration (m/s²) at the start.
+    end : PathState or None
+        The same at the end; ``None`` leaves the end free.
+
     Returns
     -------
     list of str
@@ -229,7 +240,15 @@ def boundary_problems(
 
 @dataclass(frozen=True)
 class EndBounds:
-    """Bounds on (v, a) at one end node of a discretised motion (m/s, m/s²)."""
+    """Bounds on (v, a) at one end node of a discretised motion (m/s, m/s²).
+
+    Parameters
+    ----------
+    v_lo, v_hi : float
+        Lower and upper bound on the speed, m/s.
+    a_lo, a_hi : float
+        Lower and upper bound on the tangential acceleration, m/s².
+    """
 
     v_lo: float
     v_hi: float
@@ -238,13 +257,33 @@ class EndBounds:
 
     @classmethod
     def for_state(cls, state: PathState | None, v_cap: float, a_max: float) -> EndBounds:
-        """Fixed to ``state``; or, for ``None`` (free), ``0 ≤ v ≤ v_cap``, ``|a| ≤ a_max``."""
+        """Fixed to ``state``; or, for ``None`` (free), ``0 ≤ v ≤ v_cap``, ``|a| ≤ a_max``.
+
+        Parameters
+        ----------
+        state : PathState or None
+            The fixed end state, or ``None`` for a free end.
+        v_cap : float
+            Speed cap of a free end, m/s.
+        a_max : float
+            Acceleration bound of a free end, m/s².
+        """
         if state is None:
             return cls(0.0, float(v_cap), -float(a_max), float(a_max))
         return cls(state.v, state.v, state.a, state.a)
 
     def apply(self, lbv, ubv, lba, uba, i: int) -> None:
-        """Write these bounds into node ``i`` of the bound vectors (in place)."""
+        """Write these bounds into node ``i`` of the bound vectors (in place).
+
+        Parameters
+        ----------
+        lbv, ubv : numpy.ndarray
+            Lower and upper speed bounds per node, m/s (modified).
+        lba, uba : numpy.ndarray
+            Lower and upper acceleration bounds per node, m/s² (modified).
+        i : int
+            Index of the node.
+        """
         lbv[i], ubv[i], lba[i], uba[i] = self.v_lo, self.v_hi, self.a_lo, self.a_hi
 
     @property

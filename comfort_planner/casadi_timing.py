@@ -687,6 +687,22 @@ class CasadiTiming:
         grows by the excess and the NLP is solved again from the previous solution, up
         to ``max_rounds`` times. The accepted trajectory is then verified independently.
 
+        Parameters
+        ----------
+        path : PathLike
+            Arc-length parameterised path (m, rad).
+        limits : Limits
+            Comfort and actuator limits to respect.
+        start : PathState
+            Speed (m/s) and tangential acceleration (m/s²) at the start (default rest).
+        end : PathState or None
+            The same at the end (default rest); ``None`` leaves them free.
+        guess : callable, optional
+            Maps node arc lengths (m) to a starting point ``[v, a, h]`` for IPOPT.
+        aw_prior : tuple of float
+            ``(T0, E0)``: time (s) and ∫(a_t² + a_n²)dt (m²/s³) already driven in the
+            first segment.
+
         Raises
         ------
         PlanningError

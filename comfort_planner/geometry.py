@@ -214,7 +214,13 @@ class SubPath:
         object.__setattr__(self, "segment_names", names)
 
     def evaluate(self, s) -> PathSample:
-        """Geometry at arc lengths ``s`` (m) of the sub-path, clipped to ``[0, length]``."""
+        """Geometry at arc lengths ``s`` (m) of the sub-path, clipped to ``[0, length]``.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths along the sub-path, m, any shape.
+        """
         s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
         g = self.parent.evaluate(s_arr + self.s0)
         kappa, dkappa = g.kappa, g.dkappa
@@ -242,6 +248,15 @@ class JoinedPath:
     Segments are the first path's then the second's; with ``merge`` the first's last
     segment and the second's first are one segment (``"A+B"``): a cut mid-segment, whose
     ISO 2631 exposure is counted as a whole.
+
+    Parameters
+    ----------
+    first : PathLike
+        The path driven first (the prefix).
+    second : PathLike
+        The path that continues from the end of ``first``.
+    merge : bool
+        Whether ``first``'s last segment and ``second``'s first are one segment.
     """
 
     first: Any
@@ -274,7 +289,13 @@ class JoinedPath:
         object.__setattr__(self, "_turns", 2 * np.pi * np.round((th1 - th2) / (2 * np.pi)))
 
     def evaluate(self, s) -> PathSample:
-        """Geometry at arc lengths ``s`` (m), clipped to ``[0, length]``."""
+        """Geometry at arc lengths ``s`` (m), clipped to ``[0, length]``.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths along the joined path, m, any shape.
+        """
         s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
         l1 = float(self.first.length)
         g1 = self.first.evaluate(np.minimum(s_arr, l1))
@@ -313,7 +334,13 @@ class CurvatureJump:
 
 @dataclass(frozen=True)
 class PathCheck:
-    """What :func:`check_path` found: the curvature jumps (kinks raise)."""
+    """What :func:`check_path` found: the curvature jumps (kinks raise).
+
+    Parameters
+    ----------
+    jumps : tuple of CurvatureJump
+        The curvature jumps along the path, in order of arc length.
+    """
 
     jumps: tuple[CurvatureJump, ...]
 

@@ -157,6 +157,11 @@ def read_input_text(
 def parse_number(text: str) -> float:
     """Parse one number of the shared grammar (see the module docstring).
 
+    Parameters
+    ----------
+    text : str
+        The number as text; surrounding whitespace is ignored.
+
     Raises
     ------
     ValueError

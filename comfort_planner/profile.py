@@ -125,11 +125,30 @@ class TimeProfile:
         )
 
     def shifted(self, dt: float = 0.0, ds: float = 0.0) -> TimeProfile:
-        """The same motion ``dt`` seconds later and ``ds`` metres further along."""
+        """The same motion ``dt`` seconds later and ``ds`` metres further along.
+
+        Parameters
+        ----------
+        dt : float
+            Time shift added to the knot times, s.
+        ds : float
+            Arc-length shift added to ``s``, m.
+        """
         return TimeProfile(self.t + dt, self.s + ds, self.v, self.a, self.jerk)
 
     def until(self, t_end: float) -> TimeProfile:
-        """The part of the motion before ``t_end`` (s), exact (the last piece is cut)."""
+        """The part of the motion before ``t_end`` (s), exact (the last piece is cut).
+
+        Parameters
+        ----------
+        t_end : float
+            Clock at which to cut, s, in ``(t[0], t[-1]]``.
+
+        Raises
+        ------
+        ValueError
+            If ``t_end`` is outside ``(t[0], t[-1]]``.
+        """
         t_end = float(t_end)
         if not self.t[0] < t_end <= self.t[-1]:
             raise ValueError(f"cut time {t_end!r} is outside ({self.t[0]}, {self.t[-1]}]")
@@ -139,7 +158,17 @@ class TimeProfile:
 
     @classmethod
     def dwell(cls, t0: float, s: float, duration: float) -> TimeProfile:
-        """Rest at arc length ``s`` (m) from ``t0`` for ``duration`` seconds (> 0)."""
+        """Rest at arc length ``s`` (m) from ``t0`` for ``duration`` seconds (> 0).
+
+        Parameters
+        ----------
+        t0 : float
+            Clock at which the rest starts, s.
+        s : float
+            Arc length where the chair rests, m.
+        duration : float
+            Length of the rest, s (> 0).
+        """
         return cls(np.array([t0, t0 + duration]), [s], [0.0], [0.0], [0.0])
 
     @classmethod
@@ -150,6 +179,16 @@ class TimeProfile:
         and (if ``accel``) acceleration, to ``atol``; a jump of the jerk is allowed. A
         method whose profiles jump in acceleration anyway (toppra) joins with
         ``accel=False``.
+
+        Parameters
+        ----------
+        parts : iterable of TimeProfile
+            The profiles, in order of time.
+        atol : float
+            Largest allowed mismatch of time (s), arc length (m), speed (m/s) and, if
+            ``accel``, acceleration (m/s²) at each join.
+        accel : bool
+            Whether the acceleration must also be continuous at the joins.
 
         Raises
         ------

@@ -75,6 +75,13 @@ class MovingState:
 def state_at(trajectory: Trajectory, t: float) -> MovingState:
     """The state of ``trajectory`` at clock ``t`` (s).
 
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The motion.
+    t : float
+        Clock, s, in ``[start_time, end_time)``.
+
     Raises
     ------
     ValueError
@@ -340,7 +347,17 @@ class HorizonPlanner:
         self._last: Trajectory | None = None
 
     def replan(self, trajectory: Trajectory, t: float, limits: Limits | None = None) -> Trajectory:
-        """:func:`replan` of the next ``horizon`` metres of ``trajectory`` from clock ``t``."""
+        """:func:`replan` of the next ``horizon`` metres of ``trajectory`` from clock ``t``.
+
+        Parameters
+        ----------
+        trajectory : Trajectory
+            The motion being driven.
+        t : float
+            Clock at which the new plan takes over, s.
+        limits : Limits, optional
+            Default ``trajectory.limits``.
+        """
         self.method.guess = _guess_from(self._last)
         try:
             tail = replan(trajectory, t, limits=limits, method=self.method, horizon=self.horizon)

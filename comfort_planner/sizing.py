@@ -11,7 +11,7 @@ quantity                   maximum         checked by
 =========================  ==============  ============================================
 input file                 8 MiB           :func:`comfort_planner.io.read_input_text`
 waypoints per route        1,000           :func:`waypoints.parse_route`
-\\|coordinate\\| (m)          2^23 m          :func:`check_coordinates` (float spacing
+\\|coordinate\\| (m)         2^23 m          :func:`check_coordinates` (float spacing
                                            ≤ 1e-9 m, :data:`COORDINATE_RESOLUTION_M`)
 CasADi grid intervals      20,000          :func:`check_grid` (path length / ds)
 samples of a trajectory    1,000,000       :func:`check_samples` (trip time / dt)
@@ -130,7 +130,17 @@ def check_grid(length_m: float, ds_m: float) -> int:
 
 
 def check_samples(duration_s: float, dt_s: float, what: str = "the trajectory") -> int:
-    """Number of samples of ``duration_s`` at ``dt_s``, or :class:`SizeError`."""
+    """Number of samples of ``duration_s`` at ``dt_s``, or :class:`SizeError`.
+
+    Parameters
+    ----------
+    duration_s : float
+        Duration to sample, s (finite, ≥ 0).
+    dt_s : float
+        Sampling step, s (> 0).
+    what : str
+        What is sampled, for messages.
+    """
     if not (math.isfinite(duration_s) and duration_s >= 0.0 and dt_s > 0.0):
         raise SizeError(f"cannot sample {what} of {duration_s!r} s at dt = {dt_s!r} s")
     n = duration_s / dt_s
@@ -146,6 +156,15 @@ def check_samples(duration_s: float, dt_s: float, what: str = "the trajectory") 
 def check_trip(length_m: float, v_max: float, dt_s: float) -> None:
     """Before planning: the trip lasts at least ``length / v_max``; refuse it if even that
     many samples at ``dt_s`` exceed :data:`MAX_SAMPLES` (and at the 10 ms of verification).
+
+    Parameters
+    ----------
+    length_m : float
+        Length of the route, m.
+    v_max : float
+        Speed limit, m/s (> 0).
+    dt_s : float
+        Sampling step, s.
     """
     t_min = length_m / v_max
     for dt in sorted({dt_s, 0.01}, reverse=True):
@@ -159,7 +178,15 @@ def check_trip(length_m: float, v_max: float, dt_s: float) -> None:
 
 
 def check_vertices(count: int, source: str) -> None:
-    """Refuse more than :data:`MAX_OBSTACLE_VERTICES` obstacle vertices."""
+    """Refuse more than :data:`MAX_OBSTACLE_VERTICES` obstacle vertices.
+
+    Parameters
+    ----------
+    count : int
+        Number of obstacle vertices.
+    source : str
+        Where they come from (the map file), for messages.
+    """
     if count > MAX_OBSTACLE_VERTICES:
         raise SizeError(
             f"{source}: {count} obstacle vertices, more than the maximum "
@@ -173,6 +200,13 @@ def check_nesting(text: str, source: str) -> None:
     One linear scan, before any parser recurses into it (a deeply nested document used
     to end in ``RecursionError`` after gigabytes). Brackets inside JSON strings count
     too, which can only over-estimate the depth.
+
+    Parameters
+    ----------
+    text : str
+        The GeoJSON or WKT text.
+    source : str
+        Where it comes from (the map file), for messages.
     """
     depth = worst = 0
     for ch in text:

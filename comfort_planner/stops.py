@@ -37,7 +37,13 @@ _MIN_DWELL_S = 1e-9
 
 
 def stops_from_route(route) -> tuple[Stop, ...]:
-    """The :class:`Stop` of every waypoint of ``route`` with ``stop`` set or a dwell."""
+    """The :class:`Stop` of every waypoint of ``route`` with ``stop`` set or a dwell.
+
+    Parameters
+    ----------
+    route : waypoints.Route
+        The route; its waypoints' ``stop`` and ``dwell_s`` (s) are read.
+    """
     return tuple(
         Stop(i, float(getattr(wp, "dwell_s", 0.0)))
         for i, wp in enumerate(route.waypoints)

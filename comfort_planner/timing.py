@@ -171,7 +171,13 @@ def get_method(name: str) -> TimeParameterizer:
 
 
 def method_class(name: str) -> Callable[[], TimeParameterizer]:
-    """The class registered under ``name``, importing its module if needed."""
+    """The class registered under ``name``, importing its module if needed.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`METHODS` (``plan --method``).
+    """
     factory = METHODS[name]
     return factory.load() if isinstance(factory, _Lazy) else factory
 

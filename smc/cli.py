@@ -291,6 +291,8 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         Program name for error messages.
     route_path : str or os.PathLike, optional
         The route or trajectory file (for the default markers).
+    limits : comfort_planner.limits.Limits, optional
+        Its ``k_factor``, ``aw_max`` (m/s²) and ``a_max`` (m/s²) replace those of ``args``.
     """
     import dataclasses
 

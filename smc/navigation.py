@@ -253,7 +253,13 @@ class TrialsResult:
 
     def verdict(self, thresholds: TrackThresholds | None = None) -> TrackVerdict:
         """All trials against ``thresholds`` (default each trial's options): ok only if
-        every trial is; the reasons name the trial and its seed."""
+        every trial is; the reasons name the trial and its seed.
+
+        Parameters
+        ----------
+        thresholds : TrackThresholds, optional
+            The pass criteria; default each trial's ``options.thresholds``.
+        """
         verdicts = [r.verdict(thresholds) for r in self.results]
         reasons = tuple(
             f"trial {i + 1} (seed {r.options.seed}, run {r.run}): {why}"

@@ -305,7 +305,13 @@ class PlantParameters:
     def realistic(cls, errors: OdometryErrors | None = None) -> PlantParameters:
         """The chair ``track`` simulates by default: :meth:`OdometryErrors.typical`
         geometry errors and slip (or ``errors``) and a rough floor
-        (``rolling_resistance_std`` = 0.5)."""
+        (``rolling_resistance_std`` = 0.5).
+
+        Parameters
+        ----------
+        errors : OdometryErrors, optional
+            The chair's geometry errors and slip; default :meth:`OdometryErrors.typical`.
+        """
         return cls(
             errors=OdometryErrors.typical() if errors is None else errors,
             body=BodyParameters(rolling_resistance_std=0.5),

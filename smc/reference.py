@@ -314,6 +314,11 @@ def check_consistency(ref: Reference) -> None:
     * θ against the direction of motion atan2(ẏ, ẋ) (+π when v < 0), where
       |v| > 0.05 m/s: r.m.s. wrapped difference at most 0.2 rad.
 
+    Parameters
+    ----------
+    ref : Reference
+        The sampled reference (t in s, x and y in m, θ in rad, v in m/s, ω in rad/s).
+
     Raises
     ------
     ReferenceMismatch

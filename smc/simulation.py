@@ -176,7 +176,18 @@ class SimulationResult:
         return int(self.xe.shape[0])
 
     def select(self, run: int) -> SimulationResult:
-        """Run ``run`` of the batch as a batch of one (views, no copies)."""
+        """Run ``run`` of the batch as a batch of one (views, no copies).
+
+        Parameters
+        ----------
+        run : int
+            Index of the run in the batch, ``0 <= run < batch``.
+
+        Raises
+        ------
+        IndexError
+            If ``run`` is outside the batch.
+        """
         if not 0 <= run < self.batch:
             raise IndexError(f"run {run} outside the batch of {self.batch}")
         sel = slice(run, run + 1)

@@ -299,6 +299,11 @@ class TrackResult:
     def verdict(self, thresholds: TrackThresholds | None = None) -> TrackVerdict:
         """Check the run against ``thresholds`` (default ``options.thresholds``).
 
+        Parameters
+        ----------
+        thresholds : TrackThresholds, optional
+            The pass criteria; default ``options.thresholds``.
+
         Returns
         -------
         TrackVerdict
@@ -443,6 +448,15 @@ def track_batch(
     (encoder phases, wheel slip, floor disturbances, marker sensing), which come from one
     generator seeded with ``options.seed`` — run i is column i of the batch, so trial i
     of a batch is not the same draw as a single run with seed ``seed + i``.
+
+    Parameters
+    ----------
+    reference : Reference
+        The sampled trajectory to track.
+    options : TrackOptions
+        Controller, plant, initial error, seed and pass criteria, shared by all runs.
+    runs : int
+        Number of runs in the batch (≥ 1).
 
     Returns
     -------

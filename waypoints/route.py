@@ -537,6 +537,13 @@ def heading_problems(route: Route, max_angle: float = math.pi / 2) -> tuple[tupl
     waypoint at the first, from the previous one at the last, and the bisector of the
     two (the sum of their unit vectors) in between.
 
+    Parameters
+    ----------
+    route : Route
+        The waypoints, with their headings θ (rad).
+    max_angle : float
+        Smallest offending angle between heading and direction of travel, rad.
+
     Returns
     -------
     tuple of (name, message)
@@ -574,6 +581,13 @@ def read_route_text(path: str | Path, what: str = "file") -> str:
     Only a regular file of at most 8 MiB is read (``O_NONBLOCK``, ``fstat``: a FIFO or a
     device such as ``/dev/zero`` is refused at once and never blocks); see
     :func:`comfort_planner.io.read_input_text`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    what : str
+        What the file is (``"waypoint file"``), for messages.
 
     Raises
     ------
