@@ -36,6 +36,7 @@ import math
 import os
 import time
 import tomllib
+import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -433,11 +434,12 @@ def load_spec(path: str | os.PathLike, max_cases: int = MAX_CASES) -> Spec:
     SpecError
         If the file cannot be read or the spec is invalid.
     """
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise SpecError(f"{path}: cannot read: {reason}") from None
+    from .io import InputError, read_input_text
+
+    try:  # a regular file of bounded size only: never blocks on a FIFO or a device
+        text = read_input_text(path, what="campaign spec")
+    except InputError as exc:
+        raise SpecError(str(exc)) from None
     return parse_spec(text, Path(path), max_cases=max_cases)
 
 
@@ -596,17 +598,14 @@ def _routes(value, base: Path, fail) -> tuple[RouteEntry, ...]:
         files.extend(f for f in found if f not in files)
     entries = []
     for f in files:
-        try:
-            size = f.stat().st_size
-            if size > MAX_ROUTE_BYTES:
-                fail(f"routes: {f} is {size} bytes, more than {MAX_ROUTE_BYTES}")
-            data = f.read_bytes()
-        except OSError as exc:
-            fail(f"routes: cannot read {f}: {exc.strerror or exc}")
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError:
-            text = None  # the case records why (the pipeline reads the file itself)
+        from .io import InputError, read_input_text
+
+        try:  # regular files of bounded size only (a FIFO or device never blocks here)
+            text = read_input_text(f, MAX_ROUTE_BYTES, "route file")
+        except InputError as exc:
+            if "UTF-8" not in str(exc):
+                fail(f"routes: {exc}")
+            text = None  # not UTF-8: the case records why (the pipeline reads the file)
         entries.append(RouteEntry(_label(base, f), text, str(f)))
     return tuple(entries)
 
@@ -843,6 +842,12 @@ def read_results(out: str | os.PathLike) -> list[dict]:
 COMPACT_PARTS = 64
 
 
+def _run_stamp() -> str:
+    """A part-name prefix unique to one run: time, process and a random token (two runs
+    of one process within a second must not write the same part names)."""
+    return time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+
+
 def compact_parts(out: str | os.PathLike, rows: list[dict] | None = None) -> None:
     """Merge ``out/parts`` into one part holding every committed row once.
 
@@ -864,7 +869,7 @@ def compact_parts(out: str | os.PathLike, rows: list[dict] | None = None) -> Non
     old = sorted(parts_dir.glob("part-*.parquet"))
     rows = read_results(out) if rows is None else rows
     table = _table(rows)
-    stamp = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+    stamp = _run_stamp()
     dest = parts_dir / f"part-{stamp}-compact.parquet"
     with AtomicOutputs() as outs:
         outs.add(dest, lambda f: pq.write_table(table, f))
@@ -882,7 +887,7 @@ class _Committer:
         self.pending: list[dict] = []
         self.every_s, self.every_n = every_s, every_n
         self.last = time.monotonic()
-        self.stamp = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+        self.stamp = _run_stamp()
         self.seq = 0
         self.committed = 0
 

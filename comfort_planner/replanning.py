@@ -378,7 +378,7 @@ class _WithPrior:
         self.inner, self.prior, self.name = inner, prior, inner.name
         self._first = True
 
-    def parameterize(self, path, limits, start=None, end=None):
+    def parameterize(self, path, limits, start=REST, end=REST):
         kw = {}
         if self._first and _takes_prior(self.inner):
             kw["aw_prior"] = self.prior
@@ -401,7 +401,7 @@ class _WarmStart:
         self.name = inner.name
         self.guess = None
 
-    def parameterize(self, path, limits, start=None, end=None, **kw):
+    def parameterize(self, path, limits, start=REST, end=REST, **kw):
         guess = self.guess(path) if self.guess is not None else None
         return self.inner.parameterize(path, limits, start=start, end=end, guess=guess, **kw)
 

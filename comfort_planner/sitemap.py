@@ -205,9 +205,10 @@ def load_map(path: str | Path) -> SiteMap:
     MapError
         If the file cannot be read or is not a valid map.
     """
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise MapError(f"{path}: cannot read: {reason}") from None
+    from .io import InputError, read_input_text
+
+    try:  # a regular file of bounded size only: never blocks on a FIFO or a device
+        text = read_input_text(path, what="map file")
+    except InputError as exc:
+        raise MapError(str(exc)) from None
     return parse_map(text, str(path))

@@ -328,19 +328,19 @@ def verify_samples(
     add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)), veh.wheel_speed_max)
     last = t.size - 1 if t.size else None
     # Boundary states (boundary.py): a divided difference is offset from the end value
-    # by about a·dt/2 (speed) and j·dt (acceleration).
+    # by about a·dt/2 (speed) and j·dt (acceleration, also from rest: a = j·t there).
     dt0 = float(t[1] - t[0]) if t.size > 1 else 0.0
     v_tol = 1e-3 + limits.a_max * dt0 / 2 + limits.jerk_max * dt0**2
     a_tol = 2e-2 + limits.jerk_max * dt0
     v0, a0 = (0.0, 0.0) if start is None else start
     rest0 = v0 == a0 == 0
     add(SPEED_AT_START, abs(kin.v[0] - v0), 0.0, atol=1e-3 if rest0 else v_tol, where=0)
-    add(A_T_AT_START, abs(kin.a_t[0] - a0), 0.0, atol=2e-2 if rest0 else a_tol, where=0)
+    add(A_T_AT_START, abs(kin.a_t[0] - a0), 0.0, atol=a_tol, where=0)
     if end is not None:
         v1, a1 = end
         rest1 = v1 == a1 == 0
         add(SPEED_AT_END, abs(kin.v[-1] - v1), 0.0, atol=1e-3 if rest1 else v_tol, where=last)
-        add(A_T_AT_END, abs(kin.a_t[-1] - a1), 0.0, atol=2e-2 if rest1 else a_tol, where=last)
+        add(A_T_AT_END, abs(kin.a_t[-1] - a1), 0.0, atol=a_tol, where=last)
     if theta is not None:
         th = np.unwrap(np.asarray(theta, dtype=float))
         moving = ~np.isnan(kin.heading)

@@ -41,9 +41,12 @@ from comfort_planner._cli import (
     EXIT_LIMITS,
     Parser,
     UsageError,
+    integer,
+    number,
     run_main,
     write_outputs,
 )
+from comfort_planner.io import parse_number
 
 __all__ = [
     "main",
@@ -62,7 +65,7 @@ EXIT_OK = 0  # bad input: EXIT_INPUT (2), from comfort_planner._cli
 def _triple(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     try:
-        values = tuple(float(p) for p in parts)
+        values = tuple(parse_number(p) for p in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected xe,ye,theta_e (m, m, rad), got {text!r}"
@@ -77,7 +80,7 @@ def _triple(text: str) -> tuple[float, float, float]:
 def _pair(text: str) -> tuple[float, float]:
     parts = text.split(",")
     try:
-        values = tuple(float(p) for p in parts)
+        values = tuple(parse_number(p) for p in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected R,L in per cent, got {text!r}") from None
     if len(values) != 2 or not all(math.isfinite(v) for v in values):
@@ -145,10 +148,10 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         default="proportional",
         help="reaching law, eq. 8 / 9 / 10 (default proportional, eq. 9)",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    p.add_argument("--seed", type=integer, default=0, help="random seed (0)")
     p.add_argument(
         "--extra-time",
-        type=float,
+        type=number,
         default=0.0,
         help="keep simulating this long after the trajectory ends, s (0)",
     )
@@ -167,7 +170,7 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--trials",
-        type=int,
+        type=integer,
         default=1,
         metavar="N",
         help="N trials as one vectorised batch seeded by --seed (the paper made 3); print "
@@ -182,7 +185,7 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--latency",
-        type=int,
+        type=integer,
         default=1,
         metavar="N",
         help="controller periods between reading the encoders and the drives applying the "
@@ -190,7 +193,7 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--yaw-rate-max",
-        type=float,
+        type=number,
         default=1.0,
         metavar="W",
         help="comfort limit on the SM-TT recovery yaw rate, rad/s (1; the reference's own "
@@ -198,14 +201,14 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--settle-max",
-        type=float,
+        type=number,
         default=15.0,
         metavar="S",
         help="verdict: the run must settle (|(xe, ye)| < 5 cm to the end) within S s (15)",
     )
     p.add_argument(
         "--error-max",
-        type=float,
+        type=number,
         default=None,
         metavar="M",
         help="verdict: max |xe|, |ye| after settling, m (0.065; 0.15 with --navigation "
@@ -213,7 +216,7 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--aw-tolerance",
-        type=float,
+        type=number,
         default=0.10,
         metavar="F",
         help="verdict: the tracked a_w may exceed the a_w bound by this fraction (0.10)",
@@ -228,21 +231,21 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--track-error",
-        type=float,
+        type=number,
         default=None,
         metavar="P",
         help="true track width differs from the nominal by P per cent (1 typical)",
     )
     p.add_argument(
         "--encoder-counts",
-        type=int,
+        type=integer,
         default=None,
         metavar="N",
         help="encoder counts per wheel revolution (64000: 500 lines x 4 x 32:1 gear)",
     )
     p.add_argument(
         "--floor-roughness",
-        type=float,
+        type=number,
         default=None,
         metavar="S",
         help="relative random variation of the rolling resistance per 5 ms step, seen by "
@@ -256,14 +259,14 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--false-rate",
-        type=float,
+        type=number,
         default=None,
         metavar="PER_M",
         help="false marker detections (magnetic distortions) per metre travelled (0.05)",
     )
     p.add_argument(
         "--miss-rate",
-        type=float,
+        type=number,
         default=None,
         metavar="P",
         help="probability that the ruler misses a marker under it (0.02)",
@@ -475,19 +478,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--k-factor",
-        type=float,
+        type=number,
         default=1.4,
         help="eq. 15 factor on x and y of the tracked a_w (1.4 as in the paper; give the plan's)",
     )
     p.add_argument(
         "--aw-max",
-        type=float,
+        type=number,
         default=0.31,
         help="verdict: bound on the tracked a_w, m/s² (0.31, the planner's default)",
     )
     p.add_argument(
         "--a-max",
-        type=float,
+        type=number,
         default=1.0,
         help="comfort limit on the SM-TT recovery: |dv_c/dt| and |v_c ω_c|, m/s² (1.0, "
         "the planner's default)",
