@@ -110,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
         5: "outside limits",
     }
     for code in sorted(codes):
-        print(f"| {code} | {meaning.get(code, '?')} | {codes[code]} |")
+        seeds = [r["seed"] for r in rows if r["code"] == code]
+        listed = "" if code == 0 else " (seeds " + ", ".join(map(str, seeds[:30])) + ")"
+        print(f"| {code} | {meaning.get(code, '?')} | {codes[code]}{listed} |")
     print()
     print(f"exit-0 plans holding every limit when re-checked from their CSV: {held} / {len(ok)}")
     print(f"CPU per route: median {np.median(cpu):.2f} s, max {cpu.max():.2f} s; wall {wall:.0f} s")
