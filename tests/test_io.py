@@ -156,6 +156,14 @@ def test_coordinates_coarser_than_the_resolution_are_refused():
             parse_route(text)
 
 
+def test_marker_coordinates_are_bounded_too():
+    from waypoints import parse_markers
+
+    assert len(parse_markers("name,x,y\nM1,1,2\n")) == 1
+    with pytest.raises(WaypointError, match="too large"):
+        parse_markers("name,x,y\nM1,1e13,2\n")
+
+
 def test_too_many_waypoints_is_refused_quickly():
     text = "name,x,y,theta\n" + "".join(f"W{i},{i},0,0\n" for i in range(10_000))
     t0 = time.monotonic()

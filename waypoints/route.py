@@ -622,8 +622,15 @@ def parse_markers(text: str, source: str = "<string>") -> tuple[Marker, ...]:
     seen: dict[str, int] = {}
     markers = []
     for row in rows:
+        if len(markers) >= 100 * MAX_WAYPOINTS:
+            raise WaypointError(source, row.line, f"more than {100 * MAX_WAYPOINTS} markers")
         name = _name(row, source, seen)
-        markers.append(Marker(name, _number(row, "x", source), _number(row, "y", source)))
+        x, y = _number(row, "x", source), _number(row, "y", source)
+        for col, value in (("x", x), ("y", y)):
+            problem = _coordinate_problem(col, value)
+            if problem:
+                raise WaypointError(source, row.line, problem)
+        markers.append(Marker(name, x, y))
     if not markers:
         raise WaypointError(source, header_line, "the file lists no marker")
     return tuple(markers)
