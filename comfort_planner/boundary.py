@@ -163,6 +163,18 @@ def _state_problems(
             f"{which} state has a lateral jerk of {abs(jn):.4g} m/s³ above jerk_max "
             f"{limits.jerk_max:g} m/s³ (curvature {kappa:.4g} 1/m, κ' {dkappa:.4g} 1/m²)"
         )
+    # Accelerating at the start (decelerating into the end), the speed goes on rising
+    # (was higher) by a²/(2·jerk_max) before the acceleration can be released: that peak
+    # must stay under the straight-line cap too.
+    toward = state.a > 0.0 if not at_end else state.a < 0.0
+    peak = state.v + state.a**2 / (2.0 * limits.jerk_max)
+    top = float(limits.speed_cap(0.0))
+    if toward and state.v <= cap * (1 + _SLACK) and peak > top * (1 + _SLACK):
+        out.append(
+            f"{which} speed {state.v:g} m/s with acceleration {state.a:g} m/s² "
+            f"{'rises' if not at_end else 'was'} to {peak:.4g} m/s under jerk_max "
+            f"{limits.jerk_max:g} m/s³, above the cap {top:.4g} m/s"
+        )
     # At rest, the acceleration must point the way the speed can go (v stays >= 0).
     if state.v == 0.0 and ((state.a < 0.0 and not at_end) or (state.a > 0.0 and at_end)):
         out.append(
@@ -178,7 +190,9 @@ def boundary_problems(
     """Reasons why ``start``/``end`` cannot be met on ``path`` under ``limits``.
 
     Checks that need no solver: each state under the speed cap at its curvature, |a| ≤
-    a_max, lateral jerk 2vaκ + v³κ' ≤ jerk_max there, no acceleration at rest that would
+    a_max, lateral jerk 2vaκ + v³κ' ≤ jerk_max there, the speed v + a²/(2 jerk_max) that
+    an accelerating start (a decelerating end) must pass under the cap, no acceleration
+    at rest that would
     need a negative speed, and enough path length to change speed between the two under
     the acceleration and jerk bounds (:func:`brake_distance`; the a_w bound is left to
     the solver, which reports infeasibility itself).

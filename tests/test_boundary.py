@@ -96,7 +96,9 @@ def test_random_start_states_are_met_or_refused(v, a, v_end):
     try:
         traj = cp.time_parameterize(PATH, LIMITS, start=start, end=end)
     except PlanningError as exc:
-        assert exc.status == "infeasible_boundary", str(exc)
+        # Either the boundary cannot be met (named), or what the planner found was
+        # refused by the independent verification (certified or refused; named too).
+        assert exc.status in ("infeasible_boundary", "limits"), str(exc)
         assert str(exc)  # names the reason
         return
     (v0, a0), (v1, _) = _end_speeds(traj)

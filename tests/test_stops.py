@@ -164,7 +164,9 @@ def test_random_start_states_with_stops(v, a, stop_at, dwell):
     try:
         traj = cp.time_parameterize(PATH, start=start, stops=stops)
     except PlanningError as exc:
-        assert exc.status == "infeasible_boundary", str(exc)
+        # Either the boundary cannot be met (named), or what the planner found was
+        # refused by the independent verification (certified or refused; named too).
+        assert exc.status in ("infeasible_boundary", "limits"), str(exc)
         return
     first = traj.at(np.array([0.0, 1e-4]))
     chord = np.hypot(np.diff(first.x), np.diff(first.y))[0] / 1e-4
