@@ -41,6 +41,7 @@ from comfort_planner._cli import (
     EXIT_LIMITS,
     Parser,
     UsageError,
+    check_outputs,
     integer,
     number,
     run_main,
@@ -506,6 +507,19 @@ def run(args: argparse.Namespace) -> int:
     from .reference import read_trajectory_csv
     from .track import write_track_csv
 
+    fmt = None
+    if args.plot:  # the extension decides the format; others refused before any work
+        from comfort_planner.plots import FigureFormatError, figure_format
+
+        try:
+            fmt = figure_format(args.plot)
+        except FigureFormatError as exc:
+            raise UsageError(f"track: {exc}") from None
+    check_outputs(  # no output on an input, on another output, on a device
+        "track",
+        [("-o", args.output), ("--report", args.report), ("--plot", args.plot)],
+        [args.trajectory, getattr(args, "markers", None)],
+    )
     options = tracking_options(args, route_path=args.trajectory)
     reference = read_trajectory_csv(args.trajectory, degrees=args.degrees)
     outcome = run_tracking(reference, options, args.trials)
@@ -524,7 +538,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from .plots import plot_tracking
 
-        outputs.append((args.plot, lambda p: plot_tracking(result, p)))
+        outputs.append((args.plot, lambda p: plot_tracking(result, p, format=fmt)))
     write_outputs("track", outputs)
     print(tracking_text(outcome))
     verdict = outcome.verdict()

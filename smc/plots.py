@@ -133,8 +133,9 @@ def plot_tracking(
     path: str | os.PathLike,
     run: int = 0,
     title: str | None = None,
+    format: str = "png",  # noqa: A002 (matplotlib's name)
 ) -> None:
-    """Write :func:`tracking_figure` as a PNG to ``path`` (format fixed to PNG, so a
+    """Write :func:`tracking_figure` to ``path`` in ``format`` (given explicitly, so a
     temporary file name without the extension works).
 
     Parameters
@@ -142,14 +143,19 @@ def plot_tracking(
     result : SimulationResult or TrackResult
         The run.
     path : str or os.PathLike
-        Destination PNG.
+        Destination file.
     run : int
         Which run of the batch.
     title : str, optional
         Figure title.
+    format : str
+        ``"png"``, ``"svg"`` or ``"pdf"`` (see :func:`comfort_planner.plots.figure_format`).
     """
+    import matplotlib.pyplot as plt
+
     fig = tracking_figure(result, run=run, title=title)
-    fig.savefig(path, format="png", dpi=110)
+    fig.savefig(path, format=format, dpi=110)
+    plt.close(fig)
 
 
 def _titles(results, titles):

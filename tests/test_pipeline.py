@@ -156,3 +156,25 @@ def test_plan_exits_5_on_a_violating_baseline_and_writes_the_verdict(route_file,
     assert len(err.strip().splitlines()) == 1 and "peak tangential jerk" in err
     report = json.loads(rep.read_text())
     assert report["status"] == "limits_violated" and not report["verification"]["ok"]
+
+
+def test_driven_footprint_is_judged_not_only_the_plan(route_file):
+    """Boxes on both sides of the start clear the planned footprint (half-width 0.34 m)
+    but not a chair that starts 0.8 m off the path: the true pose it drove is swept."""
+    from smc.track import TrackOptions
+
+    walls = Obstacles(
+        (box(-0.6, 0.55, 0.6, 1.2), box(-0.6, -1.2, 0.6, -0.55)), ("left", "right")
+    )
+    planned = run_case(Case(route_file, obstacles=walls))
+    assert planned.ok and planned.clearance.first_collision is None
+    assert planned.clearance.min_clearance_m > 0.1
+    on_path = run_case(Case(route_file, obstacles=walls, track=TrackOptions()))
+    assert on_path.ok, on_path.error
+    assert on_path.driven_clearance and on_path.driven_clearance[0].first_collision is None
+    assert on_path.report["obstacles"]["driven"][0]["collides"] is False
+    off = run_case(Case(route_file, obstacles=walls, track=TrackOptions(init_error=(0, 0.8, 0))))
+    assert off.status is Status.COLLISION and off.status.exit_code == EXIT_COLLISION
+    assert "driven (true pose" in off.error
+    assert off.clearance.first_collision is None  # the plan itself was clear
+    assert off.driven_clearance[0].first_collision is not None

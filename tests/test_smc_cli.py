@@ -192,3 +192,22 @@ def test_track_reads_bom_crlf_and_comments(tmp_path):
     odd = tmp_path / "odd.csv"
     odd.write_bytes(("\ufeff# from another planner\r\n" + "\r\n".join(lines) + "\r\n").encode())
     assert main([str(odd)]) == 0
+
+
+def test_plot_format_follows_the_extension_and_outputs_are_checked_first(
+    planner_csv, tmp_path, capsys
+):
+    svg, pdf = tmp_path / "t.svg", tmp_path / "t.pdf"
+    assert main([str(planner_csv), "--plot", str(svg)]) == 0
+    assert svg.read_text(encoding="utf-8").lstrip().startswith("<?xml")
+    assert main([str(planner_csv), "--plot", str(pdf)]) == 0
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    capsys.readouterr()
+    gif = tmp_path / "t.gif"
+    assert main([str(planner_csv), "--plot", str(gif)]) == 2
+    assert ".gif" in capsys.readouterr().err and not gif.exists()
+    before = planner_csv.read_bytes()  # an output on the input: refused, input intact
+    assert main([str(planner_csv), "-o", str(planner_csv)]) == 2
+    assert planner_csv.read_bytes() == before
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("track:")
