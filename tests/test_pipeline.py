@@ -163,9 +163,7 @@ def test_driven_footprint_is_judged_not_only_the_plan(route_file):
     but not a chair that starts 0.8 m off the path: the true pose it drove is swept."""
     from smc.track import TrackOptions
 
-    walls = Obstacles(
-        (box(-0.6, 0.55, 0.6, 1.2), box(-0.6, -1.2, 0.6, -0.55)), ("left", "right")
-    )
+    walls = Obstacles((box(-0.6, 0.55, 0.6, 1.2), box(-0.6, -1.2, 0.6, -0.55)), ("left", "right"))
     planned = run_case(Case(route_file, obstacles=walls))
     assert planned.ok and planned.clearance.first_collision is None
     assert planned.clearance.min_clearance_m > 0.1
