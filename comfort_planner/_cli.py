@@ -29,6 +29,8 @@ __all__ = [
     "number",
     "integer",
     "check_outputs",
+    "add_limit_options",
+    "limits_from_args",
 ]
 
 #: Exit code of success.
@@ -183,3 +185,57 @@ def write_outputs(prog: str, outputs: Iterable[tuple[str, Callable[[Path], None]
     except BaseException:
         outs.discard()
         raise
+
+
+def add_limit_options(p: argparse.ArgumentParser) -> None:
+    """The comfort and actuator limit options that ``plan`` and ``verify`` share.
+
+    ``--aw-max``, ``--v-max``, ``--a-max``, ``--jerk-max`` and ``--k-factor``, with the
+    defaults of :class:`comfort_planner.limits.Limits`, read with :func:`number`.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The parser (or argument group) to extend.
+    """
+    p.add_argument("--aw-max", type=number, default=0.31, help="per-segment a_w bound, m/s²")
+    p.add_argument("--v-max", type=number, default=1.5, help="speed bound, m/s")
+    p.add_argument("--a-max", type=number, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
+    p.add_argument(
+        "--jerk-max", type=number, default=1.0, help="tangential/lateral jerk bound, m/s³"
+    )
+    p.add_argument(
+        "--k-factor",
+        type=number,
+        default=1.4,
+        help="eq. 15 factor on x and y (the paper's 1.4; ISO comfort uses 1.0)",
+    )
+
+
+def limits_from_args(args: argparse.Namespace, prog: str):
+    """The :class:`~comfort_planner.limits.Limits` of :func:`add_limit_options` flags.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    prog : str
+        Command name for the error line.
+
+    Raises
+    ------
+    UsageError
+        ``"<prog>: <reason>"`` for a limit outside its documented range.
+    """
+    from .limits import Limits
+
+    try:
+        return Limits(
+            aw_max=args.aw_max,
+            v_max=args.v_max,
+            a_max=args.a_max,
+            jerk_max=args.jerk_max,
+            k_factor=args.k_factor,
+        )
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None

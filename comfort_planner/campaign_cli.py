@@ -22,7 +22,8 @@ import sys
 import time
 from pathlib import Path
 
-from ._cli import EXIT_INTERRUPTED, EXIT_LIMITS, EXIT_OK, Parser, UsageError, run_main
+from ._cli import EXIT_INTERRUPTED, EXIT_LIMITS, EXIT_OK, Parser, UsageError, integer, run_main
+from .progress import Progress
 
 __all__ = ["main", "build_parser"]
 
@@ -41,7 +42,7 @@ def build_parser() -> Parser:
     )
     p.add_argument(
         "--workers",
-        type=int,
+        type=integer,
         default=None,
         metavar="N",
         help="worker processes of the embedded LocalCluster (default: the core count)",
@@ -51,34 +52,39 @@ def build_parser() -> Parser:
         metavar="tcp://HOST:PORT",
         help="run on an existing Dask cluster (dask scheduler / dask worker) instead",
     )
-    p.add_argument("--max-cases", type=int, default=None, metavar="N",
+    p.add_argument("--max-cases", type=integer, default=None, metavar="N",
                    help="refuse a spec that expands to more cases (100000)")  # fmt: skip
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line on stderr")
     return p
 
 
-class _Progress:
-    """``done/total, failed, ETA`` on one rewritten stderr line (terminals only)."""
+class _CampaignProgress:
+    """The campaign's ``progress(done, total, failed)`` callback on one stderr line:
+    cases done/total, failures so far and the ETA, drawn by
+    :class:`~comfort_planner.progress.Progress` (terminals only, after about a second)."""
 
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-        self.t0 = time.monotonic()
-        self.first: int | None = None
+    def __init__(self, enabled: bool | None, stream=None) -> None:
+        self._enabled, self._stream = enabled, stream
+        self._bar: Progress | None = None
+        self._first = 0
+        self._t0 = time.monotonic()
 
     def __call__(self, done: int, total: int, failed: int) -> None:
-        if not self.enabled:
-            return
-        if self.first is None:
-            self.first = done
-        ran = done - self.first
-        eta = "?"
+        if self._bar is None:  # resumed cases count as done from the start
+            self._bar = Progress(
+                "campaign", total, stream=self._stream, enabled=self._enabled
+            ).__enter__()
+            self._bar.count, self._first = done, done
+        ran, eta = done - self._first, "?"
         if ran > 0:
-            left = (time.monotonic() - self.t0) / ran * (total - done)
+            left = (time.monotonic() - self._t0) / ran * (total - done)
             eta = f"{int(left // 60)}m{int(left % 60):02d}s"
-        sys.stderr.write(f"\rcampaign: {done}/{total} cases, {failed} failed, ETA {eta}  ")
-        if done == total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        self._bar.advance(done - self._bar.count, note=f"{failed} failed, ETA {eta}")
+
+    def close(self) -> None:
+        """Clear the line."""
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)
 
 
 def _fmt(values: list[float]) -> str:
@@ -137,7 +143,7 @@ def run(args) -> int:
     except SpecError as exc:
         raise UsageError(f"campaign: {exc}") from None
     out = Path(args.out) if args.out else Path(f"{Path(args.spec).stem}-results")
-    progress = _Progress(enabled=not args.quiet and sys.stderr.isatty())
+    progress = _CampaignProgress(enabled=False if args.quiet else None)
     try:
         outcome = run_campaign(
             spec, out, workers=args.workers, scheduler=args.scheduler, progress=progress
@@ -147,6 +153,8 @@ def run(args) -> int:
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         raise UsageError(f"campaign: cannot write {where}{exc.strerror or exc}") from None
+    finally:
+        progress.close()
     print(summary_text(outcome, out))
     if outcome.interrupted:
         print("campaign: interrupted; rerun the same command to resume", file=sys.stderr)

@@ -17,7 +17,17 @@ from pathlib import Path
 
 from smc.cli import add_tracking_options, tracking_options
 
-from ._cli import Parser, UsageError, check_outputs, integer, number, run_main, write_outputs
+from ._cli import (
+    Parser,
+    UsageError,
+    add_limit_options,
+    check_outputs,
+    integer,
+    limits_from_args,
+    number,
+    run_main,
+    write_outputs,
+)
 from .io import parse_number
 from .timing import method_names
 from .trajectory_io import write_trajectory_csv  # moved there; re-exported for old callers
@@ -117,18 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="how toppra and ruckig tune their bounds to the a_w bound: fast or "
         "full (exhaustive search, several times slower)",
     )
-    p.add_argument("--aw-max", type=number, default=0.31, help="per-segment a_w bound, m/s²")
-    p.add_argument("--v-max", type=number, default=1.5, help="speed bound, m/s")
-    p.add_argument("--a-max", type=number, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
-    p.add_argument(
-        "--jerk-max", type=number, default=1.0, help="tangential/lateral jerk bound, m/s³"
-    )
-    p.add_argument(
-        "--k-factor",
-        type=number,
-        default=1.4,
-        help="eq. 15 factor on x and y (the paper's 1.4; ISO comfort uses 1.0)",
-    )
+    add_limit_options(p)
     b = p.add_argument_group("boundary states (default: rest to rest)")
     b.add_argument("--start-speed", type=number, default=0.0, help="speed at the start, m/s")
     b.add_argument(
@@ -162,21 +161,6 @@ def build_parser() -> argparse.ArgumentParser:
         **{d: _Unset(p.get_default(d)) for d in (*track_only, *_CASADI_ONLY)},
     )
     return p
-
-
-def _limits(args):
-    from .limits import Limits
-
-    try:
-        return Limits(
-            aw_max=args.aw_max,
-            v_max=args.v_max,
-            a_max=args.a_max,
-            jerk_max=args.jerk_max,
-            k_factor=args.k_factor,
-        )
-    except ValueError as exc:
-        raise UsageError(f"plan: {exc}") from None
 
 
 def _timing(args):
@@ -325,7 +309,7 @@ def cases(args) -> list:
                 figure_format(fig)
             except FigureFormatError as exc:
                 raise UsageError(f"plan: {exc}") from None
-    limits = _limits(args)
+    limits = limits_from_args(args, "plan")
     timing = _timing(args)
     start, end = _boundary(args)
     try:

@@ -19,7 +19,18 @@ import argparse
 import json
 import sys
 
-from ._cli import EXIT_LIMITS, EXIT_OK, Parser, UsageError, run_main, write_outputs
+from ._cli import (
+    EXIT_LIMITS,
+    EXIT_OK,
+    Parser,
+    UsageError,
+    add_limit_options,
+    check_outputs,
+    limits_from_args,
+    number,
+    run_main,
+    write_outputs,
+)
 
 __all__ = ["main", "build_parser", "run"]
 
@@ -47,34 +58,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--waypoint-tol",
-        type=float,
+        type=number,
         default=0.1,
         help="with --waypoints: largest distance at which a waypoint counts as passed, m",
     )
     p.add_argument("--degrees", action="store_true", help="with --waypoints: theta in degrees")
-    p.add_argument("--aw-max", type=float, default=0.31, help="per-segment a_w bound, m/s²")
-    p.add_argument("--v-max", type=float, default=1.5, help="speed bound, m/s")
-    p.add_argument("--a-max", type=float, default=1.0, help="peak |a_t|, |a_n| bound, m/s²")
-    p.add_argument("--jerk-max", type=float, default=1.0, help="tangential/lateral jerk, m/s³")
-    p.add_argument("--k-factor", type=float, default=1.4, help="eq. 15 factor on x and y")
-    p.add_argument("--rtol", type=float, default=0.02, help="relative tolerance on every bound")
+    add_limit_options(p)
+    p.add_argument("--rtol", type=number, default=0.02, help="relative tolerance on every bound")
     p.add_argument("--report", metavar="JSON", help="write the verdict and every check here")
     return p
-
-
-def _limits(args):
-    from .limits import Limits
-
-    try:
-        return Limits(
-            aw_max=args.aw_max,
-            v_max=args.v_max,
-            a_max=args.a_max,
-            jerk_max=args.jerk_max,
-            k_factor=args.k_factor,
-        )
-    except ValueError as exc:
-        raise UsageError(f"verify: {exc}") from None
 
 
 def _segmentation(args, table):
@@ -142,7 +134,8 @@ def run(args) -> int:
     from .trajectory_io import TrajectoryCSVError, read_trajectory_csv
     from .verification import verify_samples
 
-    limits = _limits(args)
+    check_outputs("verify", [("--report", args.report)], [args.trajectory, args.waypoints])
+    limits = limits_from_args(args, "verify")
     if not (np.isfinite(args.waypoint_tol) and args.waypoint_tol > 0):
         raise UsageError(f"verify: --waypoint-tol must be positive, got {args.waypoint_tol}")
     if not (np.isfinite(args.rtol) and 0 <= args.rtol < 1):

@@ -412,3 +412,27 @@ def test_all_pairs_routes_follow_the_shortest_path():
     assert back.names == ("c", "b", "a") and back.theta[0] == pytest.approx(-1.5707963267948966)
     with pytest.raises(MapError, match="unknown node"):
         parse_map('edges = [["a", "x"]]\n[nodes]\na = [0, 0]\nb = [1, 0]\n', "m.toml")
+
+
+def test_progress_line_counts_failures_and_eta(monkeypatch):
+    import io
+
+    from comfort_planner import progress as prog
+    from comfort_planner.campaign_cli import _CampaignProgress
+
+    monkeypatch.setattr(prog, "DELAY_S", 0.0)
+    monkeypatch.setattr(prog, "INTERVAL_S", 0.0)
+    shown = io.StringIO()
+    bar = _CampaignProgress(enabled=True, stream=shown)
+    bar(2, 6, 0)  # two cases already done (a resume): no ETA yet
+    bar(4, 6, 1)
+    bar.close()
+    text = shown.getvalue()
+    assert "campaign: 2/6" in text and "ETA ?" in text
+    assert "campaign: 4/6" in text and "1 failed, ETA 0m0" in text
+    assert text.endswith("\r")  # the line is cleared at the end
+    quiet = io.StringIO()
+    silent = _CampaignProgress(enabled=None, stream=quiet)  # not a terminal
+    silent(1, 2, 0)
+    silent.close()
+    assert quiet.getvalue() == ""
