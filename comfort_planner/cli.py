@@ -269,8 +269,8 @@ def _fmt_jerk(report: dict) -> str:
 
 def cases(args) -> list:
     """The :class:`~comfort_planner.pipeline.Case` of each method ``plan`` runs."""
+    from .formats import FigureFormatError, figure_format
     from .pipeline import Case
-    from .plots import FigureFormatError, figure_format
 
     track_only = _given(args, getattr(args, "_track_only", ()))
     casadi_only = _given(args, _CASADI_ONLY)
@@ -348,8 +348,8 @@ def run(args) -> int:
     a tracked run that does not settle is printed and written with its verdict, and
     exits 5 after one line on stderr saying why.
     """
+    from .formats import figure_format
     from .pipeline import Status, run_case, worst_status
-    from .plots import figure_format
     from .progress import Progress
 
     results = {}

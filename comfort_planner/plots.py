@@ -25,13 +25,13 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .comfort import ACCELERATION_JUMP_TOL, SegmentComfort, segment_comfort
+from .formats import FIGURE_FORMATS, FigureFormatError, figure_format
 from .trajectory import Trajectory
 
 __all__ = [
@@ -51,43 +51,10 @@ __all__ = [
 ]
 
 #: File-name suffixes a figure can be written as, and the matplotlib format of each.
-FIGURE_FORMATS: Mapping[str, str] = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 # Metadata left out so an unchanged figure is rewritten byte for byte.
 _NO_STAMP = {"png": {"Software": None}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
 _LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}
-
-
-class FigureFormatError(ValueError):
-    """A figure file name whose suffix is not one of :data:`FIGURE_FORMATS`."""
-
-
-def figure_format(path: str | os.PathLike) -> str:
-    """The matplotlib format for a figure file name, from its suffix.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The destination, e.g. ``"plan.svg"``.
-
-    Returns
-    -------
-    str
-        ``"png"``, ``"svg"`` or ``"pdf"``.
-
-    Raises
-    ------
-    FigureFormatError
-        If the suffix (case-insensitive) is none of ``.png``, ``.svg``, ``.pdf``.
-    """
-    suffix = Path(path).suffix.lower()
-    try:
-        return FIGURE_FORMATS[suffix]
-    except KeyError:
-        got = f"'{suffix}'" if suffix else "no suffix"
-        raise FigureFormatError(
-            f"{os.fspath(path)}: cannot write a figure with {got}; use .png, .svg or .pdf"
-        ) from None
 
 
 def save_figure(

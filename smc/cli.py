@@ -509,7 +509,7 @@ def run(args: argparse.Namespace) -> int:
 
     fmt = None
     if args.plot:  # the extension decides the format; others refused before any work
-        from comfort_planner.plots import FigureFormatError, figure_format
+        from comfort_planner.formats import FigureFormatError, figure_format
 
         try:
             fmt = figure_format(args.plot)
