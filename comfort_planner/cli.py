@@ -354,9 +354,11 @@ def run(args) -> int:
 
     results = {}
     all_cases = cases(args)
-    with Progress("plan", total=len(all_cases)) as progress:
+    # Ticking: one long stage (an 800-waypoint solve, 100 trials) still shows it runs.
+    with Progress("plan", total=len(all_cases), tick=True) as progress:
         for i, case in enumerate(all_cases):
-            result = run_case(case)
+            name = case.method_name
+            result = run_case(case, stage=lambda st, m=name: progress.advance(0, f"{m}: {st}"))
             if result.status is Status.BAD_INPUT:
                 raise UsageError(f"plan: {result.error}")
             if result.status is Status.PLANNER_FAILED:

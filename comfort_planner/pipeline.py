@@ -291,12 +291,16 @@ class CaseResult:
         return first[0].settle_time_s if first else None
 
 
-def run_case(case: Case) -> CaseResult:
+def run_case(case: Case, stage=None) -> CaseResult:
     """Run one case through the whole pipeline.
 
     Parameters
     ----------
     case : Case
+        What to run.
+    stage : callable, optional
+        Called with the name of each stage as it starts (``"path"``, ``"timing"``,
+        ``"verification"``, ``"obstacles"``, ``"tracking"``), e.g. to show progress.
 
     Returns
     -------
@@ -318,8 +322,10 @@ def run_case(case: Case) -> CaseResult:
         )
 
     source = case.route_source
+    stage = stage if stage is not None else (lambda name: None)
     # --- inputs ------------------------------------------------------------------
     try:
+        stage("path")
         route, path = _route_and_path(case)
         partial["route"] = route
         _size(case, path)  # before allocating: grid intervals and samples (sizing.py)
@@ -337,6 +343,7 @@ def run_case(case: Case) -> CaseResult:
         from .path import PathError
         from .stops import parameterize_with_stops, stops_from_route
 
+        stage("timing")
         try:  # boundary states and the route's stops (boundary.py, stops.py)
             traj = parameterize_with_stops(
                 path, case.limits, method, case.start, case.end, stops_from_route(route)
@@ -346,11 +353,13 @@ def run_case(case: Case) -> CaseResult:
         except (PathError, ValueError) as exc:
             return done(Status.BAD_INPUT, f"{source}: {_one_line(exc)}")
         partial["trajectory"] = traj
+        stage("verification")
         verification, report = _verify_and_report(traj, case.dt)
         partial["verification"], partial["report"] = verification, report
         if obstacles is not None:
             from .footprint import sweep
 
+            stage("obstacles")
             swept = sweep(traj.sample(case.dt), obstacles, segment_names=path.segment_names)
             partial["clearance"] = swept
             report["obstacles"] = swept.as_dict()
@@ -366,6 +375,7 @@ def run_case(case: Case) -> CaseResult:
     track_failure = None
     if case.track is not None:
         try:
+            stage("tracking" if case.trials == 1 else f"tracking ({case.trials} trials)")
             tracking = _track(traj, case)
             partial["tracking"] = tracking
             report["track"] = tracking.report()

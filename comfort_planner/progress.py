@@ -15,6 +15,7 @@ within :data:`DELAY_S` seconds, so quick runs stay silent.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from typing import TextIO
 
@@ -46,6 +47,10 @@ class Progress:
     enabled : bool or None
         ``None`` (default): print only if ``stream`` is a terminal (``isatty()``).
         ``True``/``False`` force it on or off.
+    tick : bool
+        Also redraw every :data:`INTERVAL_S` from a background thread (with the elapsed
+        time and the last note), so one long step without :meth:`advance` calls — a
+        solve, a simulation — still shows that work goes on. Only when enabled.
 
     Examples
     --------
@@ -63,6 +68,7 @@ class Progress:
         *,
         stream: TextIO | None = None,
         enabled: bool | None = None,
+        tick: bool = False,
     ) -> None:
         if total is not None and total < 0:
             raise ValueError(f"total must be non-negative or None, got {total}")
@@ -75,6 +81,11 @@ class Progress:
         self._last_draw: float | None = None
         self._width = 0
         self._active = False
+        self._tick = bool(tick)
+        self._note = ""
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
 
     def __enter__(self) -> Progress:
         if self._stream is None:
@@ -87,13 +98,26 @@ class Progress:
                 self._enabled = False
         self._start = _now()
         self._active = True
+        if self._tick and self._enabled:
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._ticker, daemon=True)
+            self._thread.start()
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        self._active = False
-        if self._width:
-            self._write("\r" + " " * self._width + "\r")
-            self._width = 0
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
+            self._thread = None
+        with self._lock:
+            self._active = False
+            if self._width:
+                self._write("\r" + " " * self._width + "\r")
+                self._width = 0
+
+    def _ticker(self) -> None:
+        while not self._stop.wait(INTERVAL_S):
+            self.advance(0, self._note)
 
     @property
     def elapsed(self) -> float:
@@ -110,16 +134,18 @@ class Progress:
         note : str
             Short text shown after the count (e.g. the item just finished).
         """
-        self.count += n
-        if not (self._active and self._enabled):
-            return
-        now = _now()
-        if now - self._start < DELAY_S:
-            return
-        if self._last_draw is not None and now - self._last_draw < INTERVAL_S:
-            return
-        self._last_draw = now
-        self._draw(note, now - self._start)
+        with self._lock:
+            self.count += n
+            self._note = note
+            if not (self._active and self._enabled):
+                return
+            now = _now()
+            if now - self._start < DELAY_S:
+                return
+            if self._last_draw is not None and now - self._last_draw < INTERVAL_S:
+                return
+            self._last_draw = now
+            self._draw(note, now - self._start)
 
     def _draw(self, note: str, elapsed: float) -> None:
         count = f"{self.count}/{self.total}" if self.total is not None else f"{self.count}"

@@ -522,7 +522,13 @@ def run(args: argparse.Namespace) -> int:
     )
     options = tracking_options(args, route_path=args.trajectory)
     reference = read_trajectory_csv(args.trajectory, degrees=args.degrees)
-    outcome = run_tracking(reference, options, args.trials)
+    from comfort_planner.progress import Progress
+
+    with Progress("track", total=1, tick=True) as progress:  # a line only if it takes > 1 s
+        runs = f"{args.trials} trials as one batch" if args.trials > 1 else "one run"
+        progress.advance(0, f"simulating {runs}")
+        outcome = run_tracking(reference, options, args.trials)
+        progress.advance(1, "done")
     result = first_run(outcome)
     outputs = []
     if args.output:

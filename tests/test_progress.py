@@ -85,3 +85,22 @@ def test_defaults_to_stderr_and_survives_a_closed_stream(clock, capsys):
 def test_rejects_negative_total():
     with pytest.raises(ValueError, match="total"):
         Progress("x", -1)
+
+
+def test_ticking_redraws_during_one_long_step(monkeypatch):
+    """With tick=True a long step without advance() calls still shows elapsed time."""
+    import time
+
+    monkeypatch.setattr(progress, "DELAY_S", 0.0)
+    monkeypatch.setattr(progress, "INTERVAL_S", 0.02)
+    out = _Tty()
+    with Progress("plan", 1, stream=out, tick=True) as p:
+        p.advance(0, "casadi: timing")
+        time.sleep(0.25)  # one long stage: only the ticker draws
+        drawn = out.getvalue().count("casadi: timing")
+    assert drawn >= 3
+    assert out.getvalue().endswith("\r")  # cleared at the end, thread stopped
+    quiet = io.StringIO()  # not a terminal: no thread, nothing printed
+    with Progress("plan", 1, stream=quiet, tick=True) as p:
+        time.sleep(0.05)
+    assert quiet.getvalue() == "" and p._thread is None
