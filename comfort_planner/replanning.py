@@ -167,6 +167,7 @@ def replan(
     method: TimeParameterizer | None = None,
     horizon: float | None = None,
     end: PathState | None | str = "keep",
+    certify: bool = True,
 ) -> Trajectory:
     """Re-time the motion from the state of ``trajectory`` at clock ``t`` (s).
 
@@ -188,6 +189,13 @@ def replan(
         reaches the end of the path), m.
     end : PathState or None
         End state; default that of ``trajectory`` (free inside a horizon).
+    certify : bool
+        Certified or refused (default): the tail passes the independent
+        :func:`~comfort_planner.verify`, or :class:`PlanningError` (status ``"limits"``)
+        names what fails. One check is left to the planner: the a_w of a first segment
+        the chair is already in, which holds only together with the part already driven
+        (CasADi's a_w row includes it; verify the :func:`splice` to judge it from
+        samples). ``False`` returns the tail unchecked, ``info["certified"]`` False.
 
     Returns
     -------
@@ -245,7 +253,27 @@ def replan(
     info = dict(tail.info)
     info["replanned_at"] = {"t": ms.t, "s": ms.s, "v": ms.state.v, "a": ms.state.a}
     info["aw_prior"] = list(prior)
-    return replace(tail, profile=tail.profile.shifted(ms.t - tail.profile.start_time), info=info)
+    info["certified"] = certify
+    tail = replace(tail, profile=tail.profile.shifted(ms.t - tail.profile.start_time), info=info)
+    if certify:
+        _certify_tail(tail, partial_first=prior[0] > 0.0)
+    return tail
+
+
+def _certify_tail(tail: Trajectory, partial_first: bool) -> None:
+    """Raise :class:`PlanningError` naming every limit the tail fails, except the a_w of a
+    first segment that started before the tail (``partial_first``; see :func:`replan`)."""
+    from .timing import PlanningError
+    from .verification import verify
+
+    first = f"a_w {tail.path.segment_names[0]}"
+    bad = [c for c in verify(tail).failures() if not (partial_first and c.name == first)]
+    if bad:
+        raise PlanningError(
+            f"{tail.method}: the re-planned motion fails the independent verification: "
+            + "; ".join(c.describe() for c in bad),
+            status="limits",
+        )
 
 
 def splice(prefix: Trajectory, tail: Trajectory) -> Trajectory:
