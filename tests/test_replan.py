@@ -146,3 +146,20 @@ def test_bad_replan_times_raise(al):
     for t in (-1.0, traj.duration, traj.duration + 1.0):
         with pytest.raises(ValueError, match="outside"):
             cp.replan(traj, t)
+
+
+def test_replan_refuses_a_tail_outside_the_limits(al):
+    """Certified or refused: toppra's acceleration jumps (unbounded jerk; it also cannot
+    start from the chair's acceleration) get no re-planned tail through."""
+    from comfort_planner._tuning import RatioSearch, TuningStrategy
+    from comfort_planner.toppra_timing import ToppraTiming
+
+    _, _, traj = al
+    toppra = ToppraTiming(
+        grid_intervals=60, strategy=TuningStrategy.PER_SEGMENT, lateral_ratio=RatioSearch(fixed=2.0)
+    )
+    with pytest.raises(PlanningError) as err:
+        cp.replan(traj, 20.0, method=toppra, horizon=15.0)
+    assert err.value.status == "limits" and "jerk" in str(err.value)
+    flagged = cp.replan(traj, 20.0, method=toppra, horizon=15.0, certify=False)
+    assert flagged.info["certified"] is False and not verify(flagged).ok
