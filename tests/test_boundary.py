@@ -84,6 +84,17 @@ def test_casadi_meets_the_boundary_states_exactly(start, end):
     assert traj.start == start and traj.end == end
 
 
+def _refusal_is_expected(exc, problems, v, a):
+    """A refusal is right when the boundary checks name a problem (or IPOPT finds the
+    boundary infeasible); the one verification refusal accepted otherwise is the known
+    limitation of a slow, hard-braking start (the NLP keeps v ≥ 0 only at the nodes and
+    mid-interval, so the speed can dip below 0 inside the first interval)."""
+    if problems or exc.status == "infeasible_boundary":
+        assert exc.status == "infeasible_boundary" and str(exc), str(exc)
+        return
+    assert exc.status == "limits" and a < 0.0 and v < 0.3, str(exc)
+
+
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     v=st.floats(0.0, 1.6),
@@ -93,14 +104,13 @@ def test_casadi_meets_the_boundary_states_exactly(start, end):
 def test_random_start_states_are_met_or_refused(v, a, v_end):
     start = PathState(v, a)
     end = None if v_end is None else PathState(v_end, 0.0)
+    problems = boundary_problems(PATH, LIMITS, start, end)
     try:
         traj = cp.time_parameterize(PATH, LIMITS, start=start, end=end)
     except PlanningError as exc:
-        # Either the boundary cannot be met (named), or what the planner found was
-        # refused by the independent verification (certified or refused; named too).
-        assert exc.status in ("infeasible_boundary", "limits"), str(exc)
-        assert str(exc)  # names the reason
+        _refusal_is_expected(exc, problems, v, a)
         return
+    assert not problems, problems  # a boundary found infeasible is never planned
     (v0, a0), (v1, _) = _end_speeds(traj)
     assert v0 == pytest.approx(v, abs=1e-3)
     assert a0 == pytest.approx(a, abs=2e-2)

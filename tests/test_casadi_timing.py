@@ -192,17 +192,14 @@ class _SpikePath:
 def test_kappa_spike_between_samples_is_bounded_or_refused():
     """The planner's own check sees a κ' spike narrower than its uniform samples.
 
-    Certified or refused: either the result keeps the lateral jerk everywhere (dense
-    exact samples of the output, every 0.1 mm of arc length near the spike) and passes
-    the independent verification, or planning fails with PlanningError naming a limit.
+    The adaptive samples find the spike, the NLP bounds it: the result keeps the lateral
+    jerk everywhere (dense exact samples of the output, every 0.1 mm of arc length near
+    the spike) and passes the independent verification (the uniform samples alone
+    returned a lateral jerk of 3.0 against 1.0 here).
     """
     path = _SpikePath()
     limits = Limits()
-    try:
-        traj = CasadiTiming().parameterize(path, limits)
-    except PlanningError as exc:
-        assert "limit" in str(exc) or "verification" in str(exc)
-        return
+    traj = CasadiTiming().parameterize(path, limits)
     assert verify(traj).ok
     near = np.linspace(path.s0 - 0.02, path.s0 + 0.02, 401)
     smp = traj.at(traj.profile.time_at(near))

@@ -447,7 +447,19 @@ def test_sigterm_in_a_real_plan_process(tmp_path):
     """A plan process killed with SIGTERM while it works leaves no temporary file."""
     out = tmp_path / "t.csv"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "comfort_planner.cli", AL, "-o", str(out), "--method", "all"],
+        # --tuning full takes > 10 s here, so the signal always arrives while it works.
+        [
+            sys.executable,
+            "-m",
+            "comfort_planner.cli",
+            AL,
+            "-o",
+            str(out),
+            "--method",
+            "all",
+            "--tuning",
+            "full",
+        ],  # fmt: skip
         stderr=subprocess.PIPE,
         text=True,
     )
@@ -458,9 +470,8 @@ def test_sigterm_in_a_real_plan_process(tmp_path):
     except subprocess.TimeoutExpired:  # pragma: no cover
         proc.kill()
         pytest.fail("plan ignored SIGTERM")
-    assert proc.returncode in (0, 130, -signal.SIGTERM), err
-    if proc.returncode == 130:
-        assert "interrupted" in err
+    assert proc.returncode == 130, err  # handled like Ctrl-C, not killed by the signal
+    assert "interrupted" in err and not out.exists()
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.endswith((".tmp", ".bak"))]
     assert leftovers == []
 

@@ -30,6 +30,7 @@ def test_commands_reach_the_drives_latency_periods_later(path1):
     w_r = (sim.v_c + half * sim.omega_c) / ROBCHAIR.wheel_radius_m
     peak = np.maximum(np.abs(w_r), np.abs((sim.v_c - half * sim.omega_c) / 0.175))
     unscaled = peak[0, :-n_lat] <= ROBCHAIR.wheel_speed_max
+    assert unscaled.mean() > 0.9  # the comparison below is not over an empty set
     assert np.allclose(sim.wheel_ref_right[0, n_lat:][unscaled], w_r[0, :-n_lat][unscaled])
 
 

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 import comfort_planner as cp
 from comfort_planner import PlanningError, Stop, verify
 from comfort_planner._tuning import RatioSearch, TuningStrategy
+from comfort_planner.boundary import boundary_problems
 from comfort_planner.geometry import check_path
 from comfort_planner.path import PathError
 from comfort_planner.ruckig_timing import RuckigTiming
@@ -127,10 +128,7 @@ def test_curvature_jumps_stop_the_chair(method):
         if method == "casadi"
         else RuckigTiming(strategy=TuningStrategy.PER_SEGMENT, lateral_ratio=RatioSearch(fixed=2.0))
     )
-    try:
-        traj = cp.time_parameterize(path, method=timing)
-    except PlanningError:  # refusing is allowed; passing outside the limits is not
-        return
+    traj = cp.time_parameterize(path, method=timing)  # both methods plan it (measured)
     assert traj.stops == pytest.approx((4.0, 4.0 + np.pi))
     for s in traj.stops:
         t = traj.profile.time_at(np.array([s]))[0]
@@ -161,12 +159,15 @@ def test_a_kink_raises_naming_the_arc_length():
 def test_random_start_states_with_stops(v, a, stop_at, dwell):
     start = cp.PathState(v, a)
     stops = [Stop(k, dwell) for k in sorted(stop_at)]
+    problems = boundary_problems(PATH, cp.Limits(), start, cp.REST)
     try:
         traj = cp.time_parameterize(PATH, start=start, stops=stops)
     except PlanningError as exc:
-        # Either the boundary cannot be met (named), or what the planner found was
-        # refused by the independent verification (certified or refused; named too).
-        assert exc.status in ("infeasible_boundary", "limits"), str(exc)
+        # Named infeasibility, or the documented slow hard-braking start (test_boundary).
+        if problems or exc.status == "infeasible_boundary":
+            assert exc.status == "infeasible_boundary", str(exc)
+        else:
+            assert exc.status == "limits" and a < 0.0 and v < 0.3, str(exc)
         return
     first = traj.at(np.array([0.0, 1e-4]))
     chord = np.hypot(np.diff(first.x), np.diff(first.y))[0] / 1e-4

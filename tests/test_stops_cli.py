@@ -58,6 +58,9 @@ def test_start_and_free_end_speed(tmp_path, capsys):
     # Speed from the sampled positions (chords), not from the v column.
     chord = np.hypot(np.diff(data["x"]), np.diff(data["y"])) / np.diff(data["t"])
     assert chord[0] == pytest.approx(0.8 + 0.1 * 0.005, abs=2e-3)
+    # Acceleration from the chords too: --start-accel 0.1 shows (0 would fail this).
+    dt = data["t"][1] - data["t"][0]
+    assert (chord[1] - chord[0]) / dt == pytest.approx(0.1, abs=2e-2)
     assert chord[-1] > 0.2  # a free end: still moving
 
 

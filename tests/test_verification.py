@@ -173,16 +173,19 @@ def test_a_w_analytic_on_a_circle():
 
 
 def test_a_w_is_judged_per_segment():
-    # Two segments: the first carries the acceleration phase. A bound between the two
-    # segments' a_w fails exactly one of them, and names it.
-    samples = _motion(*STRAIGHT)
-    res = _check(_limits(aw_max=100.0), *samples)
+    # Two uneven segments: the first quarter of the length carries most of the
+    # acceleration, the rest cruises and brakes. A bound between the two segments' a_w
+    # fails exactly that one, and names it (a single whole-trip a_w reported under every
+    # name would fail both or neither).
+    t, x, y, th, _ = _motion(*STRAIGHT)
+    seg = (x > 0.25 * x[-1]).astype(int)
+    res = _check(_limits(aw_max=100.0), t, x, y, th, seg)
     a, b = res.get("a_w AB").value, res.get("a_w BC").value
-    assert a == pytest.approx(b, rel=0.05)  # symmetric motion
-    res = _check(_limits(aw_max=min(a, b) / OVER), *samples)
-    assert not res.get("a_w AB").ok and not res.get("a_w BC").ok
-    assert "a_w AB" in res.describe() and "a_w BC" in res.describe()
-    assert _check(_limits(aw_max=max(a, b) / UNDER), *samples).ok
+    assert a > 1.1 * b  # the segments really differ
+    res = _check(_limits(aw_max=0.5 * (a + b)), t, x, y, th, seg)
+    assert not res.get("a_w AB").ok and res.get("a_w BC").ok
+    assert "a_w AB" in res.describe() and "a_w BC" not in res.describe()
+    assert _check(_limits(aw_max=max(a, b) / UNDER), t, x, y, th, seg).ok
 
 
 def test_heading_check_catches_a_heading_off_the_direction_of_travel():
