@@ -890,6 +890,10 @@ _PER_INTERVAL = 8
 _DK_TOL = 2e-3
 #: Deepest bisection of a base sub-interval (3 cm / 2^16 ≈ 0.5 µm at the default grid).
 _MAX_DEPTH = 16
+#: Most refined curvature samples, as a multiple of the uniform ones (a spike next to
+#: every waypoint takes a few dozen; a path whose κ' never resolves is refused instead of
+#: doubling its samples at every depth).
+_MAX_REFINED = 64
 
 _CURVATURE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -950,9 +954,18 @@ class _CurvatureSamples:
         chord = (khi - klo) / (hi - lo)
         keep = np.abs(chord - 0.5 * (dlo + dhi)) > _DK_TOL
         lo, hi, klo, khi, dlo, dhi, iv = (a[keep] for a in (lo, hi, klo, khi, dlo, dhi, iv))
+        budget, added = _MAX_REFINED * base.size, 0
         for _ in range(_MAX_DEPTH):
             if lo.size == 0:
                 break
+            added += lo.size
+            if added > budget:  # sized before it is evaluated: a path κ' never resolves
+                raise PlanningError(
+                    f"the path's curvature derivative κ' is not resolved by {budget} refined "
+                    f"samples ({_MAX_REFINED}× the {base.size} uniform ones): it oscillates "
+                    "faster than the grid can follow; smooth the path or use a finer --ds",
+                    status="curvature_unresolved",
+                )
             width = hi - lo
             mid = 0.5 * (lo + hi)
             gm = path.evaluate(mid)

@@ -398,10 +398,19 @@ def check_path(
     ------
     comfort_planner.path.PathError
         At the first kink, naming its arc length; or if the path has non-finite values.
+    comfort_planner.sizing.SizeError
+        If the path needs more than :data:`~comfort_planner.sizing.MAX_SAMPLES` samples
+        (sized before they are allocated).
     """
     from .path import PathError
+    from .sizing import MAX_SAMPLES, SizeError
 
     length = float(path.length)
+    if not (np.isfinite(length) and step > 0.0) or length / step > MAX_SAMPLES:
+        raise SizeError(
+            f"the path is {length:.6g} m long: checking it every {step:g} m needs more than "
+            f"the maximum {MAX_SAMPLES} samples; split the path"
+        )
     n = max(int(np.ceil(length / step)), 2)
     s = np.linspace(0.0, length, n + 1)
     g = path.evaluate(s)

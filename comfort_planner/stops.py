@@ -91,9 +91,14 @@ def parameterize_with_stops(
         If a leg cannot be timed or a boundary state cannot be met.
     ValueError
         If a stop names a waypoint the path does not have, or conflicts with ``start``.
+    comfort_planner.sizing.SizeError
+        If even a trip at top speed would need more samples than the documented maximum.
     """
+    from .sizing import check_trip
+
     bounds = np.asarray(path.segment_bounds, dtype=float)
     length = float(path.length)
+    check_trip(length, limits.v_max, 0.01)  # before any leg: verification samples at 10 ms
     n_wp = bounds.size
     dwell_at: dict[float, float] = {}
     for st in stops:

@@ -232,3 +232,26 @@ def test_straight_route_has_no_curved_node_rows():
     assert new.duration == pytest.approx(old.duration, rel=1e-9)
     assert new.info["iterations"] == old.info["iterations"]
     assert verify(new).ok
+
+
+def test_unresolvable_curvature_is_refused_not_sampled_without_end():
+    """A κ that oscillates faster than any grid: the adaptive samples are sized first."""
+    from comfort_planner.geometry import PathSample
+
+    class Oscillating:
+        length, segment_bounds, segment_names = 2.0, np.array([0.0, 2.0]), ("AB",)
+
+        def evaluate(self, q):
+            q, w = np.clip(np.asarray(q, dtype=float), 0.0, 2.0), 2e4
+            return PathSample(
+                s=q,
+                x=q,
+                y=np.zeros_like(q),
+                theta=-0.005 * np.cos(w * q) / w,
+                kappa=0.005 * np.sin(w * q),
+                dkappa=0.005 * w * np.cos(w * q),
+            )
+
+    with pytest.raises(PlanningError) as err:
+        CasadiTiming().parameterize(Oscillating(), Limits())
+    assert err.value.status == "curvature_unresolved" and "κ'" in str(err.value)
