@@ -203,7 +203,12 @@ class TrackGrid:
             init_error=tuple(values["init_error"]),
             seed=values["seed"],
             extra_time=values["extra_time"],
-            plant=PlantParameters(errors=errors),
+            # The chair plan and track simulate (smc.cli._plant): realistic unless ideal.
+            plant=(
+                PlantParameters(errors=errors)
+                if values["odometry_errors"] == "ideal"
+                else PlantParameters.realistic(errors)
+            ),
         )
         mode = NavigationMode(values.get("navigation", "odometry"))
         if mode is NavigationMode.ODOMETRY:

@@ -328,7 +328,7 @@ def run_case(case: Case, stage=None) -> CaseResult:
         stage("path")
         route, path = _route_and_path(case)
         partial["route"] = route
-        _size(case, path)  # before allocating: grid intervals and samples (sizing.py)
+        _size(case, path, route)  # before allocating: grid intervals and samples (sizing.py)
         obstacles = _obstacles(case.obstacles)
         method = _method(case)
     except _BadInput as exc:
@@ -337,6 +337,7 @@ def run_case(case: Case, stage=None) -> CaseResult:
         return done(Status.BAD_INPUT, f"{source}: unexpected {type(exc).__name__}: {exc}")
     name = case.method_name
     # --- timing, verification, report, sweep ---------------------------------------
+    from .sizing import SizeError
     from .timing import PlanningError
 
     try:
@@ -367,6 +368,8 @@ def run_case(case: Case, stage=None) -> CaseResult:
                 return done(
                     Status.COLLISION, f"{source}: {name}: {swept.first_collision.describe()}"
                 )
+    except SizeError as exc:  # work beyond a documented maximum is bad input (exit 2)
+        return done(Status.BAD_INPUT, f"{source}: {name}: {_one_line(exc)}")
     except Exception as exc:  # noqa: BLE001
         return done(
             Status.PLANNER_FAILED, f"{source}: {name}: unexpected {type(exc).__name__}: {exc}"
@@ -469,14 +472,19 @@ def _cached_path(route, options):
     return smooth_path(route) if options is None else smooth_path(route, options)
 
 
-def _size(case: Case, path) -> None:
-    """Refuse work beyond the documented maxima of :mod:`comfort_planner.sizing`."""
-    from .sizing import SizeError, check_grid, check_trip
+def _size(case: Case, path, route) -> None:
+    """Refuse work beyond the documented maxima of :mod:`comfort_planner.sizing`: the
+    grid, and the samples of the shortest possible trip (top speed) plus its dwells."""
+    from .sizing import SizeError, check_grid, check_samples, check_trip
 
     try:
         if case.method == "casadi":
             check_grid(float(path.length), case.timing.ds)
         check_trip(float(path.length), case.limits.v_max, case.dt)
+        dwell = float(sum(w.dwell_s for w in route.waypoints))
+        if dwell > 0.0:
+            t_min = float(path.length) / case.limits.v_max + dwell
+            check_samples(t_min, min(case.dt, 0.01), "the trip with its dwells")
     except SizeError as exc:
         raise _BadInput(f"{case.route_source}: {exc}") from None
 
@@ -552,9 +560,24 @@ def _track(traj: Trajectory, case: Case):
     from smc.track import track_trajectory
 
     ref = Reference.from_trajectory(traj, case.dt)
+    options = _with_plan_limits(case.track, case.limits)
     if case.trials == 1:
-        return track_trajectory(ref, case.track)
-    return run_trials(ref, case.track, case.trials)
+        return track_trajectory(ref, options)
+    return run_trials(ref, options, case.trials)
+
+
+def _with_plan_limits(options: TrackOptions, limits: Limits) -> TrackOptions:
+    """``options`` judged by the plan's own limits: the tracked a_w with its k factor
+    against its a_w bound, and the recovery's acceleration bounded by its a_max (what
+    ``plan --track`` sets from its options; here for every caller, a campaign too)."""
+    import dataclasses
+
+    return dataclasses.replace(
+        options,
+        k_factor=limits.k_factor,
+        thresholds=dataclasses.replace(options.thresholds, aw_max=limits.aw_max),
+        smtt_gains=dataclasses.replace(options.smtt_gains, accel_limit=limits.a_max),
+    )
 
 
 @dataclass(frozen=True)
@@ -579,7 +602,10 @@ def _driven_sweeps(traj: Trajectory, tracking, obstacles, segment_names) -> tupl
 
     out = []
     for result in _tracks(tracking):
-        sim, run = result.simulation, getattr(result, "run", 0)
+        sim = result.simulation
+        # A trial's simulation is its own batch of one (``run`` indexes the shared
+        # estimator, not this array); a whole batch is indexed by its run.
+        run = 0 if sim.x_true.shape[0] == 1 else getattr(result, "run", 0)
         t = np.asarray(sim.t, dtype=float)
         ref = traj.at(np.clip(t + traj.start_time, traj.start_time, traj.end_time))
         poses = _DrivenPoses(

@@ -145,10 +145,15 @@ def check_samples(duration_s: float, dt_s: float, what: str = "the trajectory") 
         raise SizeError(f"cannot sample {what} of {duration_s!r} s at dt = {dt_s!r} s")
     n = duration_s / dt_s
     if n > MAX_SAMPLES:
+        need = duration_s / MAX_SAMPLES
+        hint = (  # --dt goes up to 1 s (and the verification always samples at 10 ms)
+            f"use --dt {_round_up(need)} or more, or a shorter route"
+            if need <= 1.0 and dt_s != 0.01
+            else "shorten the route or its dwells"
+        )
         raise SizeError(
-            f"{what} lasts {duration_s:.6g} s: at --dt {dt_s:g} s that is {n:.3g} samples, "
-            f"more than the maximum {MAX_SAMPLES}; use --dt {_round_up(duration_s / MAX_SAMPLES)}"
-            " or more, or a shorter route"
+            f"{what} lasts {duration_s:.6g} s: at {dt_s:g} s steps that is {n:.3g} samples, "
+            f"more than the maximum {MAX_SAMPLES}; {hint}"
         )
     return math.floor(n) + 2
 

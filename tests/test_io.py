@@ -220,7 +220,10 @@ def test_sizing_messages_name_the_figure_and_the_fix():
     with pytest.raises(sizing.SizeError, match=r"use --ds 0\.5 or more"):
         sizing.check_grid(10_000.0, 0.25)
     assert sizing.check_grid(10.0, 0.25) == 40
-    with pytest.raises(sizing.SizeError, match="use --dt"):
+    with pytest.raises(sizing.SizeError, match=r"use --dt 0\.1 or more"):
+        sizing.check_samples(1e5, 0.05)
+    # No --dt can help (it goes up to 1 s): the advice says what can.
+    with pytest.raises(sizing.SizeError, match="shorten the route or its dwells"):
         sizing.check_samples(1e9, 0.01)
     with pytest.raises(sizing.SizeError, match="obstacle vertices"):
         sizing.check_vertices(sizing.MAX_OBSTACLE_VERTICES + 1, "map.wkt")

@@ -176,3 +176,21 @@ def test_driven_footprint_is_judged_not_only_the_plan(route_file):
     assert "driven (true pose" in off.error
     assert off.clearance.first_collision is None  # the plan itself was clear
     assert off.driven_clearance[0].first_collision is not None
+
+
+def test_driven_footprint_with_trials_and_the_plan_limits_judge_tracking(route_file):
+    """Every trial's driven pose is swept; the tracked a_w is judged by the case's limits."""
+    from smc.track import TrackOptions
+
+    walls = Obstacles((box(-0.6, 0.55, 0.6, 1.2), box(-0.6, -1.2, 0.6, -0.55)), ("l", "r"))
+    three = run_case(Case(route_file, obstacles=walls, track=TrackOptions(), trials=3))
+    assert three.ok, three.error
+    assert len(three.driven_clearance) == 3
+    assert all(d.first_collision is None for d in three.driven_clearance)
+    # A plan under a_w 0.2 with k = 1: the tracker is judged against 0.2 with k = 1, not
+    # the TrackOptions defaults (0.31, 1.4).
+    lim = Limits(aw_max=0.2, k_factor=1.0)
+    res = run_case(Case(route_file, limits=lim, track=TrackOptions()))
+    verdict = res.report["track"]["verdict"]
+    assert verdict["thresholds"]["aw_max"] == 0.2
+    assert res.tracking.options.k_factor == 1.0
