@@ -404,7 +404,8 @@ def run(args) -> int:
     if tracks:
         from smc.cli import first_run
 
-        track_main = first_run(tracks[names[0]])
+        # The first method's run (or, if its tracking failed, the first that ran).
+        track_main = first_run(tracks.get(names[0]) or next(iter(tracks.values())))
     outputs = []
     csv_files = []
     if args.output and not collided:
@@ -418,11 +419,11 @@ def run(args) -> int:
         stacked = track_main if tracks and not args.track_plot else None
         fmt = figure_format(args.plot)
         outputs.append((args.plot, lambda f: _save_plot(trajs, route, f, fmt, stacked, sweep_main)))
-    if args.track_output and track_main is not None:
+    if args.track_output and track_main is not None and not collided:
         from smc.track import write_track_csv
 
         outputs.append((args.track_output, lambda f: write_track_csv(track_main, f)))
-    if args.track_plot and track_main is not None:
+    if args.track_plot and track_main is not None and not collided:
         outputs.append(
             (args.track_plot, lambda f: _save_track_plot(track_main, f, args.track_plot))
         )

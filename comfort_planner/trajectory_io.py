@@ -160,6 +160,8 @@ def write_trajectory_csv(traj: Trajectory, path: str | os.PathLike, dt: float = 
 #: Most data rows :func:`read_trajectory_csv` reads by default (2.8 h at 100 Hz); the
 #: table is sized before it is read, so no file can exhaust the memory.
 MAX_ROWS = 1_000_000
+#: Largest trajectory CSV read, bytes (regular files only, never a FIFO or device).
+MAX_TRAJECTORY_BYTES = 64 * 1024 * 1024
 
 
 def read_trajectory_csv(
@@ -192,20 +194,26 @@ def read_trajectory_csv(
         a finite number, a wrong field count, fewer than two or more than ``max_rows``
         rows, times that do not increase.
     """
+    import io
+
+    from .io import InputError, read_input_text
+
     p = Path(path)
+    if not p.exists():
+        raise TrajectoryCSVError(p, "no such file")
+    if p.is_dir():
+        raise TrajectoryCSVError(p, "is a directory, not a CSV file")
+    try:  # a regular file of bounded size (a FIFO or /dev/zero is refused, never read)
+        text = read_input_text(p, MAX_TRAJECTORY_BYTES, "trajectory CSV")
+    except InputError as exc:
+        msg, prefix = str(exc), f"{os.fspath(p)}: "
+        raise TrajectoryCSVError(p, msg[len(prefix) :] if msg.startswith(prefix) else msg) from None
     try:
-        with p.open(newline="", encoding="utf-8-sig") as f:
-            columns, lines = _parse(p, csv.reader(f), tuple(required), max_rows)
-    except FileNotFoundError:
-        raise TrajectoryCSVError(p, "no such file") from None
-    except IsADirectoryError:
-        raise TrajectoryCSVError(p, "is a directory, not a CSV file") from None
-    except UnicodeDecodeError:
-        raise TrajectoryCSVError(p, "not a text (UTF-8) file") from None
+        columns, lines = _parse(
+            p, csv.reader(io.StringIO(text, newline="")), tuple(required), max_rows
+        )
     except csv.Error as exc:
         raise TrajectoryCSVError(p, f"malformed CSV: {exc}") from None
-    except OSError as exc:
-        raise TrajectoryCSVError(p, f"cannot read: {exc.strerror or exc}") from None
     if "t" in required:
         t = columns["t"]
         bad = np.flatnonzero(~(np.diff(t) > 0.0))
@@ -219,6 +227,8 @@ def read_trajectory_csv(
 def _parse(p: Path, reader, required: tuple[str, ...], max_rows: int):
     """Stream the rows: floats per column (optional columns dropped at their first
     non-number), the file line of every row."""
+    from .io import parse_number
+
     header: list[str] | None = None
     values: list[list[float] | None] = []
     lines: list[int] = []
@@ -248,17 +258,16 @@ def _parse(p: Path, reader, required: tuple[str, ...], max_rows: int):
             if col is None:
                 continue
             text = cell.strip()
-            try:
-                value = float(text)
+            try:  # the one number grammar of files and options (ASCII decimal, finite)
+                value = parse_number(text)
             except ValueError:
                 if strict[j]:
+                    what = "is not finite" if _non_finite(text) else "is not a number"
                     raise TrajectoryCSVError(
-                        p, f"column {header[j]}: {text!r} is not a number", number
+                        p, f"column {header[j]}: {text!r} {what}", number
                     ) from None
                 values[j] = None
                 continue
-            if strict[j] and not math.isfinite(value):
-                raise TrajectoryCSVError(p, f"column {header[j]}: {text!r} is not finite", number)
             col.append(value)
     if header is None:
         raise TrajectoryCSVError(p, f"empty file, expected a header with {','.join(required)}")
@@ -420,8 +429,23 @@ def segments_from_waypoints(
         while last + 1 < d.size and d[last + 1] <= tol_m:
             last += 1
         i = first + int(np.argmin(d[first : last + 1]))
-        starts.append(lo + max(i, 1))
+        start = lo + max(i, 1)
+        if start >= n - 1:  # every segment needs rows of its own, the last one too
+            raise TrajectoryCSVError(
+                table.source,
+                f"the trajectory reaches waypoint {labels[k]} only at its end (within "
+                f"{tol_m:g} m), leaving no rows for the segments after it",
+            )
+        starts.append(start)
     index = np.zeros(n, dtype=int)
     for k, st in enumerate(starts[1:], start=1):
         index[st:] = k
     return Segmentation(_readonly_int(index), tuple(names), "waypoints")
+
+
+def _non_finite(text: str) -> bool:
+    """``text`` reads as a float (Python's grammar) but not a finite one (nan, inf)."""
+    try:
+        return not math.isfinite(float(text))
+    except ValueError:
+        return False

@@ -184,3 +184,33 @@ def test_help_shows_defaults_and_the_console_script_exists():
         check=False,
     )
     assert exe.returncode == 0 and "usage: verify" in exe.stdout
+
+
+def test_fifo_and_other_number_grammars_are_refused_at_once(tmp_path, capsys):
+    import os
+    import time
+
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    t0 = time.monotonic()
+    code, _, err = run([str(fifo)], capsys)  # no writer: a blocking read would hang
+    assert code == 2 and "regular file" in err and time.monotonic() - t0 < 10
+    under = tmp_path / "under.csv"
+    under.write_text("t,x,y\n0,0,0\n1_0,1,0\n")  # read as 10 by float(): refused here
+    code, _, err = run([str(under)], capsys)
+    assert code == 2 and "1_0" in err and err.count("\n") == 1
+
+
+def test_waypoint_reached_only_at_the_end_is_one_line_not_a_traceback(planned, tmp_path, capsys):
+    _, traj_csv = planned
+    route = load_route(PATH1)
+    last = route.waypoints[-1]
+    near_end = tmp_path / "w.csv"
+    near_end.write_text(
+        "name,x,y,theta\n"
+        f"A,{route.waypoints[0].x},{route.waypoints[0].y},0\n"
+        f"B,{last.x},{last.y},0\nC,{last.x + 0.01},{last.y},0\nD,{last.x},{last.y},0\n"
+    )
+    code, _, err = run([str(traj_csv), "--waypoints", str(near_end)], capsys)
+    assert code == 2 and "Traceback" not in err  # (a heading warning may come first)
+    assert "reaches waypoint B only at its end" in err.splitlines()[-1]
