@@ -192,10 +192,9 @@ def replan(
     certify : bool
         Certified or refused (default): the tail passes the independent
         :func:`~comfort_planner.verify`, or :class:`PlanningError` (status ``"limits"``)
-        names what fails. One check is left to the planner: the a_w of a first segment
-        the chair is already in, which holds only together with the part already driven
-        (CasADi's a_w row includes it; verify the :func:`splice` to judge it from
-        samples). ``False`` returns the tail unchecked, ``info["certified"]`` False.
+        names what fails. The a_w of a first segment the chair is already in is judged
+        over the whole segment: the tail's part (from samples) pooled with the part
+        already driven. ``False`` returns the tail unchecked, ``info["certified"]`` False.
 
     Returns
     -------
@@ -256,22 +255,38 @@ def replan(
     info["certified"] = certify
     tail = replace(tail, profile=tail.profile.shifted(ms.t - tail.profile.start_time), info=info)
     if certify:
-        _certify_tail(tail, partial_first=prior[0] > 0.0)
+        _certify_tail(tail, prior)
     return tail
 
 
-def _certify_tail(tail: Trajectory, partial_first: bool) -> None:
-    """Raise :class:`PlanningError` naming every limit the tail fails, except the a_w of a
-    first segment that started before the tail (``partial_first``; see :func:`replan`)."""
+def _certify_tail(tail: Trajectory, prior: tuple[float, float], rtol: float = 0.02) -> None:
+    """Raise :class:`PlanningError` naming every limit the tail fails.
+
+    The a_w of a first segment the chair is already in is judged over the whole segment:
+    the tail's own part (from :func:`verify`, i.e. from samples) pooled with the driven
+    part ``prior = (T0, E0)``: a_w = k·√((E0 + (a_w,tail/k)²·T1) / (T0 + T1)).
+    """
     from .timing import PlanningError
     from .verification import verify
 
     first = f"a_w {tail.path.segment_names[0]}"
-    bad = [c for c in verify(tail).failures() if not (partial_first and c.name == first)]
+    result = verify(tail, rtol=rtol)
+    bad = [c.describe() for c in result.failures() if not (prior[0] > 0.0 and c.name == first)]
+    if prior[0] > 0.0:
+        lim = tail.limits
+        bounds = np.asarray(tail.path.segment_bounds, dtype=float)
+        t1 = float(tail.profile.time_at(bounds[1:2])[0]) - tail.start_time
+        e1 = (result.get(first).value / lim.k_factor) ** 2 * t1
+        pooled = lim.k_factor * math.sqrt((prior[1] + e1) / (prior[0] + t1))
+        if pooled > lim.aw_max * (1 + rtol) + 1e-6:
+            bad.append(
+                f"{first} {pooled:.4g} > {lim.aw_max:.4g} over the whole segment, the part "
+                f"already driven ({prior[0]:.3g} s) included"
+            )
     if bad:
         raise PlanningError(
             f"{tail.method}: the re-planned motion fails the independent verification: "
-            + "; ".join(c.describe() for c in bad),
+            + "; ".join(bad),
             status="limits",
         )
 
@@ -398,8 +413,10 @@ class HorizonPlanner:
 class _WithPrior:
     """A method whose first leg's first segment includes an already-driven part.
 
-    Only CasADi takes the prior into its a_w constraint (``aw_prior``); for the others
-    the partial segment must meet the bound on its own (stricter, so still safe).
+    Only CasADi takes the prior into its a_w constraint (``aw_prior``); the others time
+    the partial segment on its own, which does not bound the whole segment's a_w (the
+    driven part may be above it): :func:`_certify_tail` judges the pooled a_w and
+    refuses what fails.
     """
 
     def __init__(self, inner, prior: tuple[float, float]) -> None:
