@@ -685,6 +685,12 @@ def _track(value, base: Path, fail) -> TrackGrid:
         _no_unknown(grid, ("xe", "ye", "theta_e"), "track.init_error_grid.", fail)
         axes = [_numbers(grid.get(k, 0.0), f"track.init_error_grid.{k}", fail)
                 for k in ("xe", "ye", "theta_e")]  # fmt: skip
+        n_errors = math.prod(len(a) for a in axes)  # sized before the grid is built
+        if n_errors > MAX_CASES:
+            fail(
+                f"track.init_error_grid has {n_errors} initial errors, more than the "
+                f"maximum {MAX_CASES} cases of a campaign"
+            )
         errors = tuple(itertools.product(*axes))
     if len(set(errors)) != len(errors):
         fail("track.init_error lists an error twice")
@@ -836,7 +842,16 @@ def read_results(out: str | os.PathLike) -> list[dict]:
     seen: set[str] = set()
     rows: list[dict] = []
     for p in parts:
-        for row in pq.read_table(p, schema=_schema()).to_pylist():
+        if not p.is_file():  # a FIFO or device named like a part is never opened
+            raise SpecError(f"{p}: not a regular file; remove it from {Path(out, 'parts')}")
+        try:
+            table = pq.read_table(p, schema=_schema())
+        except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+            raise SpecError(
+                f"{p}: not a results part of this campaign ({type(exc).__name__}); "
+                "remove it or use another --out"
+            ) from None
+        for row in table.to_pylist():
             if row["case_id"] not in seen:
                 seen.add(row["case_id"])
                 rows.append(row)

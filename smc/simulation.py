@@ -28,7 +28,14 @@ from .odometry import Estimator, Odometry
 from .plant import PlantParameters, WheelchairPlant
 from .reference import Reference, ReferencePoint
 
-__all__ = ["SimulationResult", "simulate", "initial_pose", "SimulationTooLarge", "MAX_STEPS"]
+__all__ = [
+    "SimulationResult",
+    "simulate",
+    "initial_pose",
+    "check_steps",
+    "SimulationTooLarge",
+    "MAX_STEPS",
+]
 
 #: Largest number of controller steps × runs one :func:`simulate` call allocates and
 #: runs (500 000: a 7-hour single run at Ts = 50 ms, or 125 runs of 3.3 min; ≈ 260 MB of
@@ -205,6 +212,34 @@ class SimulationResult:
         return self.v_fast * self.omega_fast
 
 
+def check_steps(duration: float, extra_time: float, ts: float, batch: int) -> float:
+    """The simulated span (duration + extra time, s), or :class:`SimulationTooLarge` when
+    ``span / ts × batch`` exceeds :data:`MAX_STEPS` — checked before anything per run is
+    allocated.
+
+    Parameters
+    ----------
+    duration : float
+        Duration of the reference, s.
+    extra_time : float
+        Time simulated after its end, s.
+    ts : float
+        Controller period, s.
+    batch : int
+        Number of runs simulated together.
+    """
+    span = duration + extra_time
+    if not np.isfinite(span) or span / ts * batch > MAX_STEPS:
+        raise SimulationTooLarge(
+            f"simulating {span:.6g} s ({duration:.6g} s of trajectory + "
+            f"{extra_time:.6g} s extra) x {batch} run(s) needs {span / ts * batch:.3g} "
+            f"controller steps of {ts * 1e3:g} ms, more than the maximum {MAX_STEPS} "
+            f"(at most {MAX_STEPS * ts / batch:.6g} s per run); shorten the trajectory, "
+            "the extra time or the number of trials"
+        )
+    return span
+
+
 def simulate(
     reference: Reference,
     controller: Controller,
@@ -263,6 +298,8 @@ def simulate(
     if int(latency) != latency or latency < 0:
         raise ValueError(f"latency must be a non-negative integer, got {latency!r}")
     latency = int(latency)
+    e = np.asarray(init_error, dtype=float)
+    check_steps(reference.duration, extra_time, ts, e.shape[0] if e.ndim == 2 else 1)
     pose0 = initial_pose(reference, init_error)
     batch = pose0.shape[0]
     rng = np.random.default_rng(seed)
@@ -270,15 +307,7 @@ def simulate(
     if estimator is None:
         estimator = Odometry(wc.track_m)
 
-    span = reference.duration + extra_time
-    if not np.isfinite(span) or span / ts * batch > MAX_STEPS:
-        raise SimulationTooLarge(
-            f"simulating {span:.6g} s ({reference.duration:.6g} s of trajectory + "
-            f"{extra_time:.6g} s extra) x {batch} run(s) needs {span / ts * batch:.3g} "
-            f"controller steps of {ts * 1e3:g} ms, more than the maximum {MAX_STEPS} "
-            f"(at most {MAX_STEPS * ts / batch:.6g} s per run); shorten the trajectory or "
-            "the extra time"
-        )
+    span = check_steps(reference.duration, extra_time, ts, batch)
     n = int(np.ceil(span / ts - 1e-9)) + 1
     t = reference.t0 + ts * np.arange(n)
     ref = reference.at(t)

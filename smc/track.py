@@ -40,7 +40,7 @@ from .metrics import tracking_metrics as _metrics
 from .odometry import Estimator, Odometry
 from .plant import PlantParameters
 from .reference import Reference
-from .simulation import SimulationResult, simulate
+from .simulation import SimulationResult, check_steps, simulate
 
 __all__ = [
     "ControllerKind",
@@ -466,10 +466,13 @@ def track_batch(
     if int(runs) != runs or runs < 1:
         raise ValueError(f"runs must be a positive integer, got {runs!r}")
     runs = int(runs)
+    controller = make_controller(options)
+    # Sized before the per-run arrays (initial errors, estimator state) are allocated.
+    check_steps(reference.duration, options.extra_time, controller.period, runs)
     estimator = None if options.estimator is None else options.estimator(options.plant)
     batch = simulate(
         reference,
-        make_controller(options),
+        controller,
         plant=options.plant,
         estimator=estimator,
         init_error=np.tile(np.asarray(options.init_error, dtype=float), (runs, 1)),

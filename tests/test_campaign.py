@@ -353,6 +353,13 @@ BAD_SPECS = {
     "obstacles": ('routes = ["r.csv"]\nobstacles = "none.wkt"\n', "none.wkt"),
     "map": ('[all_pairs]\nmap = "site.toml"\n', "no path from"),
     "too many": ('routes = ["r.csv"]\n[limits]\naw_max = [0.1, 0.2, 0.3]\n', "more than"),
+    # 400³ initial errors: refused from the axis lengths, before the grid is built.
+    "error grid": (
+        'routes = ["r.csv"]\n[track.init_error_grid]\n'
+        + "".join(f"{k} = [{', '.join(str(i) for i in range(400))}]\n" for k in ("xe", "ye"))
+        + f"theta_e = [{', '.join(str(i / 100) for i in range(400))}]\n",
+        "64000000 initial errors",
+    ),
 }
 
 
@@ -436,3 +443,14 @@ def test_progress_line_counts_failures_and_eta(monkeypatch):
     silent(1, 2, 0)
     silent.close()
     assert quiet.getvalue() == ""
+
+
+def test_a_foreign_part_in_the_output_folder_is_one_line_exit_2(tmp_path, capsys):
+    write(tmp_path / "r.csv", CORNER)
+    spec = write(tmp_path / "spec.toml", 'routes = ["r.csv"]\nmethods = ["casadi"]\n')
+    parts = tmp_path / "out" / "parts"
+    parts.mkdir(parents=True)
+    (parts / "part-x.parquet").write_text("not parquet")
+    code = main([str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "-q"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "part-x.parquet" in err

@@ -122,3 +122,11 @@ def test_runs_beyond_the_step_budget_exit_2_with_the_figure(ref, tmp_path, capsy
     long.write_text("t,x,y,theta,v,omega\n0,0,0,0,0,0\n1e6,0,0,0,0,0\n")
     assert main([str(long)]) == 2
     assert "maximum 500000" in capsys.readouterr().err
+
+
+def test_trials_are_sized_before_they_are_allocated(ref, tmp_path, capsys):
+    """A billion trials: refused from steps × runs at once, never tiled into memory."""
+    f = _write(tmp_path / "ok.csv", ref)
+    assert main([str(f), "--trials", "1000000000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "1000000000 run(s)" in err and "maximum 500000" in err
