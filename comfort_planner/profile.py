@@ -240,31 +240,34 @@ class TimeProfile:
     def time_at(self, s_query) -> np.ndarray:
         """First time at which the arc length reaches ``s_query`` (m).
 
-        Assumes a non-decreasing s(t) (v >= 0), which every planner here produces.
-        Solved per query with Brent's method on the knot interval that brackets it.
+        Assumes a non-decreasing s(t) (v >= 0), which every planner here produces. On the
+        knot interval that brackets a query, s(t) is the cubic s_k + v_k τ + a_k τ²/2 +
+        j_k τ³/6; its root is found by bisection, all queries at once (64 halvings: the
+        bracket shrinks below 1e-15 of the interval). Hand-written because
+        :func:`scipy.optimize.brentq` solves one scalar root per call (a Python loop over
+        the queries) and importing :mod:`scipy.optimize` costs ~0.4 s of CPU at start-up.
 
         Parameters
         ----------
         s_query : array_like
             Arc lengths, m.
         """
-        from scipy.optimize import brentq
-
         sq = np.atleast_1d(np.asarray(s_query, dtype=float))
         s_end = np.append(self.s[1:], self.end_state[0])
-        out = np.empty_like(sq)
-        for i, target in enumerate(sq):
-            k = int(np.clip(np.searchsorted(s_end, target, side="left"), 0, self.jerk.size - 1))
-            lo, hi = self.t[k], self.t[k + 1]
+        k = np.clip(np.searchsorted(s_end, sq, side="left"), 0, self.jerk.size - 1)
+        s0, v0, a0, j0 = self.s[k], self.v[k], self.a[k], self.jerk[k]
+        width = self.t[k + 1] - self.t[k]
 
-            def f(tt, target=target):
-                return float(self.evaluate(tt).s) - target
+        def ds(tau):
+            return ((j0 * tau / 6.0 + a0 / 2.0) * tau + v0) * tau - (sq - s0)
 
-            flo, fhi = f(lo), f(hi)
-            if flo >= 0.0:
-                out[i] = lo
-            elif fhi <= 0.0:
-                out[i] = hi
-            else:
-                out[i] = brentq(f, lo, hi, xtol=1e-12, rtol=1e-12)
-        return out
+        lo, hi = np.zeros_like(sq), width.copy()
+        below = s0 >= sq  # reached at the knot already
+        above = s_end[k] <= sq  # reached only at the next knot (its own value, exactly)
+        for _ in range(64):
+            mid = 0.5 * (lo + hi)
+            inside = ds(mid) < 0.0
+            lo = np.where(inside, mid, lo)
+            hi = np.where(inside, hi, mid)
+        tau = np.where(below, 0.0, np.where(above, width, 0.5 * (lo + hi)))
+        return (self.t[k] + tau).reshape(sq.shape)

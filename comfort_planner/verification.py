@@ -14,6 +14,7 @@ about ``jump / dt`` here: the honest reading of "unbounded jerk" at that resolut
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ __all__ = [
     "recompute",
     "verify_samples",
     "verify",
+    "certify",
     "ACCELERATION_JUMP_CHECKS",
 ]
 
@@ -233,12 +235,10 @@ def _divided_difference(t: np.ndarray, f: np.ndarray, order: int) -> np.ndarray:
 
 def _segment_aw(t, a_t, a_n, k):
     """k·sqrt(rms(a_t)² + rms(a_n)²) with time-weighted (trapezoid) r.m.s."""
-    from scipy.integrate import trapezoid
-
     duration = t[-1] - t[0]
     if duration <= 0.0:
         return 0.0
-    ms = (trapezoid(a_t**2, t) + trapezoid(a_n**2, t)) / duration
+    ms = (np.trapezoid(a_t**2, t) + np.trapezoid(a_n**2, t)) / duration
     return float(k * np.sqrt(ms))
 
 
@@ -372,8 +372,18 @@ def verify_samples(
     return Verification(tuple(checks))
 
 
+#: Verdicts already reached, per trajectory and (dt, rtol). A :class:`Trajectory` is
+#: immutable, so its verdict never changes; the planner's own certification, the
+#: pipeline and :func:`comfort_planner.time_parameterize` all ask for the same one, and
+#: sampling the path is most of its cost.
+_VERDICTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
     """Sample ``trajectory`` at ``dt`` and verify it with :func:`verify_samples`.
+
+    A :class:`~comfort_planner.trajectory.Trajectory` is immutable: its verdict is
+    computed once per ``(dt, rtol)`` and remembered for as long as the trajectory lives.
 
     Parameters
     ----------
@@ -389,6 +399,63 @@ def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
     comfort_planner.sizing.SizeError
         If the trip needs more than :data:`~comfort_planner.sizing.MAX_SAMPLES` samples.
     """
+    from .trajectory import Trajectory
+
+    key = (float(dt), float(rtol))
+    known = _VERDICTS.get(trajectory, {}) if isinstance(trajectory, Trajectory) else {}
+    if key not in known:
+        known[key] = _verify(trajectory, dt, rtol)
+        if isinstance(trajectory, Trajectory):
+            _VERDICTS[trajectory] = known
+    return known[key]
+
+
+def adopt_verdicts(new, old) -> None:
+    """Let ``new`` share the verdicts of ``old`` (the same motion with other ``info``,
+    e.g. :func:`dataclasses.replace` adding diagnostics).
+
+    Parameters
+    ----------
+    new, old : Trajectory
+        Trajectories with the same path, profile, limits and boundary states.
+    """
+    if old in _VERDICTS:
+        _VERDICTS[new] = _VERDICTS[old]
+
+
+def certify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
+    """:func:`verify`, raising when a limit fails: certified or refused.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The trajectory to certify against its own ``limits``.
+    dt, rtol : float
+        As :func:`verify`.
+
+    Returns
+    -------
+    Verification
+        The passing verdict.
+
+    Raises
+    ------
+    comfort_planner.timing.PlanningError
+        Status ``"limits"``, naming every limit that failed, its value and where.
+    """
+    from .timing import PlanningError
+
+    result = verify(trajectory, dt, rtol)
+    if not result.ok:
+        raise PlanningError(
+            f"{trajectory.method}: the trajectory fails the independent verification: "
+            f"{result.describe()}",
+            status="limits",
+        )
+    return result
+
+
+def _verify(trajectory, dt: float, rtol: float) -> Verification:
     from .sizing import check_samples
 
     check_samples(trajectory.duration, dt, f"the {trajectory.method} trajectory")

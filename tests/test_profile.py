@@ -45,6 +45,28 @@ def test_time_at_inverts_s():
     assert np.allclose(prof.time_at(s), t, atol=1e-9)
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(0.05, 3.0), min_size=1, max_size=8),
+    st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8),
+    st.floats(0.0, 2.0),
+)
+def test_time_at_is_the_first_time_s_is_reached(h, jerk, v0):
+    """Vectorised time_at against a dense search of s(t), with rests and knot hits."""
+    prof = _profile(np.array(h), np.array(jerk[: len(h)]), v0=v0)
+    t = np.linspace(0.0, prof.duration, 20001)
+    s = prof.evaluate(t).s
+    if np.any(np.diff(s) < -1e-12):  # a reversing profile is outside time_at's contract
+        return
+    targets = np.concatenate([np.linspace(s[0], s[-1], 41), prof.s])  # knots exactly
+    got = prof.time_at(targets)
+    assert got.shape == targets.shape
+    # s(got) is the target, and no sample 1 µs earlier was already past it (first time).
+    assert np.allclose(prof.evaluate(got).s, targets, atol=1e-9)
+    earlier_past = (t[None, :] < got[:, None] - 1e-6) & (s[None, :] > targets[:, None] + 1e-12)
+    assert not earlier_past.any()
+
+
 def test_rejects_bad_knots():
     with pytest.raises(ValueError, match="increase"):
         TimeProfile(np.array([0.0, 1.0, 1.0]), [0, 0], [0, 0], [0, 0], [0, 0])
