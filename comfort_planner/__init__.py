@@ -157,21 +157,19 @@ def time_parameterize(
 
     from .contract import check_path_contract
     from .stops import parameterize_with_stops
+    from .verification import adopt_verdicts
+    from .verification import certify as certify_or_raise
 
     check_path_contract(path)
 
     limits = Limits() if limits is None else limits
     method = get_method("casadi") if method is None else method
     traj = parameterize_with_stops(path, limits, method, start, end, tuple(stops))
-    checked = verify(traj)
-    if certify and not checked.ok:
-        raise PlanningError(
-            f"{traj.method}: the trajectory fails the independent verification: "
-            f"{checked.describe()}",
-            status="limits",
-        )
+    checked = certify_or_raise(traj) if certify else verify(traj)
     info = {**traj.info, "certified": checked.ok, "verification": checked.as_dict()}
-    return dataclasses.replace(traj, info=info)
+    out = dataclasses.replace(traj, info=info)
+    adopt_verdicts(out, traj)
+    return out
 
 
 def replan(trajectory, t, path=None, limits=None, method=None, **options):

@@ -274,6 +274,27 @@ def test_time_parameterize_refuses_what_fails_verification():
     assert not flagged.info["verification"]["ok"]
 
 
+def test_a_verdict_is_reached_once_per_trajectory(curved_traj, monkeypatch):
+    """The planner's certification, time_parameterize and the pipeline share one verdict
+    per (immutable) trajectory; other dt/rtol, or another trajectory, are new verdicts."""
+    import dataclasses
+
+    import comfort_planner.verification as ver
+
+    calls = []
+    real = ver._verify
+    monkeypatch.setattr(ver, "_verify", lambda *a: calls.append(a[1:]) or real(*a))
+    first = verify(curved_traj)
+    assert verify(curved_traj) is first and calls == []  # time_parameterize's, adopted
+    assert verify(curved_traj, dt=0.02) is not first and calls == [(0.02, 0.02)]
+    other = dataclasses.replace(curved_traj, limits=Limits(v_max=0.2))
+    assert not verify(other).ok and len(calls) == 2  # a new trajectory, a new verdict
+    with pytest.raises(PlanningError) as err:
+        ver.certify(other)
+    assert err.value.status == "limits" and "peak speed" in str(err.value)
+    assert len(calls) == 2
+
+
 # --------------------------------------------------------------------------- CasADi closed form
 
 
