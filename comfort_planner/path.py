@@ -55,8 +55,8 @@ legitimately cross itself).
 
 Arc length is integrated with composite Gauss–Legendre quadrature with an embedded
 error check (relative error below 1e-11; 6e-14 against ``scipy.integrate.quad`` on A-L);
-``s → u`` uses a cubic Hermite table (:class:`scipy.interpolate.CubicHermiteSpline`,
-du/ds = 1/|p'|) polished by two vectorised Newton steps (positions good to ~1e-13 m).
+``s → u`` uses a cubic Hermite table (du/ds = 1/|p'|, :func:`_hermite`) polished by two
+vectorised Newton steps (positions good to ~1e-13 m).
 """
 
 from __future__ import annotations
@@ -70,7 +70,6 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.polynomial.legendre import leggauss
-from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from .geometry import PathSample, evaluate_in_chunks, segment_index
 
@@ -321,13 +320,18 @@ def _point_derivs(coef: np.ndarray, seg: np.ndarray, u: np.ndarray, order: int) 
     return out
 
 
-def _horner(c: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Evaluate per-row polynomials: ``c`` (n, 8, 2) coefficients, ``x`` (n, k) -> (n, k, 2)."""
-    acc = np.broadcast_to(c[:, None, 7], (x.shape[0], x.shape[1], 2)).copy()
-    xe = x[..., None]
-    for m in range(6, -1, -1):
-        acc *= xe
-        acc += c[:, None, m]
+def _horner(c: np.ndarray, x: np.ndarray, degree: int) -> np.ndarray:
+    """Per-sample polynomials, samples last: ``c`` (8, 2, n) coefficients (lowest power
+    first, x and y), ``x`` (k, n) points -> (2, k, n) values.
+
+    Samples are the last (contiguous) axis so that every numpy loop runs over them, not
+    over the two coordinates (a 2-long inner loop is several times slower).
+    """
+    acc = np.empty((2, x.shape[0], x.shape[1]))
+    acc[...] = c[degree][:, None, :]
+    for m in range(degree - 1, -1, -1):
+        acc *= x
+        acc += c[m][:, None, :]
     return acc
 
 
@@ -670,8 +674,10 @@ class _Tables:
 
     __slots__ = (
         "coef",
+        "coef_t",
         "straight",
-        "ppoly",
+        "breaks",
+        "hermite",
         "piece_seg",
         "piece_u0",
         "piece_u1",
@@ -1003,6 +1009,28 @@ def _crossings(
     return tuple(found)
 
 
+def _hermite(x: np.ndarray, y: np.ndarray, dydx: np.ndarray) -> np.ndarray:
+    """Cubic Hermite pieces through ``(x, y)`` with slopes ``dydx``: coefficients (4, m),
+    highest power first, of ``y(x) = Σ c[k] (x − x_i)^(3−k)`` on piece i (the layout of
+    :class:`scipy.interpolate.PPoly`).
+
+    Written out (a dozen lines) rather than :class:`scipy.interpolate.CubicHermiteSpline`
+    because importing ``scipy.interpolate`` costs 0.4–0.7 s of CPU at start-up (it pulls
+    in ``scipy.special`` and ``scipy.optimize``), more than a whole A–L plan.
+    """
+    h = np.diff(x)
+    slope = np.diff(y) / h
+    m0, m1 = dydx[:-1], dydx[1:]
+    return np.stack(
+        [
+            (m0 + m1 - 2.0 * slope) / h**2,
+            (3.0 * slope - 2.0 * m0 - m1) / h,
+            m0.astype(float),
+            y[:-1].astype(float),
+        ]
+    )
+
+
 def _assemble(
     xy: np.ndarray,
     theta: np.ndarray,
@@ -1033,8 +1061,7 @@ def _assemble(
         m = r["m"]
         s_loc = np.concatenate([[0.0], np.cumsum(r["piece_len"])])
         u_nodes = np.linspace(0.0, 1.0, m + 1)
-        spline = CubicHermiteSpline(s_loc, u_nodes, 1.0 / r["sig_nodes"])
-        c = spline.c.copy()
+        c = _hermite(s_loc, u_nodes, 1.0 / r["sig_nodes"])
         c[-1] += i  # global parameter U = segment index + u (continuous across waypoints)
         c_parts.append(c)
         x_parts.append(bounds[i] + s_loc[:-1])
@@ -1047,12 +1074,14 @@ def _assemble(
         pts = r["xy"].copy()
         pts[0], pts[-1] = xy[i], xy[i + 1]
         polylines.append(pts)
-    breaks = np.concatenate([*x_parts, [length]])
-    ppoly = PPoly(np.concatenate(c_parts, axis=1), breaks, extrapolate=True)
+    n_seg = coef.shape[1]
     tables = _Tables(
         coef=coef,
+        # (derivative, power, xy, half·n_seg + segment): gathered along the last axis.
+        coef_t=np.ascontiguousarray(coef.reshape(2 * n_seg, 4, 8, 2).transpose(1, 2, 3, 0)),
         straight=straight.copy(),
-        ppoly=ppoly,
+        breaks=np.concatenate([*x_parts, [length]]),
+        hermite=np.concatenate(c_parts, axis=1),
         piece_seg=np.concatenate(piece_seg),
         piece_u0=np.concatenate(piece_u0),
         piece_u1=np.concatenate(piece_u1),
@@ -1146,7 +1175,9 @@ class SmoothPath:
     options: PathOptions
     _tables: _Tables = field(repr=False)
 
-    _CHUNK = 16384
+    #: Samples evaluated at once: the Newton temporaries (2 × 7 × 2048 doubles, 230 kB)
+    #: stay in a core's L2 cache — 3× faster than 16384 on 89,000 samples, measured.
+    _CHUNK = 2048
 
     def segment_of(self, s: Any) -> np.ndarray:
         """Index of the segment containing each arc length ``s`` (m), clipped to the path.
@@ -1183,29 +1214,31 @@ class SmoothPath:
 
     def _evaluate_flat(self, s: np.ndarray) -> np.ndarray:
         t = self._tables
-        j = np.searchsorted(t.ppoly.x, s, side="right") - 1
+        j = np.searchsorted(t.breaks, s, side="right") - 1
         j = np.clip(j, 0, len(t.piece_seg) - 1)
         seg = t.piece_seg[j]
         u0, u1 = t.piece_u0[j], t.piece_u1[j]
         # Table pieces never straddle u = 0.5, so one expansion serves the whole piece.
         hi = u0 >= 0.5
-        c = t.coef[hi.astype(int), seg]  # (n, 4, 8, 2)
+        c = t.coef_t[..., hi * t.coef.shape[1] + seg]  # (4 derivatives, 8, 2, n)
         shift = hi.astype(float)
-        u = np.clip(t.ppoly(s) - seg, u0, u1)
+        h = s - t.breaks[j]
+        c3, c2, c1, c0 = t.hermite[:, j]
+        u = np.clip(((c3 * h + c2) * h + c1) * h + c0 - seg, u0, u1)
         # Newton steps on S(u) = s, with S from a 6-node Gauss–Legendre integral of |p'|
         # over the table piece. The Hermite table alone is good to ~1e-4 in u where |p'|
         # varies fast; Newton converges quadratically from there (two steps: < 1e-12 m).
         for _ in range(_NEWTON_STEPS):
             half = 0.5 * (u - u0)
-            pts = np.empty((u.size, 7))
-            pts[:, :6] = (u0 + half)[:, None] + half[:, None] * _NEWTON_X[None]
-            pts[:, 6] = u
-            d1 = _horner(c[:, 1], pts - shift[:, None])
-            sig = np.hypot(d1[..., 0], d1[..., 1])
-            s_u = t.piece_s0[j] + half * (sig[:, :6] @ _NEWTON_W)
-            u = np.clip(u + (s - s_u) / sig[:, 6], u0, u1)
-        x = (u - shift)[:, None]
-        p0, p1, p2, p3 = (_horner(c[:, k], x)[:, 0] for k in range(4))
+            pts = np.empty((7, u.size))
+            pts[:6] = (u0 + half)[None] + half[None] * _NEWTON_X[:, None]
+            pts[6] = u
+            d1 = _horner(c[1], pts - shift[None], 6)
+            sig = np.hypot(d1[0], d1[1])
+            s_u = t.piece_s0[j] + half * (_NEWTON_W @ sig[:6])
+            u = np.clip(u + (s - s_u) / sig[6], u0, u1)
+        x = (u - shift)[None]
+        p0, p1, p2, p3 = (_horner(c[k], x, 7 - k)[:, 0].T for k in range(4))
         _, th_raw, kappa, dkappa = _frame(p1, p2, p3)
         th0 = t.piece_theta0[j]
         theta = th0 + _wrap(th_raw - th0)

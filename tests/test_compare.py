@@ -125,6 +125,40 @@ def test_cli_help_is_light():
         assert not [m for m in (*_HEAVY, "scipy.interpolate") if m in mods], code
 
 
+def test_planning_loads_no_scipy_interpolate_optimize_or_integrate():
+    """A whole A–L plan (path, CasADi timing, verification) needs none of the scipy
+    modules that cost 0.4–0.7 s of CPU each at start-up (issue 13)."""
+    mods = _modules_after(
+        "import comfort_planner as cp\n"
+        "from waypoints import bundled\n"
+        "t = cp.plan(bundled('AL.csv'))\n"
+        "assert cp.verify(t).ok and t.profile.time_at([1.0]).size == 1"
+    )
+    heavy = ("scipy.interpolate", "scipy.optimize", "scipy.integrate", "scipy.special")
+    assert not [m for m in heavy if m in mods]
+
+
+def test_kkt_solves_are_single_threaded_unless_chosen():
+    """Before the first solver is built the planner sets OMP/OPENBLAS_NUM_THREADS to 1,
+    but never over a value the user chose."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import os, comfort_planner as cp\nfrom waypoints import bundled\n"
+        "cp.plan(bundled('AL.csv'))\n"
+        "print(os.environ['OMP_NUM_THREADS'], os.environ['OPENBLAS_NUM_THREADS'])"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+    run = [sys.executable, "-c", code]
+    out = subprocess.run(run, capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split() == ["1", "1"]
+    env["OMP_NUM_THREADS"] = "2"
+    out = subprocess.run(run, capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split() == ["2", "1"]
+
+
 def test_lazy_entry_constructs_the_registered_class():
     from comfort_planner.casadi_timing import CasadiTiming
     from comfort_planner.timing import METHODS, get_method, method_class

@@ -616,3 +616,15 @@ def test_curvature_extremes_of_a_circle_and_bad_grids():
     for bad in ([0.0], [0.0, 0.0], [[0.0, 1.0]], [1.0, 0.5]):
         with pytest.raises(ValueError, match="strictly increasing"):
             P.curvature_extremes(path, bad)
+
+
+def test_hermite_table_equals_scipy():
+    """The s → u table's hand-written cubic Hermite pieces are scipy's (PPoly layout)."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from comfort_planner.path import _hermite
+
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.uniform(0.01, 1.0, 30))
+    y, dydx = rng.normal(size=30), rng.normal(size=30)
+    np.testing.assert_allclose(_hermite(x, y, dydx), CubicHermiteSpline(x, y, dydx).c, rtol=1e-12)
