@@ -21,7 +21,9 @@ Measured:
   ``plan waypoints/AL.csv`` as processes (with bare ``python -c pass`` for reference);
 * generated routes of 200 and 800 waypoints: first call CPU time and peak memory in a
   fresh process per method, old vs new (``--quick`` skips the legacy run at 800, which
-  takes tens of seconds and ~0.8 GB);
+  takes tens of seconds and ~0.8 GB); and the new NLP once more with IPOPT's OpenBLAS
+  and OpenMP left at one thread per core (``OMP_NUM_THREADS`` = ``OPENBLAS_NUM_THREADS``
+  = cores, the behaviour before the planner chose one thread), wall and CPU;
 * ``plan waypoints/AL.csv --method all`` with ``--tuning fast`` and ``--tuning full``:
   process CPU time and the baselines' trip times against CasADi for both tunings.
 """
@@ -43,11 +45,13 @@ AL = str(ROOT / "waypoints" / "AL.csv")
 BIN = Path(sys.executable).parent
 
 
-def _child(argv: list[str]) -> dict:
+def _child(argv: list[str], env: dict | None = None) -> dict:
     """Run ``argv``; its own CPU seconds (user + sys), exit code and output."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         t0 = time.perf_counter()
-        proc = subprocess.Popen(argv, stdout=out, stderr=err, text=True, cwd=ROOT)
+        proc = subprocess.Popen(
+            argv, stdout=out, stderr=err, text=True, cwd=ROOT, env=env or os.environ.copy()
+        )
         _, status, usage = os.wait4(proc.pid, 0)
         wall = time.perf_counter() - t0
         proc.returncode = os.waitstatus_to_exitcode(status)
@@ -88,9 +92,9 @@ def worker(n_waypoints: int, legacy: bool) -> None:
     path = smooth_path(random_route(n_waypoints, seed=n_waypoints))
     method = CasadiTiming(_legacy_nlp=legacy)
     rss0 = _peak_mb()
-    t0 = time.process_time()
+    t0, w0 = time.process_time(), time.perf_counter()
     traj = method.parameterize(path, Limits())
-    cpu = time.process_time() - t0
+    cpu, wall = time.process_time() - t0, time.perf_counter() - w0
     t1 = time.process_time()
     method.parameterize(path, Limits())
     repeat = time.process_time() - t1
@@ -98,6 +102,7 @@ def worker(n_waypoints: int, legacy: bool) -> None:
         json.dumps(
             {
                 "first_cpu_s": cpu,
+                "first_wall_s": wall,
                 "repeat_cpu_s": repeat,
                 "rss_before_mb": rss0,
                 "maxrss_mb": _peak_mb(),
@@ -108,6 +113,15 @@ def worker(n_waypoints: int, legacy: bool) -> None:
             }
         )
     )
+
+
+def _layout_key(method, path) -> tuple:
+    """The (counts, curved) key of the NLP ``method`` builds for ``path``."""
+    from comfort_planner.casadi_timing import Grid, _CurvatureSamples, _Envelope
+
+    grid = Grid.for_path(path, method.ds, method.min_per_segment, graded=(True, True))
+    env = _Envelope.from_samples(_CurvatureSamples.cached(path, grid.s), grid.s)
+    return grid.counts, env.curved
 
 
 def in_process(repeat: int) -> list[dict]:
@@ -137,6 +151,10 @@ def in_process(repeat: int) -> list[dict]:
             rec["repeat"] = min(rec["repeat"], t_repeat)
             rec["trip"] = again.duration
             rec["iterations"] = first.info["iterations"]
+            # IPOPT's own share of the repeat call (the cached solver's last solve).
+            solver = ct._build_solver(*_layout_key(m, path), 3000, 1e-8, "mumps", legacy)[0]
+            ipopt = float(solver.stats()["t_proc_total"])
+            rec["ipopt"] = min(rec.get("ipopt", float("inf")), ipopt)
             assert first.duration == again.duration
     # Where the first call goes: the NLP build alone.
     from comfort_planner.casadi_timing import Grid, _CurvatureSamples, _Envelope
@@ -187,7 +205,12 @@ def main() -> None:
     results["AL_in_process"] = ip
     print("\n| A–L, in process (CPU s) | old NLP | new NLP | old/new |")
     print("|---|---|---|---|")
-    for k, label in (("build", "NLP build"), ("first", "first call"), ("repeat", "repeat call")):
+    for k, label in (
+        ("build", "NLP build"),
+        ("first", "first call"),
+        ("repeat", "repeat call"),
+        ("ipopt", "of which IPOPT"),
+    ):
         print(
             f"| {label} | {ip['old'][k]:.3f} | {ip['new'][k]:.3f} | "
             f"×{ip['old'][k] / ip['new'][k]:.2f} |"
@@ -215,27 +238,30 @@ def main() -> None:
         print(f"| `{label}` | {r['cpu_s']:.3f} | {r['code']} |")
 
     print(
-        "\n| generated route | intervals | NLP | first call CPU s | repeat CPU s | peak MB "
-        "| iterations | trip s |"
+        "\n| generated route | intervals | NLP | first call CPU s | first call wall s "
+        "| repeat CPU s | peak MB | iterations | trip s |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     results["long_routes"] = {}
-    for n in (200, 800):
-        for legacy in (True, False):
-            if legacy and n == 800 and args.quick:
-                continue
-            r = _child([py, __file__, "--worker", str(n), "1" if legacy else "0"])
-            if r["code"] != 0:
-                print(f"| {n} waypoints | – | {'old' if legacy else 'new'} | failed | | | | |")
-                continue
-            w = json.loads(r["stdout"].strip().splitlines()[-1])
-            results["long_routes"][f"{n}_{'old' if legacy else 'new'}"] = w
-            print(
-                f"| {n} waypoints ({w['length_m']:.0f} m) | {w['intervals']} | "
-                f"{'old' if legacy else 'new'} | {w['first_cpu_s']:.2f} | "
-                f"{w['repeat_cpu_s']:.2f} | {w['maxrss_mb']:.0f} | {w['iterations']} | "
-                f"{w['trip_s']:.3f} |"
-            )
+    cores = str(os.cpu_count() or 1)
+    threaded = {**os.environ, "OMP_NUM_THREADS": cores, "OPENBLAS_NUM_THREADS": cores}
+    runs = [(n, legacy, None) for n in (200, 800) for legacy in (True, False)]
+    runs += [(200, False, threaded), (800, False, threaded)]
+    for n, legacy, env in runs:
+        if legacy and n == 800 and args.quick:
+            continue
+        label = "old" if legacy else ("new, threads = cores" if env else "new")
+        r = _child([py, __file__, "--worker", str(n), "1" if legacy else "0"], env)
+        if r["code"] != 0:
+            print(f"| {n} waypoints | – | {label} | failed | | | | | |")
+            continue
+        w = json.loads(r["stdout"].strip().splitlines()[-1])
+        results["long_routes"][f"{n}_{label}"] = w
+        print(
+            f"| {n} waypoints ({w['length_m']:.0f} m) | {w['intervals']} | {label} | "
+            f"{w['first_cpu_s']:.2f} | {w['first_wall_s']:.2f} | {w['repeat_cpu_s']:.2f} | "
+            f"{w['maxrss_mb']:.0f} | {w['iterations']} | {w['trip_s']:.3f} |"
+        )
 
     print(
         "\n| `plan AL.csv --method all` | CPU s | casadi trip s | toppra / casadi "
