@@ -115,15 +115,6 @@ def worker(n_waypoints: int, legacy: bool) -> None:
     )
 
 
-def _layout_key(method, path) -> tuple:
-    """The (counts, curved) key of the NLP ``method`` builds for ``path``."""
-    from comfort_planner.casadi_timing import Grid, _CurvatureSamples, _Envelope
-
-    grid = Grid.for_path(path, method.ds, method.min_per_segment, graded=(True, True))
-    env = _Envelope.from_samples(_CurvatureSamples.cached(path, grid.s), grid.s)
-    return grid.counts, env.curved
-
-
 def in_process(repeat: int) -> list[dict]:
     """A–L first and repeat calls, old and new NLP interleaved."""
     from comfort_planner import Limits
@@ -134,6 +125,16 @@ def in_process(repeat: int) -> list[dict]:
     path = smooth_path(load_route(AL))
     limits = Limits()
     best: dict = {}
+    ipopt_s: list[float] = []
+    solve = ct._solve
+
+    def timed_solve(*args):
+        t0 = time.process_time()
+        out = solve(*args)
+        ipopt_s.append(time.process_time() - t0)
+        return out
+
+    ct._solve = timed_solve
     for _ in range(repeat):
         for legacy in (True, False):
             m = ct.CasadiTiming(_legacy_nlp=legacy)
@@ -142,6 +143,7 @@ def in_process(repeat: int) -> list[dict]:
             t0 = time.process_time()
             first = m.parameterize(path, limits)
             t_first = time.process_time() - t0
+            ipopt_s.clear()
             t0 = time.process_time()
             again = m.parameterize(path, limits)
             t_repeat = time.process_time() - t0
@@ -151,10 +153,8 @@ def in_process(repeat: int) -> list[dict]:
             rec["repeat"] = min(rec["repeat"], t_repeat)
             rec["trip"] = again.duration
             rec["iterations"] = first.info["iterations"]
-            # IPOPT's own share of the repeat call (the cached solver's last solve).
-            solver = ct._build_solver(*_layout_key(m, path), 3000, 1e-8, "mumps", legacy)[0]
-            ipopt = float(solver.stats()["t_proc_total"])
-            rec["ipopt"] = min(rec.get("ipopt", float("inf")), ipopt)
+            # IPOPT's own share of the repeat call (CPU inside its solves).
+            rec["ipopt"] = min(rec.get("ipopt", float("inf")), sum(ipopt_s))
             assert first.duration == again.duration
     # Where the first call goes: the NLP build alone.
     from comfort_planner.casadi_timing import Grid, _CurvatureSamples, _Envelope
@@ -224,6 +224,7 @@ def main() -> None:
     py = str(sys.executable)
     procs = {
         "python -c pass": [py, "-c", "pass"],
+        "import numpy": [py, "-c", "import numpy"],
         "import comfort_planner": [py, "-c", "import comfort_planner"],
         "plan --help": [str(BIN / "plan"), "--help"],
         "track --help": [str(BIN / "track"), "--help"],

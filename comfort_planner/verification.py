@@ -233,13 +233,19 @@ def _divided_difference(t: np.ndarray, f: np.ndarray, order: int) -> np.ndarray:
     return np.interp(t, centre, d * math.factorial(order))
 
 
-def _segment_aw(t, a_t, a_n, k):
-    """k·sqrt(rms(a_t)² + rms(a_n)²) with time-weighted (trapezoid) r.m.s."""
-    duration = t[-1] - t[0]
-    if duration <= 0.0:
-        return 0.0
-    ms = (np.trapezoid(a_t**2, t) + np.trapezoid(a_n**2, t)) / duration
-    return float(k * np.sqrt(ms))
+def _segment_aw(t, a_t, a_n, k, first, stop):
+    """k·sqrt(rms(a_t)² + rms(a_n)²) over ``t[first[i]:stop[i]]`` for every i, with
+    time-weighted (trapezoid) r.m.s.; 0 where a piece lasts no time.
+
+    One cumulative trapezoid of a_t² + a_n² serves every segment (a loop of
+    :func:`numpy.trapezoid` per segment scanned the whole record once per segment).
+    """
+    sq = a_t**2 + a_n**2
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t))])
+    last = stop - 1
+    duration = t[last] - t[first]
+    ms = np.divide(cum[last] - cum[first], duration, out=np.zeros(first.size), where=duration > 0)
+    return k * np.sqrt(np.maximum(ms, 0.0))
 
 
 def verify_samples(
@@ -347,14 +353,15 @@ def verify_samples(
         diff = np.zeros(t.size)
         diff[moving] = np.abs(np.angle(np.exp(1j * (th[moving] - kin.heading[moving]))))
         add("heading vs travel direction", diff, 0.0, atol=1e-2)
-    for k in range(n_seg):
-        idx = np.flatnonzero(seg == k)
-        if idx.size < 2:
-            continue
-        # Include the sample after the segment's last one so the pieces tile the record.
-        hi = min(idx[-1] + 2, t.size)
-        sl = slice(idx[0], hi)
-        value = _segment_aw(t[sl], kin.a_t[sl], kin.a_n[sl], limits.k_factor)
+    # Each segment's samples (first to last), plus the sample after its last one so the
+    # pieces tile the record.
+    present, first = np.unique(seg, return_index=True)
+    last = seg.size - 1 - np.unique(seg[::-1], return_index=True)[1]
+    keep = (present >= 0) & (present < n_seg) & (last > first)
+    present, first, last = present[keep], first[keep], last[keep]
+    stop = np.minimum(last + 2, t.size)
+    values = _segment_aw(t, kin.a_t, kin.a_n, limits.k_factor, first, stop)
+    for k, value in zip(present.tolist(), values.tolist(), strict=True):
         ok = value <= limits.aw_max * (1 + rtol) + 1e-6
         checks.append(Check(f"a_w {names[k]}", value, float(limits.aw_max), bool(ok), names[k]))
     interior = np.flatnonzero(seg[1:] != seg[:-1]) + 1
