@@ -1,7 +1,7 @@
 """Planner speed benchmark: every target of issue 13 in one run, old against new.
 
-Run: ``python benchmarks/bench_planner.py [--repeat 5] [--quick] [--json out.json]``
-(prints Markdown tables). Not a test.
+Run: ``python benchmarks/bench_planner.py [--repeat 5] [--quick] [--json out.json]
+[--baseline REV]`` (prints Markdown tables). Not a test.
 
 Times are **CPU seconds** (the machine is shared with other jobs, so wall-clock times are
 noisy; CPU time of the measuring process or of its child). In-process figures take the
@@ -25,7 +25,11 @@ Measured:
   and OpenMP left at one thread per core (``OMP_NUM_THREADS`` = ``OPENBLAS_NUM_THREADS``
   = cores, the behaviour before the planner chose one thread), wall and CPU;
 * ``plan waypoints/AL.csv --method all`` with ``--tuning fast`` and ``--tuning full``:
-  process CPU time and the baselines' trip times against CasADi for both tunings.
+  process CPU time and the baselines' trip times against CasADi for both tunings;
+* with ``--baseline REV``: the same figures (new NLP) for the code of git revision REV
+  against the working tree, each in fresh processes, REV and current alternating in
+  every round (REV checked out in a temporary git worktree and put first on
+  ``PYTHONPATH``), as ratios — the old-vs-new of a change, in one run.
 """
 
 from __future__ import annotations
@@ -172,6 +176,72 @@ def in_process(repeat: int) -> list[dict]:
     return [best]
 
 
+def al_worker(repeat: int) -> None:
+    """A–L first and repeat call of the current NLP in this process; prints JSON."""
+    from comfort_planner import Limits
+    from comfort_planner import casadi_timing as ct
+    from comfort_planner.path import smooth_path
+    from waypoints import load_route
+
+    path = smooth_path(load_route(AL))
+    first = repeat_s = float("inf")
+    for _ in range(repeat):
+        ct._build_solver.cache_clear()
+        ct._CURVATURE_CACHE.clear()
+        m = ct.CasadiTiming()
+        t0 = time.process_time()
+        m.parameterize(path, Limits())
+        first = min(first, time.process_time() - t0)
+        t0 = time.process_time()
+        m.parameterize(path, Limits())
+        repeat_s = min(repeat_s, time.process_time() - t0)
+    print(json.dumps({"first": first, "repeat": repeat_s}))
+
+
+def against_baseline(rev: str, repeat: int) -> dict:
+    """Every figure for revision ``rev`` and for the working tree, alternating (CPU s)."""
+    py = str(sys.executable)
+    tmp = tempfile.mkdtemp(prefix="bench-baseline-")
+    base = os.path.join(tmp, "tree")
+    subprocess.run(["git", "worktree", "add", "-q", "--detach", base, rev], cwd=ROOT, check=True)
+    try:
+        envs = {"baseline": {**os.environ, "PYTHONPATH": base}, "current": None}
+        jobs = {
+            "A–L first call": ([py, __file__, "--al-worker", "3"], "first"),
+            "A–L repeat call": ([py, __file__, "--al-worker", "3"], "repeat"),
+            "`import comfort_planner`": ([py, "-c", "import comfort_planner"], None),
+            "`plan --help`": ([str(BIN / "plan"), "--help"], None),
+            "`plan waypoints/AL.csv`": ([str(BIN / "plan"), AL], None),
+            "200 waypoints, first call": ([py, __file__, "--worker", "200", "0"], "first_cpu_s"),
+            "800 waypoints, first call": ([py, __file__, "--worker", "800", "0"], "first_cpu_s"),
+            "800 waypoints, peak MB": ([py, __file__, "--worker", "800", "0"], "maxrss_mb"),
+            "`plan AL.csv --method all`": (
+                [str(BIN / "plan"), AL, "--method", "all", "--tuning", "fast"],
+                None,
+            ),
+        }
+        best: dict = {}
+        done: dict = {}
+        for _ in range(repeat):
+            for label, (argv, key) in jobs.items():
+                for which, env in envs.items():
+                    cache = (tuple(argv), which)
+                    if cache not in done:  # one run serves every key of the same command
+                        done[cache] = _child(argv, env)
+                    r = done[cache]
+                    if r["code"] != 0:
+                        raise SystemExit(f"{which}: {' '.join(argv)} failed: {r['stderr'][-500:]}")
+                    last = r["stdout"].strip().splitlines()[-1] if key else ""
+                    value = r["cpu_s"] if key is None else json.loads(last)[key]
+                    slot = best.setdefault(label, {})
+                    slot[which] = min(slot.get(which, float("inf")), value)
+            done.clear()
+        return best
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", base], cwd=ROOT, check=False)
+        os.rmdir(tmp)
+
+
 def _method_all(tuning: str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         rep = os.path.join(tmp, "r.json")
@@ -186,10 +256,15 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="skip the legacy NLP at 800 waypoints")
     ap.add_argument("--json", help="also write the figures here")
+    ap.add_argument("--baseline", metavar="REV", help="also compare with git revision REV")
     ap.add_argument("--worker", nargs=2, metavar=("N", "LEGACY"), help=argparse.SUPPRESS)
+    ap.add_argument("--al-worker", type=int, metavar="ROUNDS", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         worker(int(args.worker[0]), args.worker[1] == "1")
+        return
+    if args.al_worker:
+        al_worker(args.al_worker)
         return
     try:
         load = os.getloadavg()
@@ -288,6 +363,16 @@ def main() -> None:
             "\nfast vs full tuning, trip time: "
             + ", ".join(f"{k} {100 * d:+.2f} %" for k, d in diffs.items())
         )
+    if args.baseline:
+        cmp = against_baseline(args.baseline, args.repeat)
+        results["baseline"] = {"rev": args.baseline, "figures": cmp}
+        print(f"\n| CPU s (best of {args.repeat}) | {args.baseline} | working tree | ratio |")
+        print("|---|---|---|---|")
+        for label, v in cmp.items():
+            print(
+                f"| {label} | {v['baseline']:.3f} | {v['current']:.3f} | "
+                f"×{v['baseline'] / v['current']:.2f} |"
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
 
