@@ -229,7 +229,7 @@ def against_baseline(rev: str, repeat: int) -> dict:
                     if cache not in done:  # one run serves every key of the same command
                         done[cache] = _child(argv, env)
                     r = done[cache]
-                    if r["code"] != 0:
+                    if r["code"] not in (0, 5):  # 5: --method all lists a violating baseline
                         raise SystemExit(f"{which}: {' '.join(argv)} failed: {r['stderr'][-500:]}")
                     last = r["stdout"].strip().splitlines()[-1] if key else ""
                     value = r["cpu_s"] if key is None else json.loads(last)[key]
