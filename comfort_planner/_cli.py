@@ -212,6 +212,65 @@ def add_limit_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_boundary_options(p) -> None:
+    """The boundary-state options that ``plan`` and ``verify`` share.
+
+    ``--start-speed`` (m/s), ``--start-accel`` (m/s²), ``--end-speed`` (m/s or
+    ``free``) and ``--end-accel`` (m/s²); the defaults are rest to rest.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser or argument group
+        Where to add them.
+    """
+    p.add_argument("--start-speed", type=number, default=0.0, help="speed at the start, m/s")
+    p.add_argument(
+        "--start-accel", type=number, default=0.0, help="tangential acceleration at the start, m/s²"
+    )
+    p.add_argument(
+        "--end-speed",
+        default="0",
+        help="speed at the end, m/s, or 'free' (a planning horizon that stops short)",
+    )
+    p.add_argument("--end-accel", type=number, default=0.0, help="acceleration at the end, m/s²")
+
+
+def boundary_from_args(args: argparse.Namespace, prog: str):
+    """The start and end :class:`~comfort_planner.boundary.PathState` of
+    :func:`add_boundary_options` flags (end ``None`` for ``--end-speed free``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    prog : str
+        Command name for the error line.
+
+    Raises
+    ------
+    UsageError
+        ``"<prog>: <reason>"``: a negative speed, a non-number, ``--end-accel`` with a
+        free end.
+    """
+    from .boundary import PathState
+
+    try:
+        start = PathState(args.start_speed, args.start_accel)
+        if args.end_speed.strip().lower() == "free":
+            if args.end_accel != 0.0:
+                raise ValueError("--end-accel needs a numeric --end-speed (not 'free')")
+            return start, None
+        try:
+            v_end = parse_number(args.end_speed)
+        except ValueError:
+            raise ValueError(
+                f"--end-speed must be a number of m/s or 'free', got {args.end_speed!r}"
+            ) from None
+        return start, PathState(v_end, args.end_accel)
+    except ValueError as exc:
+        raise UsageError(f"{prog}: {exc}") from None
+
+
 def limits_from_args(args: argparse.Namespace, prog: str):
     """The :class:`~comfort_planner.limits.Limits` of :func:`add_limit_options` flags.
 

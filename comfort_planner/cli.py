@@ -20,7 +20,9 @@ from smc.cli import add_tracking_options, tracking_options
 from ._cli import (
     Parser,
     UsageError,
+    add_boundary_options,
     add_limit_options,
+    boundary_from_args,
     check_outputs,
     integer,
     limits_from_args,
@@ -28,7 +30,6 @@ from ._cli import (
     run_main,
     write_outputs,
 )
-from .io import parse_number
 from .timing import method_names
 from .trajectory_io import write_trajectory_csv  # moved there; re-exported for old callers
 
@@ -128,17 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
         "full (exhaustive search, several times slower)",
     )
     add_limit_options(p)
-    b = p.add_argument_group("boundary states (default: rest to rest)")
-    b.add_argument("--start-speed", type=number, default=0.0, help="speed at the start, m/s")
-    b.add_argument(
-        "--start-accel", type=number, default=0.0, help="tangential acceleration at the start, m/s²"
-    )
-    b.add_argument(
-        "--end-speed",
-        default="0",
-        help="speed at the end, m/s, or 'free' (a planning horizon that stops short)",
-    )
-    b.add_argument("--end-accel", type=number, default=0.0, help="acceleration at the end, m/s²")
+    add_boundary_options(p.add_argument_group("boundary states (default: rest to rest)"))
     t = p.add_argument_group("closed-loop verification (smc)")
     t.add_argument(
         "--track",
@@ -171,27 +162,6 @@ def _timing(args):
     if args.max_iter < 1:
         raise UsageError(f"plan: --max-iter must be at least 1, got {args.max_iter}")
     return TimingOptions(ds=args.ds, max_iter=args.max_iter, tuning=args.tuning)
-
-
-def _boundary(args):
-    """The start and end :class:`~comfort_planner.boundary.PathState` of the options."""
-    from .boundary import PathState
-
-    try:
-        start = PathState(args.start_speed, args.start_accel)
-        if args.end_speed.strip().lower() == "free":
-            if args.end_accel != 0.0:
-                raise ValueError("--end-accel needs a numeric --end-speed (not 'free')")
-            return start, None
-        try:
-            v_end = parse_number(args.end_speed)
-        except ValueError:
-            raise ValueError(
-                f"--end-speed must be a number of m/s or 'free', got {args.end_speed!r}"
-            ) from None
-        return start, PathState(v_end, args.end_accel)
-    except ValueError as exc:
-        raise UsageError(f"plan: {exc}") from None
 
 
 def _stops_line(report: dict) -> str | None:
@@ -311,7 +281,7 @@ def cases(args) -> list:
                 raise UsageError(f"plan: {exc}") from None
     limits = limits_from_args(args, "plan")
     timing = _timing(args)
-    start, end = _boundary(args)
+    start, end = boundary_from_args(args, "plan")
     try:
         track_opts = (
             tracking_options(args, prog="plan", route_path=args.waypoints, limits=limits)

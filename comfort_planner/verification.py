@@ -29,6 +29,7 @@ __all__ = [
     "verify_samples",
     "verify",
     "certify",
+    "Boundary",
     "ACCELERATION_JUMP_CHECKS",
 ]
 
@@ -462,19 +463,64 @@ def certify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
     return result
 
 
+@dataclass(frozen=True)
+class Boundary:
+    """What a motion is verified against at its ends and its stops.
+
+    Attributes
+    ----------
+    start : tuple of float
+        Speed (m/s) and tangential acceleration (m/s²) at the first sample.
+    end : tuple of float or None
+        The same at the last sample; ``None``: a free end (not checked).
+    stop_waypoints : tuple of int
+        Interior waypoints (index; segment k starts at waypoint k) where the motion
+        comes to rest by design.
+    """
+
+    start: tuple[float, float] = (0.0, 0.0)
+    end: tuple[float, float] | None = (0.0, 0.0)
+    stop_waypoints: tuple[int, ...] = ()
+
+    @property
+    def is_rest_to_rest(self) -> bool:
+        """At rest at both ends, with no stop in between (what :func:`verify_samples`
+        assumes by default)."""
+        return self == Boundary()
+
+    @classmethod
+    def of(cls, trajectory) -> Boundary:
+        """The boundary states and stop waypoints of a
+        :class:`~comfort_planner.trajectory.Trajectory`.
+
+        Parameters
+        ----------
+        trajectory : Trajectory
+            Its ``start``, ``end`` and ``stops`` (arc lengths, m) are read; a stop is
+            matched to the waypoint at the same arc length (within 1 nm).
+        """
+        bounds = np.asarray(trajectory.path.segment_bounds, dtype=float)
+        stops = np.asarray(getattr(trajectory, "stops", ()), dtype=float)
+        stop_wp = tuple(
+            int(k) for k in range(1, bounds.size - 1) if np.any(np.abs(stops - bounds[k]) < 1e-9)
+        )
+        start = getattr(trajectory, "start", None)  # absent: rest to rest
+        end = getattr(trajectory, "end", None) if hasattr(trajectory, "end") else (0.0, 0.0)
+        return cls(
+            start=(0.0, 0.0) if start is None else (float(start.v), float(start.a)),
+            end=None
+            if end is None
+            else tuple(map(float, end if isinstance(end, tuple) else (end.v, end.a))),
+            stop_waypoints=stop_wp,
+        )
+
+
 def _verify(trajectory, dt: float, rtol: float) -> Verification:
     from .sizing import check_samples
 
     check_samples(trajectory.duration, dt, f"the {trajectory.method} trajectory")
     smp = trajectory.sample(dt)
-    bounds = np.asarray(trajectory.path.segment_bounds, dtype=float)
-    stop_wp = [
-        int(k)
-        for k in range(1, bounds.size - 1)
-        if np.any(np.abs(np.asarray(getattr(trajectory, "stops", ()), float) - bounds[k]) < 1e-9)
-    ]
-    start = getattr(trajectory, "start", None)
-    end = getattr(trajectory, "end", None) if hasattr(trajectory, "end") else (0.0, 0.0)
+    b = Boundary.of(trajectory)
     return verify_samples(
         smp.t,
         smp.x,
@@ -484,7 +530,7 @@ def _verify(trajectory, dt: float, rtol: float) -> Verification:
         theta=smp.theta,
         segment_names=trajectory.path.segment_names,
         rtol=rtol,
-        start=None if start is None else (start.v, start.a),
-        end=None if end is None else (end if isinstance(end, tuple) else (end.v, end.a)),
-        stop_waypoints=stop_wp,
+        start=b.start,
+        end=b.end,
+        stop_waypoints=b.stop_waypoints,
     )

@@ -7,6 +7,11 @@ checked against the direction of travel), splits it into waypoint segments (by
 verification (:func:`comfort_planner.verify_samples`: speed, accelerations, jerks, wheel
 speeds and per-segment ISO 2631 a_w recomputed from the positions and times only).
 
+The motion is judged at rest at both ends with no stop in between unless told otherwise:
+``--start-speed``/``--start-accel``/``--end-speed`` (``free``)/``--end-accel`` as for
+``plan``, and the stops from the route of ``--waypoints`` (its ``stop``/``dwell_s``
+columns) or ``--stops``.
+
 Prints the per-segment a_w table, every other check, and the verdict. Exit codes: 0 every
 limit holds; 2 bad input (one line on stderr, nothing written); 5 a limit is violated
 (one line on stderr naming each violated limit and segment; the report is still written);
@@ -24,7 +29,9 @@ from ._cli import (
     EXIT_OK,
     Parser,
     UsageError,
+    add_boundary_options,
     add_limit_options,
+    boundary_from_args,
     check_outputs,
     limits_from_args,
     number,
@@ -64,16 +71,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--degrees", action="store_true", help="with --waypoints: theta in degrees")
     add_limit_options(p)
+    b = p.add_argument_group("boundary states and stops (default: rest to rest, no stop)")
+    add_boundary_options(b)
+    b.add_argument(
+        "--stops",
+        metavar="K[,K...]",
+        help="interior waypoints (0 = the first) where the motion rests by design "
+        "(default: the stop/dwell_s columns of --waypoints, else none)",
+    )
     p.add_argument("--rtol", type=number, default=0.02, help="relative tolerance on every bound")
     p.add_argument("--report", metavar="JSON", help="write the verdict and every check here")
     return p
 
 
 def _segmentation(args, table):
+    """The segments of ``table`` and the interior stop waypoints the route names."""
     from .trajectory_io import Segmentation, segments_from_column, segments_from_waypoints
 
     if args.waypoints:
         from waypoints import WaypointError, load_route
+
+        from .stops import stops_from_route
 
         try:
             route = load_route(args.waypoints, degrees=args.degrees)
@@ -82,14 +100,36 @@ def _segmentation(args, table):
         seg = segments_from_waypoints(
             table, route.xy, route.segment_names, args.waypoint_tol, route.names
         )
-        return Segmentation(seg.index, seg.names, f"waypoints {args.waypoints}")
+        last = len(route.waypoints) - 1
+        stops = tuple(s.waypoint for s in stops_from_route(route) if 0 < s.waypoint < last)
+        return Segmentation(seg.index, seg.names, f"waypoints {args.waypoints}"), stops
     if args.segments:
-        return segments_from_column(table, args.segments)
+        return segments_from_column(table, args.segments), ()
     if "segment" in table:
-        return segments_from_column(table, "segment")
+        return segments_from_column(table, "segment"), ()
     import numpy as np
 
-    return Segmentation(np.zeros(len(table), dtype=int), ("whole trajectory",), "one segment")
+    whole = Segmentation(np.zeros(len(table), dtype=int), ("whole trajectory",), "one segment")
+    return whole, ()
+
+
+def _stops(args, seg, from_route: tuple[int, ...]) -> tuple[int, ...]:
+    """``--stops`` (or the route's stops): interior waypoint indices of ``seg``."""
+    if args.stops is None:
+        return from_route
+    try:
+        stops = tuple(sorted({int(k) for k in args.stops.split(",")}))
+    except ValueError:
+        raise UsageError(
+            f"verify: --stops must be waypoint numbers like 1,3, got {args.stops!r}"
+        ) from None
+    bad = [k for k in stops if not 0 < k < len(seg.names)]
+    if bad:
+        raise UsageError(
+            f"verify: --stops {bad[0]} is not an interior waypoint of the "
+            f"{len(seg.names)} segment(s) (1 to {len(seg.names) - 1})"
+        )
+    return stops
 
 
 def _describe(check) -> str:
@@ -136,13 +176,14 @@ def run(args) -> int:
 
     check_outputs("verify", [("--report", args.report)], [args.trajectory, args.waypoints])
     limits = limits_from_args(args, "verify")
+    start, end = boundary_from_args(args, "verify")
     if not (np.isfinite(args.waypoint_tol) and args.waypoint_tol > 0):
         raise UsageError(f"verify: --waypoint-tol must be positive, got {args.waypoint_tol}")
     if not (np.isfinite(args.rtol) and 0 <= args.rtol < 1):
         raise UsageError(f"verify: --rtol must be in [0, 1), got {args.rtol}")
     try:
         table = read_trajectory_csv(args.trajectory)
-        seg = _segmentation(args, table)
+        seg, route_stops = _segmentation(args, table)
     except TrajectoryCSVError as exc:
         raise UsageError(f"verify: {exc}") from None
     if len(table) < 4:
@@ -152,6 +193,7 @@ def run(args) -> int:
         )
     t = table["t"]
     theta = table["theta"] if "theta" in table else None
+    stops = _stops(args, seg, route_stops)
     result = verify_samples(
         t,
         table["x"],
@@ -161,6 +203,9 @@ def run(args) -> int:
         theta=theta,
         segment_names=seg.names,
         rtol=args.rtol,
+        start=(start.v, start.a),
+        end=None if end is None else (end.v, end.a),
+        stop_waypoints=stops,
     )
     bounds = np.concatenate([np.flatnonzero(np.diff(seg.index)) + 1, [t.size - 1]])
     starts = np.concatenate([[0], bounds[:-1]])
@@ -183,6 +228,11 @@ def run(args) -> int:
             "limits": limits.as_dict(),
             "rtol": args.rtol,
             "segmentation": seg.source,
+            "boundary": {
+                "start": start.as_dict(),
+                "end": None if end is None else end.as_dict(),
+                "stop_waypoints": list(stops),
+            },
             "segments": [
                 {"name": n, "duration_s": float(d)}
                 for n, d in zip(seg.names, durations, strict=True)

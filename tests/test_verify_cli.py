@@ -214,3 +214,60 @@ def test_waypoint_reached_only_at_the_end_is_one_line_not_a_traceback(planned, t
     code, _, err = run([str(traj_csv), "--waypoints", str(near_end)], capsys)
     assert code == 2 and "Traceback" not in err  # (a heading warning may come first)
     assert "reaches waypoint B only at its end" in err.splitlines()[-1]
+
+
+# ------------------------------------------------------------ boundary states and stops
+
+STOP_ROUTE = "name,x,y,theta,stop,dwell_s\nA,0,0,0,,\nB,6,0,0,1,2\nC,8,2,1.5708,,\nD,8,6,1.5708,,\n"
+
+
+@pytest.fixture(scope="module")
+def moving(tmp_path_factory):
+    """A plan with a moving start, a stop with a dwell at B and a free end, via ``plan``."""
+    from comfort_planner.cli import main as plan_main
+
+    d = tmp_path_factory.mktemp("boundary")
+    (d / "r.csv").write_text(STOP_ROUTE)
+    argv = [str(d / "r.csv"), "-o", str(d / "t.csv"), "--start-speed", "0.3", "--end-speed", "free"]
+    assert plan_main(argv) == 0
+    return d
+
+
+def test_verify_judges_the_boundary_states_and_stops_it_is_told(moving, tmp_path, capsys):
+    """Certified by plan, so verify agrees when told what plan was told (the stops from
+    the route's columns or --stops); rest to rest, the same samples fail."""
+    csv, route = moving / "t.csv", moving / "r.csv"
+    told = ["--start-speed", "0.3", "--end-speed", "free"]
+    rep = tmp_path / "v.json"
+    code, out, err = run([csv, "--waypoints", route, *told, "--report", rep], capsys)
+    assert code == 0, err
+    report = json.loads(rep.read_text())
+    assert report["boundary"] == {
+        "start": {"v": 0.3, "a": 0.0},
+        "end": None,
+        "stop_waypoints": [1],
+    }
+    checks = {c["name"] for c in report["verification"]["checks"]}
+    assert "speed at stops" in checks and "speed at end" not in checks
+    code, _, err = run([csv, *told, "--stops", "1"], capsys)  # the segment column
+    assert code == 0, err
+    code, _, err = run([csv, *told], capsys)  # the stop not told: a stop at B fails
+    assert code == 5 and "min speed at interior waypoints" in err
+    code, _, err = run([csv, "--waypoints", route], capsys)  # rest to rest: fails at the ends
+    assert code == 5 and "speed at start" in err and "speed at end" in err
+
+
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (["--stops", "0"], "--stops 0 is not an interior waypoint"),
+        (["--stops", "3"], "--stops 3 is not an interior waypoint"),
+        (["--stops", "b"], "--stops must be waypoint numbers"),
+        (["--end-speed", "fast"], "--end-speed must be a number of m/s or 'free'"),
+        (["--end-speed", "free", "--end-accel", "0.1"], "--end-accel needs a numeric"),
+        (["--start-speed", "-1"], "verify: "),
+    ],
+)
+def test_bad_boundary_options_are_one_line_and_exit_2(moving, capsys, extra, needle):
+    code, out, err = run([moving / "t.csv", *extra], capsys)
+    assert code == 2 and needle in err and err.count("\n") == 1 and out == ""
