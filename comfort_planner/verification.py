@@ -482,12 +482,6 @@ class Boundary:
     end: tuple[float, float] | None = (0.0, 0.0)
     stop_waypoints: tuple[int, ...] = ()
 
-    @property
-    def is_rest_to_rest(self) -> bool:
-        """At rest at both ends, with no stop in between (what :func:`verify_samples`
-        assumes by default)."""
-        return self == Boundary()
-
     @classmethod
     def of(cls, trajectory) -> Boundary:
         """The boundary states and stop waypoints of a
