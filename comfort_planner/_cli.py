@@ -106,10 +106,6 @@ def check_outputs(prog: str, outputs, inputs=()) -> None:
         raise UsageError(f"{prog}: cannot write {exc}") from None
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 def run_main(
     prog: str,
     build_parser: Callable[[], argparse.ArgumentParser],
@@ -119,25 +115,20 @@ def run_main(
     """Parse ``argv`` with ``build_parser()``, call ``run`` and return its exit code.
 
     A :class:`UsageError` is printed (one line, stderr) and gives :data:`EXIT_INPUT`;
-    ``KeyboardInterrupt`` — Ctrl-C, and SIGTERM, which is turned into one while ``run``
-    runs so that it cleans up the same way — prints ``"<prog>: interrupted"`` and gives
-    :data:`EXIT_INTERRUPTED`. Any other exception propagates to the caller.
+    ``KeyboardInterrupt`` — Ctrl-C, and SIGTERM or SIGHUP, which are turned into one while
+    ``run`` runs so that it cleans up the same way — prints ``"<prog>: interrupted"`` and
+    gives :data:`EXIT_INTERRUPTED`. Any other exception propagates to the caller.
     """
-    import signal
-
-    old = None
-    try:
-        old = signal.signal(signal.SIGTERM, _terminate)
-    except (ValueError, OSError, AttributeError):  # not the main thread
-        old = None
     import warnings
+
+    from .io import signals_interrupt
 
     def one_line(message, category, filename, lineno, file=None, line=None):
         text = " ".join(str(message).split())
         print(f"{prog}: warning: {text}", file=sys.stderr)
 
     try:
-        with warnings.catch_warnings():
+        with signals_interrupt(), warnings.catch_warnings():
             warnings.showwarning = one_line  # a warning is one line too, no source echo
             args = build_parser().parse_args(argv)
             return run(args)
@@ -147,9 +138,6 @@ def run_main(
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
 
 
 def write_outputs(prog: str, outputs: Iterable[tuple[str, Callable[[Path], None]]]) -> None:

@@ -284,13 +284,17 @@ def _temp_name(real: Path, suffix: str) -> tuple[int, str]:
     return tempfile.mkstemp(prefix=f".{stem[:keep]}.", suffix=suffix, dir=real.parent)
 
 
-class _Terminate:
-    """While active, SIGTERM and SIGHUP raise KeyboardInterrupt (so cleanup runs)."""
+class signals_interrupt:  # noqa: N801 - used as a context manager, like contextlib's
+    """While active, SIGTERM and SIGHUP raise KeyboardInterrupt (so cleanup runs).
+
+    Outside the main thread signals cannot be handled there; nothing is changed. On exit
+    the previous handlers are restored, so uses nest.
+    """
 
     def __init__(self) -> None:
         self._old: dict[int, object] = {}
 
-    def __enter__(self) -> _Terminate:
+    def __enter__(self) -> signals_interrupt:
         def handler(signum, frame):
             raise KeyboardInterrupt(f"signal {signum}")
 
@@ -327,7 +331,7 @@ class AtomicOutputs:
 
     def __init__(self) -> None:
         self._pending: list[tuple[Path, Path, Path]] = []  # (tmp, real destination, as given)
-        self._signals = _Terminate()
+        self._signals = signals_interrupt()
 
     def add(self, destination: str | os.PathLike, writer: Callable[[Path], None]) -> None:
         """Write one output to a temporary file next to ``destination`` (links followed).
