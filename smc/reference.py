@@ -23,7 +23,6 @@ import csv
 import io
 import math
 import os
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -389,39 +388,15 @@ def _derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _read_capped(p: Path) -> str:
-    """The text of a regular file of at most :data:`MAX_TRAJECTORY_BYTES`.
+    """The text of a regular file of at most :data:`MAX_TRAJECTORY_BYTES`
+    (:func:`comfort_planner.io.read_input_text`: opened non-blocking, checked on the open
+    descriptor, read with a cap)."""
+    from comfort_planner.io import InputError, read_input_text
 
-    Opened non-blocking (a FIFO without a writer cannot block the open), checked with
-    ``fstat`` on the open descriptor (no race with a replaced path), read with a cap.
-    """
     try:
-        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise TrajectoryFileError(p, "no such file") from None
-    except IsADirectoryError:
-        raise TrajectoryFileError(p, "is a directory, not a CSV file") from None
-    except OSError as exc:
-        raise TrajectoryFileError(p, f"cannot read: {exc.strerror or exc}") from None
-    with os.fdopen(fd, "rb") as f:
-        st = os.fstat(f.fileno())
-        if stat.S_ISDIR(st.st_mode):
-            raise TrajectoryFileError(p, "is a directory, not a CSV file")
-        if not stat.S_ISREG(st.st_mode):
-            raise TrajectoryFileError(p, "not a regular file (a device, FIFO or socket)")
-        if st.st_size > MAX_TRAJECTORY_BYTES:
-            raise TrajectoryFileError(
-                p, f"{st.st_size} bytes, more than the maximum {MAX_TRAJECTORY_BYTES}"
-            )
-        try:
-            data = f.read(MAX_TRAJECTORY_BYTES + 1)
-        except OSError as exc:
-            raise TrajectoryFileError(p, f"cannot read: {exc.strerror or exc}") from None
-    if len(data) > MAX_TRAJECTORY_BYTES:
-        raise TrajectoryFileError(p, f"more than the maximum {MAX_TRAJECTORY_BYTES} bytes")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise TrajectoryFileError(p, "not a text (UTF-8) file") from None
+        return read_input_text(p, MAX_TRAJECTORY_BYTES, "trajectory CSV")
+    except InputError as exc:
+        raise TrajectoryFileError(p, str(exc).removeprefix(f"{os.fspath(p)}: ")) from None
 
 
 def read_trajectory_csv(
