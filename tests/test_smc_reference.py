@@ -152,7 +152,7 @@ def test_reader_errors_are_one_line_with_file_and_row(tmp_path, content, row, ph
 
 
 def test_reader_missing_file(tmp_path):
-    with pytest.raises(TrajectoryFileError, match="no such file"):
+    with pytest.raises(TrajectoryFileError, match="(?i)no such file"):
         read_trajectory_csv(tmp_path / "nope.csv")
 
 
