@@ -28,6 +28,7 @@ each worker process keeps its routes' smooth paths and its CasADi NLPs between c
 from __future__ import annotations
 
 import contextlib
+import functools
 import glob
 import hashlib
 import itertools
@@ -216,6 +217,25 @@ class TrackGrid:
         return with_navigation(options, mode, markers)
 
 
+@functools.lru_cache(maxsize=1024)
+def _tracking_model_digest(values_json: str) -> str:
+    values = json.loads(values_json)
+    # The marker map is hashed on its own (markers_sha256); one placeholder stands for it.
+    from waypoints import Marker
+
+    markers = (Marker("map", 0.0, 0.0),) if values.get("navigation") else None
+    text = repr(TrackGrid.options(values, markers))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _tracking_model(values: dict) -> str:
+    """SHA-256 of everything a tracking combination's names resolve to today — plant,
+    drive limits, gains, estimator and its noise model, verdict thresholds (the
+    ``repr`` of its :class:`smc.track.TrackOptions`) — so that a campaign resumed after
+    a default changed re-runs its tracked cases instead of mixing two models."""
+    return _tracking_model_digest(json.dumps(values, sort_keys=True))
+
+
 @dataclass(frozen=True)
 class RouteEntry:
     """One route of a campaign.
@@ -348,7 +368,7 @@ class CampaignCase:
             "degrees": s.degrees,
             "obstacles_sha256": s.obstacles_digest,
             "track": self.track,
-        }
+        } | ({"tracking_model": _tracking_model(self.track)} if self.track else {})
 
     @property
     def case_id(self) -> str:

@@ -400,6 +400,37 @@ def test_case_ids_are_stable_and_follow_the_content(tmp_path):
     assert set(ids).isdisjoint(c.case_id for c in load_spec(spec).cases())
 
 
+def test_tracked_case_ids_follow_the_tracking_model(tmp_path, monkeypatch):
+    """A default of the chair, the estimator or the verdict that changes changes the id
+    of every tracked case (a resumed campaign re-runs them), not of an untracked one."""
+    import dataclasses
+
+    from comfort_planner import campaign as cm
+    from smc import ekf
+
+    write(tmp_path / "r.csv", CORNER)
+    write(tmp_path / "markers.csv", "name,x,y\nm0,1,0\nm1,2,0\n")
+    plain = write(tmp_path / "plain.toml", 'routes = ["r.csv"]\n')
+    tracked = write(
+        tmp_path / "t.toml",
+        'routes = ["r.csv"]\n[track]\nnavigation = ["odometry", "markers"]\n'
+        'markers = "markers.csv"\n',
+    )
+    before = [c.case_id for c in load_spec(tracked).cases()], next(iter(load_spec(plain).cases())).case_id
+    assert len(set(before[0])) == 2
+    cm._tracking_model_digest.cache_clear()
+    stricter = dataclasses.replace(ekf.EKFParameters(), gate_probability=0.99)
+    monkeypatch.setattr(ekf, "EKFParameters", lambda: stricter)
+    from smc import navigation
+
+    monkeypatch.setattr(navigation, "EKFParameters", lambda: stricter)
+    after = [c.case_id for c in load_spec(tracked).cases()], next(iter(load_spec(plain).cases())).case_id
+    cm._tracking_model_digest.cache_clear()
+    assert after[0][0] == before[0][0]  # the odometry case does not use the EKF
+    assert after[0][1] != before[0][1]  # the marker case does
+    assert after[1] == before[1]  # untracked: unchanged
+
+
 def test_all_pairs_routes_follow_the_shortest_path():
     site = parse_map(
         'places = ["a", "c"]\n'
