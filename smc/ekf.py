@@ -141,6 +141,9 @@ class EKFParameters:
     calibration_walk: float = 1.0e-7
     reacquire_after: int = 0
     reacquire_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
+    adapt_probability: float = 0.95
+    adapt_max: float = 1.0
+    retract_window: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
@@ -162,11 +165,22 @@ class EKFParameters:
             raise ValueError(f"calibration_walk must be >= 0, got {self.calibration_walk!r}")
         if int(self.reacquire_after) != self.reacquire_after or self.reacquire_after < 0:
             raise ValueError(f"reacquire_after must be an integer >= 0, got {self.reacquire_after}")
+        if not 0.0 < self.adapt_probability < 1.0:
+            raise ValueError(f"adapt_probability must be in (0, 1), got {self.adapt_probability}")
+        if not (math.isfinite(self.retract_window) and self.retract_window >= 0.0):
+            raise ValueError(f"retract_window must be >= 0 s, got {self.retract_window!r}")
+        if not (math.isfinite(self.adapt_max) and self.adapt_max >= 1.0):
+            raise ValueError(f"adapt_max must be a finite number >= 1, got {self.adapt_max!r}")
 
     @property
     def gate(self) -> float:
         """Gate on the squared Mahalanobis distance, χ²₂(gate_probability)."""
         return float(chi2.ppf(self.gate_probability, df=2))
+
+    @property
+    def adapt_level(self) -> float:
+        """d² above which the process noise is inflated, χ²₂(adapt_probability)."""
+        return float(chi2.ppf(self.adapt_probability, df=2))
 
     def as_dict(self) -> dict:
         """Plain-JSON form."""
@@ -180,6 +194,9 @@ class EKFParameters:
             "calibration_std": list(self.calibration_std),
             "reacquire_after": int(self.reacquire_after),
             "reacquire_std": list(self.reacquire_std),
+            "adapt_probability": self.adapt_probability,
+            "adapt_max": self.adapt_max,
+            "retract_window_s": self.retract_window,
         }
 
 
@@ -280,6 +297,13 @@ def _measure(pose, marker_xy, offset, back_ds, back_dtheta):
     return np.stack([ell, lam], axis=-1), hc, jb
 
 
+def _mahalanobis(H, R, nu, P):
+    """S = H P Hᵀ + R and d² = νᵀ S⁻¹ ν (any matching leading axes)."""
+    S = H @ P @ np.swapaxes(H, -1, -2) + R
+    d2 = np.einsum("...i,...i->...", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+    return S, d2
+
+
 @dataclass(frozen=True, eq=False)
 class DetectionLog:
     """Every detection the filter processed (read-only arrays of one length N).
@@ -305,6 +329,12 @@ class DetectionLog:
         ν = z − h, (ℓ, λ), m.
     pose_before, pose_after : numpy.ndarray, (N, 3)
         State before and after the detection, m, m, rad.
+    inflation : numpy.ndarray
+        Factor α ≥ 1 on the process noise accumulated since the last fix with which
+        the detection was gated (1: none; see "Adaptive process noise").
+    retracted : numpy.ndarray of bool
+        An accepted fix undone later: a detection within ``retract_window`` claimed the
+        same map marker and fitted the fix's prior better (see "Retraction").
     """
 
     t: np.ndarray
@@ -317,6 +347,8 @@ class DetectionLog:
     innovation: np.ndarray
     pose_before: np.ndarray
     pose_after: np.ndarray
+    inflation: np.ndarray
+    retracted: np.ndarray
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -342,6 +374,8 @@ class DetectionLog:
             "false_accepted": int(np.sum(acc & fal)),
             "false_rejected": int(np.sum(~acc & fal)),
             "wrong_marker": int(np.sum(acc & ~fal & (self.marker[sel] != self.truth[sel]))),
+            "false_retracted": int(np.sum(acc & fal & self.retracted[sel])),
+            "true_retracted": int(np.sum(acc & ~fal & self.retracted[sel])),
         }
 
 
@@ -390,6 +424,7 @@ class MarkerEKF:
         self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
         self._gate = self.params.gate
+        self._adapt = self.params.adapt_level
         self._n = 6 if self.params.calibrate else 3
         self._rng_given = rng
         self.reset(np.zeros((1, 3)))
@@ -414,12 +449,24 @@ class MarkerEKF:
         if n > 3:
             var += list(np.square(self.params.calibration_std))
         self._P = np.broadcast_to(np.diag(var), (b, n, n)).copy()
+        self._Q = np.zeros((b, n, n))  # process noise accumulated since the last fix
+        self._alpha: list[tuple[float, int, float]] = []
         self._rejects = np.zeros(b, dtype=int)
         self._cal_hist: list[tuple[float, np.ndarray]] = []
         self._ds = np.zeros(b)
         self._dth = np.zeros(b)
         self._t_prev: float | None = None
         self._rng = self._rng_given
+        # the prior of each chair's last accepted fix, for retracting it (see "Retraction")
+        self._snap = (self._x.copy(), self._P.copy(), self._Q.copy(), np.zeros(b), np.zeros(b))
+        self._snap_t = np.full(b, -np.inf)
+        self._snap_marker = np.full(b, -1)
+        self._snap_d2 = np.full(b, np.inf)
+        self._snap_event = np.full(b, -1)
+        self._snap_step = np.zeros(b, dtype=int)
+        self._step = 0
+        self._travels: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._retracted: set[int] = set()
         self.sensor.reset(pose0)
         self._events: list[tuple] = []
 
@@ -433,6 +480,17 @@ class MarkerEKF:
         """
         d_right = np.asarray(d_right, dtype=float)
         d_left = np.asarray(d_left, dtype=float)
+        self._step += 1
+        t_prev = -np.inf if self._t_prev is None else self._t_prev
+        live = t_prev - self._snap_t <= self.params.retract_window
+        if live.any():
+            self._travels.append((self._step, d_right.copy(), d_left.copy()))
+            keep = int(np.min(np.where(live, self._snap_step, self._step)))
+            while self._travels and self._travels[0][0] <= keep:
+                self._travels.pop(0)
+        self._propagate(d_right, d_left)
+
+    def _propagate(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
         n, L = self._n, self.track_m
         if n > 3:  # calibrated travels and track
             cal = self._x[:, 3:6]
@@ -460,9 +518,14 @@ class MarkerEKF:
         su[:, 0, 0] = 0.25 * (var_r + var_l)
         su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
         su[:, 1, 1] = inv_l**2 * (var_r + var_l)
-        P = f @ self._P @ np.swapaxes(f, 1, 2)
-        P[:, :3, :3] += w @ su @ np.swapaxes(w, 1, 2)
-        P[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        ft = np.swapaxes(f, 1, 2)
+        q = w @ su @ np.swapaxes(w, 1, 2)
+        q[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        P = f @ self._P @ ft
+        P[:, :3, :3] += q
+        Q = f @ self._Q @ ft
+        Q[:, :3, :3] += q
+        self._Q = 0.5 * (Q + np.swapaxes(Q, 1, 2))
         if n > 3:
             P[:, 3:, 3:] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
         x, y, t = arc_step(self._x[:, 0], self._x[:, 1], th, ds, dth)
@@ -561,26 +624,36 @@ class MarkerEKF:
             if not valid.any():
                 continue
             before = self._x[:, :3].copy()
+            prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
             todo = valid.copy()
             accept = np.zeros_like(valid)
             best = np.zeros(valid.shape, dtype=int)
             d2b = np.full(valid.shape, np.inf)
             nub = np.zeros((valid.shape[0], 2))
+            alph = np.ones(valid.shape)
             for attempt in (0, 1):
                 H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
                 d2 = np.where(used, np.inf, d2)
                 bst = np.argmin(d2, axis=1)
                 d2t = d2[rows, bst]
+                P_use, alpha = self._P, np.ones(valid.shape)
+                hi = todo & (d2t > self._adapt) & (p.adapt_max > 1.0)
+                if hi.any():
+                    bst, alpha = self._inflation(H, R, nu, used, bst, d2t, hi)
+                    P_use = self._P + (alpha - 1.0)[:, None, None] * self._Q
+                Hb, nut, Rb = H[rows, bst], nu[rows, bst], R[rows, bst]
+                Sb, d2t = _mahalanobis(Hb, Rb, nut, P_use)
                 acc = todo & (d2t <= self._gate)
                 used[rows[acc], bst[acc]] = True
-                Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
-                K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)  # P Hᵀ S⁻¹
+                K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)  # P Hᵀ S⁻¹
                 x_new = self._x + (K @ nut[..., None])[..., 0]
                 ikh = eye - K @ Hb
-                P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+                P_new = ikh @ P_use @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
                 P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
                 self._x = np.where(acc[:, None], x_new, self._x)
                 self._P = np.where(acc[:, None, None], P_new, self._P)
+                self._Q = np.where(acc[:, None, None], 0.0, self._Q)
+                alph = np.where(todo, alpha, alph)
                 best = np.where(todo, bst, best)
                 d2b = np.where(todo, d2t, d2b)
                 nub = np.where(todo[:, None], nut, nub)
@@ -593,14 +666,94 @@ class MarkerEKF:
                 # re-acquisition: widen the pose uncertainty and gate the detection again
                 self._P[retry, :3, :3] += widen
                 todo = retry
+            retract = np.zeros_like(valid)
+            cand = valid & ~accept & (t - self._snap_t <= p.retract_window)
+            if cand.any():
+                retract, bst, d2t, nut, prior_r = self._retract(
+                    cand, lateral_all[rows, j], age_all[rows, j], res, dt
+                )
+                if retract.any():
+                    prior = tuple(
+                        np.where(retract.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
+                        for r, a in zip(prior_r, prior, strict=True)
+                    )
+                    best = np.where(retract, bst, best)
+                    d2b = np.where(retract, d2t, d2b)
+                    nub = np.where(retract[:, None], nut, nub)
+                    alph = np.where(retract, 1.0, alph)
+                    accept |= retract
+                    self._rejects = np.where(retract, 0, self._rejects)
+                    for b in np.flatnonzero(retract):
+                        self._retracted.add(int(self._snap_event[b]))
             for b in np.flatnonzero(valid):
+                if accept[b]:  # this fix's prior, to retract it if a later one fits better
+                    self._snap_event[b] = len(self._events)
+                    self._snap_t[b], self._snap_marker[b], self._snap_d2[b] = t, best[b], d2b[b]
+                    self._snap_step[b] = self._step
+                    for a, v in zip(self._snap, prior, strict=True):
+                        a[b] = v[b]
                 self._events.append(
                     (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
                      bool(accept[b]), int(reading.truth[b, j[b]]), nub[b].copy(), before[b],
-                     self._x[b, :3].copy())
+                     self._x[b, :3].copy(), float(alph[b]))
                 )  # fmt: skip
         if self._n > 3:
             self._cal_hist.append((t, self._x[:, 3:6].copy()))
+
+    def _retract(self, cand, lateral, age, res, dt):
+        """Replay the odometry since the last accepted fix of the chairs ``cand`` from
+        that fix's prior and gate the detection against it (see "Retraction").
+
+        Returns the chairs whose last fix is retracted (the state is then the replayed
+        prior updated with this detection), and for them the marker, d², ν and the prior.
+        """
+        save = (self._x, self._P, self._Q, self._ds, self._dth)
+        self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
+        for k, d_r, d_l in self._travels:
+            m = cand & (k > self._snap_step)
+            if not m.any():
+                continue
+            keep = (self._x, self._P, self._Q, self._ds, self._dth)
+            self._propagate(d_r, d_l)
+            self._x = np.where(m[:, None], self._x, keep[0])
+            self._P = np.where(m[:, None, None], self._P, keep[1])
+            self._Q = np.where(m[:, None, None], self._Q, keep[2])
+            self._ds, self._dth = np.where(m, self._ds, keep[3]), np.where(m, self._dth, keep[4])
+        rows = np.arange(cand.shape[0])
+        H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
+        bst = np.argmin(d2, axis=1)
+        d2t = d2[rows, bst]
+        ok = cand & (bst == self._snap_marker) & (d2t <= self._gate) & (d2t < self._snap_d2)
+        prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
+        Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
+        x_new = self._x + (K @ nut[..., None])[..., 0]
+        ikh = np.eye(self._n) - K @ Hb
+        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        self._x = np.where(ok[:, None], x_new, save[0])
+        self._P = np.where(ok[:, None, None], 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), save[1])
+        self._Q = np.where(ok[:, None, None], 0.0, save[2])
+        self._ds, self._dth = np.where(ok, self._ds, save[3]), np.where(ok, self._dth, save[4])
+        return ok, bst, d2t, nut, prior
+
+    def _inflation(self, H, R, nu, used, bst, d2t, hi):
+        """Association and process-noise factor α ∈ [1, adapt_max] of the chairs ``hi``
+        (see "Adaptive process noise"): the least α with d²(α) ≤ the adapt level."""
+        amax = self.params.adapt_max
+        rows = np.arange(bst.shape[0])
+        p_max = self._P + (amax - 1.0) * self._Q
+        _, d2m = _mahalanobis(H, R, nu, p_max[:, None])
+        d2m = np.where(used, np.inf, d2m)
+        # a detection outside the gate is associated against the widest prior
+        bst = np.where(hi & (d2t > self._gate), np.argmin(d2m, axis=1), bst)
+        Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
+        lo, up = np.zeros(bst.shape), np.full(bst.shape, math.log(amax))
+        for _ in range(30):  # bisection on log α (d² decreases monotonically with α)
+            mid = 0.5 * (lo + up)
+            _, d2 = _mahalanobis(Hb, Rb, nub, self._P + np.expm1(mid)[:, None, None] * self._Q)
+            big = d2 > self._adapt
+            lo, up = np.where(big, mid, lo), np.where(big, up, mid)
+        return bst, np.where(hi, np.exp(up), 1.0)
 
     def _innovations(self, lateral: np.ndarray, age: np.ndarray, res: float, dt: float):
         """H, R, ν, S, d² of one detection per chair against every map marker."""
@@ -625,8 +778,7 @@ class MarkerEKF:
         )
         z = np.stack([np.zeros_like(lateral), lateral], axis=1)
         nu = z[:, None, :] - h  # (B, M, 2)
-        S = H @ self._P[:, None] @ np.swapaxes(H, -1, -2) + R
-        d2 = np.einsum("bmi,bmi->bm", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+        S, d2 = _mahalanobis(H, R, nu, self._P[:, None])
         return H, R, nu, S, d2
 
     # ---------------------------------------------------------------- bookkeeping
@@ -651,6 +803,8 @@ class MarkerEKF:
             innovation=col(7, float, (2,)),
             pose_before=col(8, float, (3,)),
             pose_after=col(9, float, (3,)),
+            inflation=col(10),
+            retracted=np.array([i in self._retracted for i in range(len(ev))], dtype=bool),
         )
 
     def summary(self, run: int = 0) -> dict:

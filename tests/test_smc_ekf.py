@@ -157,7 +157,8 @@ def test_false_marker_is_gated_out_and_the_state_does_not_move():
     assert len(log) == 1 and not log.accepted[0] and log.d2[0] > ekf.params.gate
     assert np.array_equal(ekf.pose, pose) and np.array_equal(ekf.covariance, cov)
     assert log.counts() == {"true_accepted": 0, "true_rejected": 0, "false_accepted": 0,
-                            "false_rejected": 1, "wrong_marker": 0}  # fmt: skip
+                            "false_rejected": 1, "wrong_marker": 0, "false_retracted": 0,
+                            "true_retracted": 0}  # fmt: skip
 
 
 def test_one_marker_explains_at_most_one_detection_per_period():
