@@ -144,6 +144,7 @@ class EKFParameters:
     adapt_probability: float = 0.95
     adapt_max: float = 1.0
     retract_window: float = 1.0
+    retract_ratio: float = 20.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
@@ -169,6 +170,8 @@ class EKFParameters:
             raise ValueError(f"adapt_probability must be in (0, 1), got {self.adapt_probability}")
         if not (math.isfinite(self.retract_window) and self.retract_window >= 0.0):
             raise ValueError(f"retract_window must be >= 0 s, got {self.retract_window!r}")
+        if not (math.isfinite(self.retract_ratio) and self.retract_ratio >= 1.0):
+            raise ValueError(f"retract_ratio must be a finite number >= 1, got {self.retract_ratio!r}")
         if not (math.isfinite(self.adapt_max) and self.adapt_max >= 1.0):
             raise ValueError(f"adapt_max must be a finite number >= 1, got {self.adapt_max!r}")
 
@@ -197,6 +200,7 @@ class EKFParameters:
             "adapt_probability": self.adapt_probability,
             "adapt_max": self.adapt_max,
             "retract_window_s": self.retract_window,
+            "retract_ratio": self.retract_ratio,
         }
 
 
@@ -425,6 +429,7 @@ class MarkerEKF:
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
         self._gate = self.params.gate
         self._adapt = self.params.adapt_level
+        self._drop_ambiguous = True
         self._n = 6 if self.params.calibrate else 3
         self._rng_given = rng
         self.reset(np.zeros((1, 3)))
@@ -669,9 +674,12 @@ class MarkerEKF:
             retract = np.zeros_like(valid)
             cand = valid & ~accept & (t - self._snap_t <= p.retract_window)
             if cand.any():
-                retract, bst, d2t, nut, prior_r = self._retract(
+                retract, amb, bst, d2t, nut, prior_r = self._retract(
                     cand, lateral_all[rows, j], age_all[rows, j], res, dt
                 )
+                for b in np.flatnonzero(amb):
+                    self._retracted.add(int(self._snap_event[b]))
+                    self._snap_t[b] = -np.inf  # nothing left to retract
                 if retract.any():
                     prior = tuple(
                         np.where(retract.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
@@ -723,18 +731,29 @@ class MarkerEKF:
         H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
         bst = np.argmin(d2, axis=1)
         d2t = d2[rows, bst]
-        ok = cand & (bst == self._snap_marker) & (d2t <= self._gate) & (d2t < self._snap_d2)
+        # likelihood ratio of the two detections under the same prior: exp((d²_old − d²)/2)
+        margin = 2.0 * math.log(self.params.retract_ratio)
+        ok = cand & (bst == self._snap_marker) & (d2t <= self._gate)
+        # neither decisively better: both dropped, the state is the replayed prior
+        amb = ok & (np.abs(d2t - self._snap_d2) <= margin) & self._drop_ambiguous
+        ok &= d2t < self._snap_d2 - margin
         prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
         Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
         K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
         x_new = self._x + (K @ nut[..., None])[..., 0]
         ikh = np.eye(self._n) - K @ Hb
         P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
-        self._x = np.where(ok[:, None], x_new, save[0])
-        self._P = np.where(ok[:, None, None], 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), save[1])
-        self._Q = np.where(ok[:, None, None], 0.0, save[2])
-        self._ds, self._dth = np.where(ok, self._ds, save[3]), np.where(ok, self._dth, save[4])
-        return ok, bst, d2t, nut, prior
+        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        x_new = np.where(amb[:, None], self._x, x_new)
+        P_new = np.where(amb[:, None, None], self._P, P_new)
+        Q_new = np.where(amb[:, None, None], self._Q, 0.0)
+        keep = ok | amb
+        self._x = np.where(keep[:, None], x_new, save[0])
+        self._P = np.where(keep[:, None, None], P_new, save[1])
+        self._Q = np.where(keep[:, None, None], Q_new, save[2])
+        self._ds = np.where(keep, self._ds, save[3])
+        self._dth = np.where(keep, self._dth, save[4])
+        return ok, amb, bst, d2t, nut, prior
 
     def _inflation(self, H, R, nu, used, bst, d2t, hi):
         """Association and process-noise factor α ∈ [1, adapt_max] of the chairs ``hi``
