@@ -132,11 +132,11 @@ class EKFParameters:
         Standard deviations added to (x, y, θ) on re-acquisition, m, m, rad.
     """
 
-    wheel_noise: float = 2.0e-5
-    heading_noise: float = 1.0e-4
+    wheel_noise: float | None = None
+    heading_noise: float | None = None
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
-    calibrate: bool = False
+    calibrate: bool = True
     calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.03)
     calibration_walk: float = 1.0e-7
     reacquire_after: int = 0
@@ -147,6 +147,12 @@ class EKFParameters:
     retract_ratio: float = 20.0
 
     def __post_init__(self) -> None:
+        # calibrating, the radius mismatch is a state and the travel noise only covers
+        # slip; the 3-state filter's random walk has to cover the mismatch too
+        if self.wheel_noise is None:
+            object.__setattr__(self, "wheel_noise", 5.0e-6 if self.calibrate else 2.0e-5)
+        if self.heading_noise is None:
+            object.__setattr__(self, "heading_noise", 2.5e-5 if self.calibrate else 1.0e-4)
         if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
             raise ValueError(f"wheel_noise must be finite and >= 0, got {self.wheel_noise!r}")
         if not (math.isfinite(self.heading_noise) and self.heading_noise >= 0.0):
@@ -171,7 +177,7 @@ class EKFParameters:
         if not (math.isfinite(self.retract_window) and self.retract_window >= 0.0):
             raise ValueError(f"retract_window must be >= 0 s, got {self.retract_window!r}")
         if not (math.isfinite(self.retract_ratio) and self.retract_ratio >= 1.0):
-            raise ValueError(f"retract_ratio must be a finite number >= 1, got {self.retract_ratio!r}")
+            raise ValueError(f"retract_ratio must be finite and >= 1, got {self.retract_ratio!r}")
         if not (math.isfinite(self.adapt_max) and self.adapt_max >= 1.0):
             raise ValueError(f"adapt_max must be a finite number >= 1, got {self.adapt_max!r}")
 
