@@ -254,9 +254,12 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--ekf-calibrate",
-        action="store_true",
+        nargs="?",
+        const="on",
+        choices=("on", "off"),
+        default=None,
         help="with --navigation markers: estimate the wheel-radius and track errors online "
-        "as augmented EKF states (see README)",
+        "as augmented EKF states (on, the default) or use the 3-state filter (off)",
     )
     p.add_argument(
         "--false-rate",
@@ -321,7 +324,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     if mode is not NavigationMode.MARKERS:
         for flag, value in (("--markers", args.markers), ("--false-rate", args.false_rate),
                             ("--miss-rate", args.miss_rate),
-                            ("--ekf-calibrate", args.ekf_calibrate or None)):  # fmt: skip
+                            ("--ekf-calibrate", args.ekf_calibrate)):  # fmt: skip
             if value is not None:
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
     plant = _plant(args, prog)
@@ -381,7 +384,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         raise UsageError(f"{prog}: {exc}") from None
     from .ekf import EKFParameters
 
-    params = EKFParameters(calibrate=bool(args.ekf_calibrate))
+    params = EKFParameters(calibrate=args.ekf_calibrate != "off")
     options = with_navigation(options, mode, markers, ruler=ruler, params=params)
     if args.error_max is not None:  # given explicitly: it holds with markers too
         options = dataclasses.replace(options, thresholds=thresholds)

@@ -143,7 +143,8 @@ class EKFParameters:
     reacquire_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
     adapt_probability: float = 0.95
     adapt_max: float = 1.0
-    retract_window: float = 1.0
+    missed_after: float = 1.0
+    retract_window: float = 2.0
     retract_ratio: float = 20.0
 
     def __post_init__(self) -> None:
@@ -178,6 +179,8 @@ class EKFParameters:
             raise ValueError(f"retract_window must be >= 0 s, got {self.retract_window!r}")
         if not (math.isfinite(self.retract_ratio) and self.retract_ratio >= 1.0):
             raise ValueError(f"retract_ratio must be finite and >= 1, got {self.retract_ratio!r}")
+        if not (math.isfinite(self.missed_after) and self.missed_after > 0.0):
+            raise ValueError(f"missed_after must be a positive time, s, got {self.missed_after!r}")
         if not (math.isfinite(self.adapt_max) and self.adapt_max >= 1.0):
             raise ValueError(f"adapt_max must be a finite number >= 1, got {self.adapt_max!r}")
 
@@ -205,6 +208,7 @@ class EKFParameters:
             "reacquire_std": list(self.reacquire_std),
             "adapt_probability": self.adapt_probability,
             "adapt_max": self.adapt_max,
+            "missed_after_s": self.missed_after,
             "retract_window_s": self.retract_window,
             "retract_ratio": self.retract_ratio,
         }
@@ -435,7 +439,6 @@ class MarkerEKF:
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
         self._gate = self.params.gate
         self._adapt = self.params.adapt_level
-        self._drop_ambiguous = True
         self._n = 6 if self.params.calibrate else 3
         self._rng_given = rng
         self.reset(np.zeros((1, 3)))
@@ -463,6 +466,11 @@ class MarkerEKF:
         self._Q = np.zeros((b, n, n))  # process noise accumulated since the last fix
         self._alpha: list[tuple[float, int, float]] = []
         self._rejects = np.zeros(b, dtype=int)
+        # map markers the estimate passed (predicted ℓ crossed 0 under the bar) and when,
+        # and chairs that passed one without a fix from it (inflation armed)
+        self._ell_prev = np.full((b, self._xy.shape[0]), np.nan)
+        self._passed = np.full((b, self._xy.shape[0]), np.nan)
+        self._armed = np.zeros(b, dtype=bool)
         self._cal_hist: list[tuple[float, np.ndarray]] = []
         self._ds = np.zeros(b)
         self._dth = np.zeros(b)
@@ -532,10 +540,14 @@ class MarkerEKF:
         ft = np.swapaxes(f, 1, 2)
         q = w @ su @ np.swapaxes(w, 1, 2)
         q[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        # the part that turns the heading (the wheels' difference): what a slip burst adds
+        wt = w[:, :, 1:]
+        q_turn = (wt * su[:, 1, 1][:, None, None]) @ np.swapaxes(wt, 1, 2)
+        q_turn[:, 2, 2] += self.params.heading_noise * np.abs(dth)
         P = f @ self._P @ ft
         P[:, :3, :3] += q
         Q = f @ self._Q @ ft
-        Q[:, :3, :3] += q
+        Q[:, :3, :3] += q_turn
         self._Q = 0.5 * (Q + np.swapaxes(Q, 1, 2))
         if n > 3:
             P[:, 3:, 3:] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
@@ -604,6 +616,8 @@ class MarkerEKF:
         t = float(reading.t)
         dt = None if self._t_prev is None else t - self._t_prev
         self._t_prev = t
+        if self.params.adapt_max > 1.0:
+            self._watch_passes(t)
         if reading.valid.shape[1] == 0 or not reading.valid.any():
             return
         if dt is None or not dt > 0.0:
@@ -648,7 +662,7 @@ class MarkerEKF:
                 bst = np.argmin(d2, axis=1)
                 d2t = d2[rows, bst]
                 P_use, alpha = self._P, np.ones(valid.shape)
-                hi = todo & (d2t > self._adapt) & (p.adapt_max > 1.0)
+                hi = todo & (d2t > self._adapt) & (p.adapt_max > 1.0) & self._armed
                 if hi.any():
                     bst, alpha = self._inflation(H, R, nu, used, bst, d2t, hi)
                     P_use = self._P + (alpha - 1.0)[:, None, None] * self._Q
@@ -664,6 +678,8 @@ class MarkerEKF:
                 self._x = np.where(acc[:, None], x_new, self._x)
                 self._P = np.where(acc[:, None, None], P_new, self._P)
                 self._Q = np.where(acc[:, None, None], 0.0, self._Q)
+                self._armed &= ~acc
+                self._passed[rows[acc], bst[acc]] = np.nan
                 alph = np.where(todo, alpha, alph)
                 best = np.where(todo, bst, best)
                 d2b = np.where(todo, d2t, d2b)
@@ -714,6 +730,18 @@ class MarkerEKF:
         if self._n > 3:
             self._cal_hist.append((t, self._x[:, 3:6].copy()))
 
+    def _watch_passes(self, t: float) -> None:
+        """Arm the inflation of chairs whose estimate passed a map marker under the bar
+        ``missed_after`` seconds ago without a fix from it (see "Adaptive process noise")."""
+        h, _, _ = _measure(self._x, self._xy, self.ruler.offset, 0.0, 0.0)
+        ell, lam = h[..., 0], h[..., 1]
+        crossed = (self._ell_prev > 0.0) & (ell <= 0.0) & (np.abs(lam) <= self.ruler.half_length)
+        self._passed = np.where(crossed, t, self._passed)
+        late = t - self._passed > self.params.missed_after
+        self._armed |= late.any(axis=1)
+        self._passed = np.where(late, np.nan, self._passed)
+        self._ell_prev = ell
+
     def _retract(self, cand, lateral, age, res, dt):
         """Replay the odometry since the last accepted fix of the chairs ``cand`` from
         that fix's prior and gate the detection against it (see "Retraction").
@@ -741,7 +769,7 @@ class MarkerEKF:
         margin = 2.0 * math.log(self.params.retract_ratio)
         ok = cand & (bst == self._snap_marker) & (d2t <= self._gate)
         # neither decisively better: both dropped, the state is the replayed prior
-        amb = ok & (np.abs(d2t - self._snap_d2) <= margin) & self._drop_ambiguous
+        amb = ok & (np.abs(d2t - self._snap_d2) <= margin)
         ok &= d2t < self._snap_d2 - margin
         prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
         Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
