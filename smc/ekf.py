@@ -134,6 +134,7 @@ class EKFParameters:
 
     wheel_noise: float | None = None
     heading_noise: float | None = None
+    heading_walk: float | None = None
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
     calibrate: bool = True
@@ -154,10 +155,14 @@ class EKFParameters:
             object.__setattr__(self, "wheel_noise", 5.0e-6 if self.calibrate else 2.0e-5)
         if self.heading_noise is None:
             object.__setattr__(self, "heading_noise", 2.5e-5 if self.calibrate else 1.0e-4)
+        if self.heading_walk is None:
+            object.__setattr__(self, "heading_walk", 3.0e-4 if self.calibrate else 0.0)
         if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
             raise ValueError(f"wheel_noise must be finite and >= 0, got {self.wheel_noise!r}")
         if not (math.isfinite(self.heading_noise) and self.heading_noise >= 0.0):
             raise ValueError(f"heading_noise must be >= 0, got {self.heading_noise!r}")
+        if not (math.isfinite(self.heading_walk) and self.heading_walk >= 0.0):
+            raise ValueError(f"heading_walk must be >= 0, got {self.heading_walk!r}")
         std = tuple(float(v) for v in self.initial_std)
         if len(std) != 3 or not all(math.isfinite(v) and v > 0.0 for v in std):
             raise ValueError(f"initial_std must be three positive numbers, got {std!r}")
@@ -199,6 +204,7 @@ class EKFParameters:
         return {
             "wheel_noise_m2_per_m": self.wheel_noise,
             "heading_noise_rad2_per_rad": self.heading_noise,
+            "heading_walk_rad2_per_m": self.heading_walk,
             "initial_std": list(self.initial_std),
             "gate_probability": self.gate_probability,
             "gate_chi2": self.gate,
@@ -536,7 +542,7 @@ class MarkerEKF:
         su = np.empty(ds.shape + (2, 2))
         su[:, 0, 0] = 0.25 * (var_r + var_l)
         su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
-        su[:, 1, 1] = inv_l**2 * (var_r + var_l)
+        su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self.params.heading_walk * np.abs(ds)
         ft = np.swapaxes(f, 1, 2)
         q = w @ su @ np.swapaxes(w, 1, 2)
         q[:, 2, 2] += self.params.heading_noise * np.abs(dth)

@@ -1,0 +1,192 @@
+"""The marker EKF under the chair's faults (issue 11 item 5): accuracy table.
+
+For path1 and path2 with their bundled markers and the realistic chair
+(:meth:`smc.plant.PlantParameters.realistic`: typical geometry errors, 2 % random slip,
+rough floor, latency 1), each fault case — none, +2 % right wheel radius, +2 % both
+radii, 5 % slip bursts (0.1 per s per wheel, 0.5 s) — is tracked ``--trials`` times as
+one batch (seed ``--seed``) with three estimators:
+
+* ``old``: the 3-state filter of the previous round (``calibrate=False``, no retraction);
+* ``default``: :class:`smc.ekf.EKFParameters` defaults (online calibration, retraction);
+* ``perfect fix``: a bound no marker filter can beat — at every true marker detection the
+  estimate is set to the true pose, and between markers it dead-reckons with the chair's
+  true radii and track (only the slip stays unknown, which no encoder sees).
+
+Per case and estimator it prints the max ‖true − estimate‖ over each run (median, max),
+the runs above 0.15 m and above 0.5 m (lost: beyond the ruler's half-length markers are
+no longer seen), the longest run of consecutive rejected true markers, and for the
+calibrating filter the final δ_R − δ_L (median). Then A–L (53 m, markers every 5 m)
+with false markers at 0.05 (default) and 1 per metre: ``old`` against ``default``,
+``--al-trials`` runs for two seeds.
+
+Usage::
+
+    python benchmarks/bench_ekf.py [--trials 10] [--seed 0] [--al-trials 6] [--json rows.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+
+import numpy as np
+
+import comfort_planner
+from smc.ekf import EKFParameters, MarkerEKF
+from smc.msr import FALSE_MARKER, MagneticRuler, place_markers
+from smc.navigation import NavigationMode, with_navigation
+from smc.odometry import arc_step
+from smc.plant import OdometryErrors, PlantParameters
+from smc.reference import Reference
+from smc.track import TrackOptions, track_batch
+from waypoints import bundled, load_markers
+
+TYPICAL = OdometryErrors.typical()
+CASES = {
+    "none (typical chair)": TYPICAL,
+    "+2 % right radius": dataclasses.replace(TYPICAL, wheel_radius_right=0.02),
+    "+2 % both radii": dataclasses.replace(
+        TYPICAL, wheel_radius_right=0.02, wheel_radius_left=0.02
+    ),
+    "5 % slip bursts": dataclasses.replace(
+        TYPICAL, slip_burst_rate=0.1, slip_burst=0.05, slip_burst_duration=0.5
+    ),
+}
+OLD = EKFParameters(calibrate=False, retract_window=0.0)
+
+
+class PerfectFix(MarkerEKF):
+    """The bound: the true pose at every true detection, the true geometry between."""
+
+    def __init__(self, *args, errors: OdometryErrors, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._err = errors
+
+    def predict(self, d_right, d_left) -> None:
+        e = self._err
+        d_r = np.asarray(d_right) * (1 + e.wheel_radius_right)
+        d_l = np.asarray(d_left) * (1 + e.wheel_radius_left)
+        lt = self.track_m * (1 + e.track_width)
+        x, y, t = arc_step(
+            self._x[:, 0], self._x[:, 1], self._x[:, 2], 0.5 * (d_r + d_l), (d_r - d_l) / lt
+        )
+        self._x = self._x.copy()
+        self._x[:, 0], self._x[:, 1], self._x[:, 2] = x, y, t
+
+    def observe(self, t, true_pose, rng) -> None:
+        if self._rng is None:
+            self._rng = rng.spawn(1)[0]
+        reading = self.sensor.sense(t, true_pose, self._rng)
+        hit = (reading.valid & (reading.truth != FALSE_MARKER)).any(axis=1)
+        self._x[hit, :3] = true_pose[hit]
+
+
+def longest_true_rejection_run(log, run: int) -> int:
+    """Longest run of consecutive rejected true-marker detections of one chair."""
+    sel = (log.run == run) & ~log.is_false
+    best = cur = 0
+    for ok in log.accepted[sel]:
+        cur = 0 if ok else cur + 1
+        best = max(best, cur)
+    return best
+
+
+def _plan(name: str):
+    traj = comfort_planner.plan(bundled(f"{name}.csv"), comfort_planner.Limits())
+    ref = Reference.from_trajectory(traj, dt=0.01)
+    if name == "AL":
+        return ref, place_markers(traj.path, 5.0)
+    return ref, load_markers(bundled(f"{name}_markers.csv"))
+
+
+def _runs(ref, markers, errors, estimator, trials, seed, false_rate=None):
+    plant = PlantParameters.realistic(errors)
+    ruler = MagneticRuler() if false_rate is None else MagneticRuler(false_rate=false_rate)
+    if estimator == "perfect fix":
+
+        def nav(p):
+            return PerfectFix(markers, ruler, track_m=p.wheelchair.track_m, errors=errors)
+
+        opts = TrackOptions(plant=plant, seed=seed, estimator=nav)
+    else:
+        params = OLD if estimator == "old" else EKFParameters()
+        opts = with_navigation(
+            TrackOptions(plant=plant, seed=seed), NavigationMode.MARKERS, markers,
+            ruler=ruler, params=params,
+        )  # fmt: skip
+    t0 = time.process_time()
+    res = track_batch(ref, opts, trials)
+    cpu = time.process_time() - t0
+    err = np.array([r.estimation.max_position for r in res])
+    log = res[0].estimator.log
+    row = {
+        "median_m": float(np.median(err)),
+        "max_m": float(err.max()),
+        "above_0.15": int(np.sum(err > 0.15)),
+        "lost_0.5": int(np.sum(err > 0.5)),
+        "trials": trials,
+        "cpu_s": cpu,
+    }
+    if estimator != "perfect fix":
+        row["max_true_rejections_in_a_row"] = max(
+            longest_true_rejection_run(log, b) for b in range(trials)
+        )
+        fa = log.accepted & log.is_false & ~log.retracted
+        row["false_kept"] = int(fa.sum())
+        row["false_total"] = int(log.is_false.sum())
+        cal = res[0].estimator.calibration
+        if cal is not None:
+            row["dR_minus_dL"] = float(np.median(cal[:, 0] - cal[:, 1]))
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--al-trials", type=int, default=6)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    rows = []
+    head = (
+        f"{'path':6} {'case':22} {'estimator':12} {'median':>7} {'max':>7} {'>0.15':>6} "
+        f"{'>0.5':>5} {'rej':>4} {'dR-dL':>7}"
+    )
+    print(f"{args.trials} trials per case, one batch, seed {args.seed}; errors in m")
+    print(head)
+    for path in ("path1", "path2"):
+        ref, markers = _plan(path)
+        for case, errors in CASES.items():
+            for est in ("old", "default", "perfect fix"):
+                r = _runs(ref, markers, errors, est, args.trials, args.seed)
+                rows.append({"path": path, "case": case, "estimator": est, **r})
+                rej = r.get("max_true_rejections_in_a_row", "")
+                cal = f"{r['dR_minus_dL']:.4f}" if "dR_minus_dL" in r else ""
+                print(
+                    f"{path:6} {case:22} {est:12} {r['median_m']:7.3f} {r['max_m']:7.3f} "
+                    f"{r['above_0.15']:>6} {r['lost_0.5']:>5} {rej!s:>4} {cal:>7}",
+                    flush=True,
+                )
+    ref, markers = _plan("AL")
+    print(f"\nA-L, markers every 5 m, typical chair, {args.al_trials} trials per seed")
+    for fr in (0.05, 1.0):
+        for seed in (1, 2):
+            for est in ("old", "default"):
+                r = _runs(ref, markers, TYPICAL, est, args.al_trials, seed, false_rate=fr)
+                rows.append({"path": "AL", "false_rate": fr, "seed": seed, "estimator": est, **r})
+                print(
+                    f"false {fr:4}/m seed {seed} {est:8} median {r['median_m']:.3f} m "
+                    f"max {r['max_m']:.2f} m, >0.5 m: {r['lost_0.5']}, false kept "
+                    f"{r['false_kept']}/{r['false_total']}, true rejected in a row "
+                    f"{r['max_true_rejections_in_a_row']}",
+                    flush=True,
+                )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
