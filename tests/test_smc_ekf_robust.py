@@ -1,9 +1,21 @@
-"""The marker EKF with online calibration (issue 11, item 5) — the cases that hold.
+"""The robust marker EKF (issue 11, item 5): the fault cases on path1 and path2.
 
-With +2 % on the right wheel radius (and with +2 % on both) on path1 with its markers,
-the filter estimates the radius errors as augmented states, the estimate converges to
-the true difference, and the true-vs-estimate position error stays within 0.15 m. (path2
-and slip bursts do not always hold; see the README.)
+The default filter (:class:`smc.ekf.EKFParameters`) calibrates the wheel radii and the
+track online, models slip as a heading random walk per metre and retracts a fix that a
+later detection of the same marker contradicts. Asserted here, on one batch per case
+(realistic chair, seed 0):
+
+* +2 % right radius and +2 % both radii, path1 and path2: never lost (≤ 0.25 m), within
+  0.15 m from the second accepted marker on and in most runs throughout; the 3-state
+  filter of the previous round fails the same runs; the radius error converges;
+* no true marker is rejected twice in a row (from :attr:`MarkerEKF.log`);
+* 5 % slip bursts: even a perfect fix at every marker exceeds 0.15 m in some runs (the
+  requirement cannot be met with this marker spacing; see the README), and the default
+  filter loses fewer runs than without the heading random walk.
+
+What is not reached: before the second marker the error can exceed 0.15 m (up to
+0.19 m measured): the first marker's single lateral reading, quantised to the 15 mm
+sensor pitch, is all the filter knows of the radius difference by then (README).
 """
 
 from __future__ import annotations
@@ -14,71 +26,274 @@ import numpy as np
 import pytest
 
 from smc.controller import SMTTController
-from smc.ekf import EKFParameters
+from smc.ekf import EKFParameters, MarkerEKF
+from smc.metrics import position_error
+from smc.msr import FALSE_MARKER, MagneticRuler, RulerReading
 from smc.navigation import NavigationMode, with_navigation
+from smc.odometry import arc_step
 from smc.plant import OdometryErrors, PlantParameters
 from smc.reference import Reference
 from smc.simulation import simulate
 from smc.track import TrackOptions, track_batch
-from waypoints import bundled, load_markers
+from waypoints import Marker, bundled, load_markers
+
+TYPICAL = OdometryErrors.typical()
+RIGHT2 = dataclasses.replace(TYPICAL, wheel_radius_right=0.02)
+BOTH2 = dataclasses.replace(TYPICAL, wheel_radius_right=0.02, wheel_radius_left=0.02)
+SLIP = dataclasses.replace(TYPICAL, slip_burst_rate=0.1, slip_burst=0.05, slip_burst_duration=0.5)
+OLD = EKFParameters(calibrate=False, retract_window=0.0)  # the previous round's default
+TRIALS = 8
 
 
 @pytest.fixture(scope="module")
-def path1():
+def paths():
     import comfort_planner
 
-    traj = comfort_planner.plan(bundled("path1.csv"), comfort_planner.Limits())
-    return Reference.from_trajectory(traj, dt=0.01)
+    out = {}
+    for name in ("path1", "path2"):
+        traj = comfort_planner.plan(bundled(f"{name}.csv"), comfort_planner.Limits())
+        out[name] = (
+            Reference.from_trajectory(traj, dt=0.01),
+            load_markers(bundled(f"{name}_markers.csv")),
+        )
+    return out
 
 
-def _run(ref, errors, params=None, trials=3):
-    opts = with_navigation(
-        TrackOptions(plant=PlantParameters.realistic(errors)), NavigationMode.MARKERS,
-        load_markers(bundled("path1_markers.csv")), params=params,
-    )  # fmt: skip
+def _run(paths, name, errors, params=None, trials=TRIALS, estimator=None):
+    ref, markers = paths[name]
+    opts = TrackOptions(plant=PlantParameters.realistic(errors), seed=0)
+    if estimator is None:
+        opts = with_navigation(opts, NavigationMode.MARKERS, markers, params=params)
+    else:
+        opts = dataclasses.replace(opts, estimator=estimator)
     return track_batch(ref, opts, trials)
 
 
-@pytest.mark.parametrize("right, left", [(0.02, 0.0), (0.02, 0.02)])
-def test_radius_errors_are_calibrated_online(path1, right, left):
-    errors = dataclasses.replace(
-        OdometryErrors.typical(), wheel_radius_right=right, wheel_radius_left=left
-    )
-    runs = _run(path1, errors, EKFParameters(calibrate=True))
+def _longest_true_rejections(log, run):
+    best = cur = 0
+    for ok in log.accepted[(log.run == run) & ~log.is_false]:
+        cur = 0 if ok else cur + 1
+        best = max(best, cur)
+    return best
+
+
+def _errors(runs):
+    """Max true − estimate per run: overall and from the second accepted true fix on."""
+    log = runs[0].estimator.log
+    t = runs[0].simulation.t
+    whole, after = [], []
     for r in runs:
-        assert r.estimation.max_position <= 0.15
+        pe = position_error(r.simulation)
+        pe = pe[r.run] if pe.shape[0] > 1 else pe[0]
+        fixes = log.t[(log.run == r.run) & log.accepted & ~log.is_false & ~log.retracted]
+        assert fixes.size >= 2
+        whole.append(pe.max())
+        after.append(pe[t >= fixes[1]].max())
+    return np.array(whole), np.array(after)
+
+
+@pytest.mark.parametrize("name", ["path1", "path2"])
+@pytest.mark.parametrize("errors", [RIGHT2, BOTH2], ids=["right2", "both2"])
+def test_radius_errors_within_bounds_on_both_paths(paths, name, errors):
+    runs = _run(paths, name, errors)
+    whole, after = _errors(runs)
+    assert whole.max() <= 0.25  # never lost
+    assert after.max() <= 0.15  # once two markers have calibrated the radii
+    assert np.sum(whole <= 0.15) >= TRIALS - 2  # throughout, in most runs
+    log = runs[0].estimator.log
+    assert all(_longest_true_rejections(log, b) <= 1 for b in range(TRIALS))
+    # the previous round's filter on the same runs: off by more than the bound
+    old = _run(paths, name, errors, OLD)
+    old_err = np.array([r.estimation.max_position for r in old])
+    assert np.sum(old_err > 0.15) >= TRIALS - 1
+
+
+@pytest.mark.parametrize("name", ["path1", "path2"])
+@pytest.mark.parametrize("right, left", [(0.02, 0.0), (0.02, 0.02)])
+def test_radius_errors_are_calibrated_online(paths, name, right, left):
+    errors = dataclasses.replace(TYPICAL, wheel_radius_right=right, wheel_radius_left=left)
+    right, left = right or TYPICAL.wheel_radius_right, left or TYPICAL.wheel_radius_left
+    runs = _run(paths, name, errors, trials=3)
     ekf = runs[0].estimator
     cal = ekf.calibration
     # the heading-relevant difference converges to the true one (±0.3 %)
     assert np.all(np.abs((cal[:, 0] - cal[:, 1]) - (right - left)) < 0.003)
     t, hist = ekf.calibration_history
-    if right != left:  # the difference starts at 0 and converges
-        diff = hist[:, 0, 0] - hist[:, 0, 1]
-        assert abs(diff[0] - (right - left)) > 5 * abs(diff[-1] - (right - left))
-    else:  # the common scale: +2 % on both wheels is found (±0.3 %)
-        assert abs(0.5 * (hist[-1, 0, 0] + hist[-1, 0, 1]) - right) < 0.003
-        assert abs(0.5 * (hist[0, 0, 0] + hist[0, 0, 1]) - right) > 0.005
+    log = ekf.log
+    fixes = log.t[(log.run == 0) & log.accepted & ~log.is_false & ~log.retracted]
+    later = hist[t >= fixes[1], 0]  # every estimate from the second fix on
+    if abs(right - left) > 0.01:  # the difference: from the prior 0 to ±0.4 % of the truth
+        diff = later[:, 0] - later[:, 1]
+        assert np.all(np.abs(diff - (right - left)) < 0.004)
+        assert abs(right - left) > 5 * abs(diff[-1] - (right - left))
+    else:  # the common scale (+2 % on both wheels) is found (±0.4 %)
+        mean = 0.5 * (later[:, 0] + later[:, 1])
+        assert np.all(np.abs(mean - 0.5 * (right + left)) < 0.004)
+        assert abs(0.5 * (hist[0, 0, 0] + hist[0, 0, 1]) - 0.5 * (right + left)) > 0.005
 
 
-def test_without_calibration_the_filter_is_lost(path1):
-    """The 3-state filter (the default) on the same +2 % right radius: metres off."""
-    errors = dataclasses.replace(OdometryErrors.typical(), wheel_radius_right=0.02)
-    runs = _run(path1, errors, EKFParameters(calibrate=False), trials=1)
-    assert runs[0].estimation.max_position > 1.0
+class _PerfectFix(MarkerEKF):
+    """The bound: the true pose at every true detection, the true geometry between."""
+
+    def __init__(self, markers, errors, track_m):
+        super().__init__(markers, MagneticRuler(), track_m=track_m)
+        self._err = errors
+
+    def predict(self, d_right, d_left):
+        e = self._err
+        d_r = np.asarray(d_right) * (1 + e.wheel_radius_right)
+        d_l = np.asarray(d_left) * (1 + e.wheel_radius_left)
+        lt = self.track_m * (1 + e.track_width)
+        x, y, t = arc_step(*self._x[:, :3].T, 0.5 * (d_r + d_l), (d_r - d_l) / lt)
+        self._x = self._x.copy()
+        self._x[:, 0], self._x[:, 1], self._x[:, 2] = x, y, t
+
+    def observe(self, t, true_pose, rng):
+        if self._rng is None:
+            self._rng = rng.spawn(1)[0]
+        reading = self.sensor.sense(t, true_pose, self._rng)
+        hit = (reading.valid & (reading.truth != FALSE_MARKER)).any(axis=1)
+        self._x[hit, :3] = true_pose[hit]
 
 
-def test_slip_bursts_shorten_the_true_travel(path1):
+def test_slip_bursts_exceed_the_bound_even_with_perfect_fixes(paths):
+    """The encoders cannot see a burst: between two markers it turns the chair by up to
+    ≈ 0.04 rad, which the next marker, 3–6 m on, finds as > 0.15 m in some runs."""
+    _, markers = paths["path2"]
+    bound = _run(
+        paths, "path2", SLIP, trials=10,
+        estimator=lambda p: _PerfectFix(markers, SLIP, p.wheelchair.track_m),
+    )  # fmt: skip
+    err = np.array([r.estimation.max_position for r in bound])
+    assert np.sum(err > 0.15) >= 2
+    # without bursts the same bound is a few centimetres
+    calm = _run(
+        paths, "path2", TYPICAL, trials=3,
+        estimator=lambda p: _PerfectFix(markers, TYPICAL, p.wheelchair.track_m),
+    )  # fmt: skip
+    assert max(r.estimation.max_position for r in calm) < 0.06
+
+
+def test_slip_bursts_heading_walk_keeps_the_markers(paths):
+    """The default's heading random walk (the variance the bursts add) loses fewer runs
+    (> 0.5 m: markers out of the ruler's reach) than the same filter without it, and no
+    true marker is rejected twice in a row."""
+    runs = _run(paths, "path1", SLIP, trials=10)
+    err = np.array([r.estimation.max_position for r in runs])
+    log = runs[0].estimator.log
+    assert all(_longest_true_rejections(log, b) <= 1 for b in range(10))
+    plain = _run(paths, "path1", SLIP, EKFParameters(heading_walk=0.0), trials=10)
+    err0 = np.array([r.estimation.max_position for r in plain])
+    assert np.sum(err > 0.5) < np.sum(err0 > 0.5)
+
+
+def test_slip_bursts_shorten_the_true_travel(paths):
     """A wheel in a burst turns (the encoders count) but travels 5 % less on the ground."""
+    ref = paths["path1"][0]
     base = PlantParameters()
     burst = dataclasses.replace(
         base, errors=OdometryErrors(slip_burst_rate=1e6, slip_burst=0.05)
     )  # always in a burst
-    a = simulate(path1, SMTTController(), plant=base, seed=0)
-    b = simulate(path1, SMTTController(), plant=burst, seed=0)
+    a = simulate(ref, SMTTController(), plant=base, seed=0)
+    b = simulate(ref, SMTTController(), plant=burst, seed=0)
     travel = lambda s: np.sum(np.hypot(np.diff(s.x_true[0]), np.diff(s.y_true[0])))  # noqa: E731
     assert travel(b) == pytest.approx(0.95 * travel(a), rel=0.01)
-    # the estimate (encoders) does not see it
     est = lambda s: np.sum(np.hypot(np.diff(s.x_est[0]), np.diff(s.y_est[0])))  # noqa: E731
     assert est(b) == pytest.approx(est(a), rel=0.01)
     with pytest.raises(ValueError):
         OdometryErrors(slip_burst=1.0)
+
+
+# ------------------------------------------------------------------ mechanisms, one chair
+QUIET = MagneticRuler(miss_rate=0.0, false_rate=0.0)
+MARKER = Marker("M", 1.0, 0.0)
+
+
+def _reading(t, lateral, age=0.0, truth=0):
+    lat = np.atleast_2d(np.asarray(lateral, dtype=float))
+    return RulerReading(
+        t=t, lateral=lat, age=np.full(lat.shape, age), age_resolution=0.005,
+        valid=np.isfinite(lat), truth=np.full(lat.shape, truth, dtype=int),
+    )  # fmt: skip
+
+
+def _chair(params):
+    """Bar 5 cm before the marker, uncertain enough that a false detection 0.12–0.15 m
+    to the side of it passes the gate; one 5 cm step brings the bar onto it."""
+    ekf = MarkerEKF([MARKER], QUIET, params)
+    ekf.reset(np.array([[1.0 - QUIET.offset - 0.05, 0.0, 0.0]]))
+    ekf.update(_reading(0.0, [[np.nan]]))
+    ekf.predict(np.array([0.05]), np.array([0.05]))
+    return ekf
+
+
+WIDE = dict(initial_std=(0.05, 0.05, 0.02), calibrate=False)
+
+
+@pytest.mark.parametrize("false_lateral", [0.16, 0.12])
+def test_a_fix_is_retracted_when_the_same_marker_fits_its_prior_better(false_lateral):
+    ekf = _chair(EKFParameters(**WIDE))
+    twin = _chair(EKFParameters(**WIDE, retract_window=0.0))
+    for f in (ekf, twin):
+        f.update(_reading(0.05, [[false_lateral]], truth=FALSE_MARKER))  # accepted
+        f.predict(np.array([0.05]), np.array([0.05]))
+        f.update(_reading(0.10, [[0.0]], age=0.045))  # the marker itself, 0.05 s later
+    lt, lg = twin.log, ekf.log
+    # without retraction the false fix stays and the true marker is rejected
+    assert lt.accepted.tolist() == [True, False] and abs(twin.pose[0, 1]) > 0.05
+    assert lg.retracted.tolist() == [True, False] and lg.accepted[0]
+    if false_lateral == 0.16:  # decisive (likelihood ratio > 20): the true fix replaces it
+        assert lg.accepted[1] and abs(ekf.pose[0, 1]) < 0.01
+    else:  # the two fit about equally: neither is trusted, the state is the prediction
+        assert not lg.accepted[1]
+        odo = _chair(EKFParameters(**WIDE))
+        odo.predict(np.array([0.05]), np.array([0.05]))
+        assert np.allclose(ekf.pose, odo.pose) and np.allclose(ekf.covariance, odo.covariance)
+    assert ekf.log.counts()["false_retracted"] == 1
+
+
+def test_heading_walk_adds_heading_variance_per_metre():
+    a, b = (MarkerEKF([MARKER], QUIET, EKFParameters(heading_walk=w)) for w in (0.0, 3e-4))
+    for f in (a, b):
+        f.reset(np.zeros((1, 3)))
+        for _ in range(20):  # 2 m straight
+            f.predict(np.array([0.1]), np.array([0.1]))
+    dv = b.covariance[0, 2, 2] - a.covariance[0, 2, 2]
+    assert dv == pytest.approx(3e-4 * 2.0, rel=1e-6)
+    assert b.covariance[0, 1, 1] > a.covariance[0, 1, 1]  # it grows into lateral error
+    assert b.covariance[0, 0, 0] == pytest.approx(a.covariance[0, 0, 0], rel=1e-9)
+    assert EKFParameters().heading_walk == 3e-4 and EKFParameters(calibrate=False).heading_walk == 0
+
+
+def test_inflation_is_armed_only_after_a_marker_passed_without_a_fix():
+    """Opt-in (``adapt_max`` > 1): a detection beyond the gate is accepted with the
+    process noise since the last fix scaled by α ≤ adapt_max — only once the estimate
+    has passed a map marker without a fix from it."""
+    p = EKFParameters(calibrate=False, adapt_max=100.0, initial_std=(0.01, 0.01, 0.002))
+    second = Marker("N", 3.0, 0.0)
+
+    def drive(skip_first):
+        ekf = MarkerEKF([MARKER, second], QUIET, p)
+        ekf.reset(np.array([[1.0 - QUIET.offset - 1.0, 0.0, 0.0]]))
+        ekf.update(_reading(0.0, [[np.nan]]))
+        for k in range(1, 61):  # 3 m at 1 m/s, bar from 0 to 3 m
+            ekf.predict(np.array([0.05]), np.array([0.05]))
+            lat = np.nan
+            if k == 20 and not skip_first:
+                lat = 0.0
+            if k == 60:
+                lat = 0.12  # the chair drifted 12 cm: far outside the plain gate
+            ekf.update(_reading(0.05 * k, [[lat]]))
+        return ekf.log
+
+    armed = drive(skip_first=True)  # passed M without a fix: inflation armed at N
+    assert armed.accepted[-1] and armed.inflation[-1] > 1.0
+    plain = drive(skip_first=False)  # M was fixed: N gated as usual and rejected
+    assert plain.accepted[0] and not plain.accepted[-1] and plain.inflation[-1] == 1.0
+
+
+def test_new_parameters_are_validated():
+    for kw in (dict(retract_window=-1.0), dict(retract_ratio=0.5), dict(adapt_max=0.5),
+               dict(adapt_probability=1.0), dict(missed_after=0.0), dict(heading_walk=-1.0)):  # fmt: skip
+        with pytest.raises(ValueError):
+            EKFParameters(**kw)
