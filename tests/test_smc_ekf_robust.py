@@ -293,7 +293,10 @@ def test_inflation_is_armed_only_after_a_marker_passed_without_a_fix():
 
 
 def test_new_parameters_are_validated():
-    for kw in (dict(retract_window=-1.0), dict(retract_ratio=0.5), dict(adapt_max=0.5),
-               dict(adapt_probability=1.0), dict(missed_after=0.0), dict(heading_walk=-1.0)):  # fmt: skip
+    bad = (
+        {"retract_window": -1.0}, {"retract_ratio": 0.5}, {"adapt_max": 0.5},
+        {"adapt_probability": 1.0}, {"missed_after": 0.0}, {"heading_walk": -1.0},
+    )  # fmt: skip
+    for kw in bad:
         with pytest.raises(ValueError):
             EKFParameters(**kw)
