@@ -10,8 +10,17 @@ it along the arc ds = (d_R + d_L)/2, dθ = (d_R − d_L)/L (:func:`~smc.odometry
 
 with F = ∂f/∂q (:func:`~smc.odometry.arc_step_jacobian`), W = ∂f/∂(ds, dθ)
 (:func:`arc_step_input_jacobian`) and Σ_u the covariance of (ds, dθ) from independent
-wheel-travel errors of variance k_w |d_w| each (a random walk per metre driven, which
-covers slip and the unknown radius mismatch); k_θ |dθ| covers the track-width error.
+wheel-travel errors of variance k_w |d_w| each (a random walk per metre driven) plus a
+heading random walk k_h |ds| on dθ; k_θ |dθ| covers the track-width error.
+
+The heading walk is what slip bursts add: a burst (loss ε of one wheel's ground travel
+for τ seconds, the encoder still counting) turns the chair by ε v τ / L and moves it
+back by only half that times L/2 — the burst is mostly a heading jump. At a rate r per
+second per wheel, speed v, the heading variance per metre is 2 (r/v)(ε v τ/L)²; for the
+issue's 5 % bursts of 0.5 s at 0.1 per s, v ≈ 0.9 m/s: 2 · 0.11 · 0.037² ≈ 3e-4 rad²/m,
+the default ``heading_walk`` of the calibrating filter. It widens the lateral and
+heading uncertainty between markers but hardly the along-track one on straights, which
+is what rejects false markers (their ℓ-innovation is metres).
 
 Measurement
 -----------
@@ -52,9 +61,47 @@ which enters F through W = ∂f/∂(ds, dθ); the calibration states are a rando
 dependence on them over one period is neglected): they are observed through their
 correlation with the pose built up while driving between markers.
 
-Re-acquisition (``reacquire_after`` > 0): after that many consecutive rejected
-detections the pose covariance is widened by ``reacquire_std`` and the detection is gated
-again.
+Calibration is on by default. With the radius mismatch a state, the travel noise only
+has to cover random slip: k_w = 5e-6 m²/m and k_θ = 2.5e-5 rad²/rad (the 3-state filter,
+``calibrate=False``, keeps 2e-5 and 1e-4, whose random walk must also cover the mismatch,
+and no heading walk). What the first marker can tell: its single lateral reading,
+quantised to the sensor pitch (15 mm), is all the filter knows of the radius difference
+until the second marker, so the error there is set by that reading (see the README).
+
+Retraction
+----------
+A false marker that falls inside a true marker's gate just before it (the prior is
+widest there) is accepted, and the true marker a moment later is rejected against the
+moved estimate. Each chair therefore keeps the prior of its last accepted fix (state,
+covariance) and the wheel travels since. When a detection within ``retract_window``
+seconds is rejected, the travels are replayed from that prior (the same prediction) and
+the detection gated against it. If it is associated with the same map marker, the two
+detections compete for one marker under one prior, and their likelihood ratio is
+exp((d²_fix − d²_new)/2) (same marker, nearly the same S):
+
+* d²_new < d²_fix − 2 ln ρ (``retract_ratio`` ρ = 20): the fix is retracted and the new
+  detection applied to the replayed prior instead;
+* |d²_new − d²_fix| ≤ 2 ln ρ: neither is trusted; the state is the replayed prior;
+* otherwise the fix stands and the detection stays rejected.
+
+:attr:`DetectionLog.retracted` marks retracted fixes.
+
+Adaptive process noise (opt-in, ``adapt_max`` > 1)
+-------------------------------------------------
+The heading part of the process noise accumulated since the last fix,
+Q_t = Σ_k F…F W_k diag(0, σ²_dθ,k) W_kᵀ F…Fᵀ (the wheels' difference, i.e. what a burst
+adds), is kept apart from P. When a detection's d² exceeds χ²₂(``adapt_probability``),
+the prior P + (α − 1) Q_t is used with the least α ∈ [1, ``adapt_max``] that brings d²
+down to that level (bisection on log α; d² decreases monotonically in α), associating
+against P + (α_max − 1) Q_t when the plain gate rejects. It is armed only for a chair whose
+estimate passed a map marker under the bar (predicted ℓ crossing 0 with |λ| within the
+bar) without a fix from it for ``missed_after`` seconds, and disarmed by the next fix.
+Off by default: measured, it did not lose fewer runs under slip bursts than the heading
+walk alone, and with false markers at 1 per metre it accepted more of them.
+
+Re-acquisition (``reacquire_after`` > 0, off by default): after that many consecutive
+rejected detections the pose covariance is widened by ``reacquire_std`` and the detection
+is gated again.
 
 Association and gating
 ----------------------
@@ -105,10 +152,15 @@ class EKFParameters:
 
     Parameters
     ----------
-    wheel_noise : float
-        k_w, variance of each wheel's travel error per metre it travels, m²/m.
-    heading_noise : float
-        k_θ, extra heading variance per radian turned, rad²/rad (track-width error).
+    wheel_noise : float, optional
+        k_w, variance of each wheel's travel error per metre it travels, m²/m; default
+        5e-6 when calibrating, 2e-5 for the 3-state filter.
+    heading_noise : float, optional
+        k_θ, extra heading variance per radian turned, rad²/rad (track-width error);
+        default 2.5e-5 when calibrating, 1e-4 for the 3-state filter.
+    heading_walk : float, optional
+        k_h, heading variance per metre driven, rad²/m (slip bursts, see the module
+        notes); default 3e-4 when calibrating, 0 for the 3-state filter.
     initial_std : tuple of float
         Standard deviations of the initial (x, y, θ), m, m, rad.
     gate_probability : float
@@ -116,10 +168,8 @@ class EKFParameters:
     calibrate : bool
         Estimate the odometry's systematic errors online as three more states
         (δ_R, δ_L, δ_T): true wheel travels d_w (1 + δ_w), true track L (1 + δ_T)
-        (see "Online calibration" in the module notes). Off by default: it fixes
-        radius errors of 2 % on path1, but on the 53 m A–L route with false markers a
-        single accepted false marker corrupts the calibration too and the filter can
-        be lost (1 m), which the 3-state filter is not.
+        (see "Online calibration" in the module notes). On by default; off gives the
+        3-state filter of the previous round.
     calibration_std : tuple of float
         Initial standard deviations of (δ_R, δ_L, δ_T) (dimensionless).
     calibration_walk : float
@@ -130,6 +180,20 @@ class EKFParameters:
         (re-acquisition); 0 disables it.
     reacquire_std : tuple of float
         Standard deviations added to (x, y, θ) on re-acquisition, m, m, rad.
+    adapt_probability : float
+        d² level χ²₂(p) to which the adaptive inflation brings a detection, in (0, 1).
+    adapt_max : float
+        Largest factor α on the heading process noise since the last fix; 1 (default)
+        disables the adaptive inflation (see "Adaptive process noise").
+    missed_after : float
+        The inflation is armed when the estimate passed a map marker this long ago, s,
+        without a fix from it.
+    retract_window : float
+        How long after a fix a rejected detection may retract it, s (0 disables; see
+        "Retraction").
+    retract_ratio : float
+        Likelihood ratio (≥ 1) by which a later detection must fit the fix's prior better
+        to replace it; within it both are dropped.
     """
 
     wheel_noise: float | None = None
