@@ -300,3 +300,40 @@ def test_new_parameters_are_validated():
     for kw in bad:
         with pytest.raises(ValueError):
             EKFParameters(**kw)
+
+
+# ------------------------------------------------------------------ CLI
+def _traj(tmp_path):
+    traj = tmp_path / "t.csv"
+    traj.write_text("t,x,y,theta,v,omega\n0,0,0,0,0,0\n1,0.5,0,0,0.5,0\n")
+    markers = tmp_path / "t_markers.csv"
+    markers.write_text("name,x,y\nM1,0.7,0.0\n")
+    return traj
+
+
+@pytest.mark.parametrize("flag, calibrating", [([], True), (["--ekf-calibrate"], True),
+                                               (["--ekf-calibrate", "on"], True),
+                                               (["--ekf-calibrate", "off"], False)])  # fmt: skip
+def test_cli_ekf_calibrate_on_by_default_and_off(tmp_path, capsys, flag, calibrating):
+    import json
+
+    from smc.cli import main as track_main
+
+    rep = tmp_path / "r.json"
+    rc = track_main([str(_traj(tmp_path)), "--navigation", "markers", *flag, "--report", str(rep)])
+    assert rc in (0, 5)  # the verdict of a 1 s toy run is not the point here
+    ekf = json.loads(rep.read_text())["navigation"]["ekf"]
+    assert ekf["calibrate"] is calibrating
+    assert ekf["heading_walk_rad2_per_m"] == (3e-4 if calibrating else 0.0)
+
+
+@pytest.mark.parametrize("extra, phrase", [
+    (["--ekf-calibrate", "off"], "--ekf-calibrate needs --navigation markers"),
+    (["--navigation", "markers", "--ekf-calibrate", "maybe"], "invalid choice"),
+])  # fmt: skip
+def test_cli_ekf_calibrate_bad_usage_exit_2(tmp_path, capsys, extra, phrase):
+    from smc.cli import main as track_main
+
+    rc = track_main([str(_traj(tmp_path)), *extra])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and phrase in err and "Traceback" not in err
