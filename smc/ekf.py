@@ -79,15 +79,22 @@ the detection gated against it. If it is associated with the same map marker, th
 detections compete for one marker under one prior, and their likelihood ratio is
 exp((d²_fix − d²_new)/2) (same marker, nearly the same S):
 
-* d²_new < d²_fix − 2 ln ρ (``retract_ratio`` ρ = 20): the fix is retracted and the new
+* d²_new < d²_fix − 2 ln ρ (``retract_ratio`` ρ ≥ 1): the fix is retracted and the new
   detection applied to the replayed prior instead;
 * |d²_new − d²_fix| ≤ 2 ln ρ: neither is trusted; the state is the replayed prior;
 * otherwise the fix stands and the detection stays rejected.
 
+The default ρ = 1 lets the better fit win. Measured: ρ = 20 (drop both when neither is
+20 times likelier) changes nothing on path1/path2 but loses more A–L runs with 1 false
+marker per metre, where a false detection often lands within 0.15 s and a few
+centimetres of a true one while the calibration's 3 % scale prior still leaves the
+along-track uncertainty at decimetres: the pair is then "ambiguous" and the true fix
+was dropped.
+
 :attr:`DetectionLog.retracted` marks retracted fixes.
 
 Adaptive process noise (opt-in, ``adapt_max`` > 1)
--------------------------------------------------
+---------------------------------------------------
 The heading part of the process noise accumulated since the last fix,
 Q_t = Σ_k F…F W_k diag(0, σ²_dθ,k) W_kᵀ F…Fᵀ (the wheels' difference, i.e. what a burst
 adds), is kept apart from P. When a detection's d² exceeds χ²₂(``adapt_probability``),
@@ -193,7 +200,7 @@ class EKFParameters:
         "Retraction").
     retract_ratio : float
         Likelihood ratio (≥ 1) by which a later detection must fit the fix's prior better
-        to replace it; within it both are dropped.
+        to replace it; within it both are dropped (1: the better fit wins).
     """
 
     wheel_noise: float | None = None
@@ -210,7 +217,7 @@ class EKFParameters:
     adapt_max: float = 1.0
     missed_after: float = 1.0
     retract_window: float = 2.0
-    retract_ratio: float = 20.0
+    retract_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         # calibrating, the radius mismatch is a state and the travel noise only covers

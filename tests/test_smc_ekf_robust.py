@@ -232,7 +232,7 @@ WIDE = dict(initial_std=(0.05, 0.05, 0.02), calibrate=False)
 
 @pytest.mark.parametrize("false_lateral", [0.16, 0.12])
 def test_a_fix_is_retracted_when_the_same_marker_fits_its_prior_better(false_lateral):
-    ekf = _chair(EKFParameters(**WIDE))
+    ekf = _chair(EKFParameters(**WIDE, retract_ratio=20.0))
     twin = _chair(EKFParameters(**WIDE, retract_window=0.0))
     for f in (ekf, twin):
         f.update(_reading(0.05, [[false_lateral]], truth=FALSE_MARKER))  # accepted
@@ -246,10 +246,20 @@ def test_a_fix_is_retracted_when_the_same_marker_fits_its_prior_better(false_lat
         assert lg.accepted[1] and abs(ekf.pose[0, 1]) < 0.01
     else:  # the two fit about equally: neither is trusted, the state is the prediction
         assert not lg.accepted[1]
-        odo = _chair(EKFParameters(**WIDE))
+        odo = _chair(EKFParameters(**WIDE, retract_ratio=20.0))
         odo.predict(np.array([0.05]), np.array([0.05]))
         assert np.allclose(ekf.pose, odo.pose) and np.allclose(ekf.covariance, odo.covariance)
     assert ekf.log.counts()["false_retracted"] == 1
+    # the default (ratio 1): the better fit wins, also when it is only a little better
+    best = _chair(EKFParameters(**WIDE))
+    best.update(_reading(0.05, [[false_lateral]], truth=FALSE_MARKER))
+    best.predict(np.array([0.05]), np.array([0.05]))
+    best.update(_reading(0.10, [[0.0]], age=0.045))
+    assert best.log.retracted.tolist() == [True, False] and best.log.accepted.tolist() == [
+        True,
+        True,
+    ]
+    assert abs(best.pose[0, 1]) < 0.01
 
 
 def test_heading_walk_adds_heading_variance_per_metre():
