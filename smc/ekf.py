@@ -771,7 +771,7 @@ class MarkerEKF:
                 self._P[retry, :3, :3] += widen
                 todo = retry
             retract = np.zeros_like(valid)
-            cand = valid & ~accept & (t - self._snap_t <= p.retract_window)
+            cand = valid & ~accept & (t - self._snap_t <= p.retract_window) & (p.retract_window > 0)
             if cand.any():
                 retract, amb, bst, d2t, nut, prior_r = self._retract(
                     cand, lateral_all[rows, j], age_all[rows, j], res, dt
