@@ -10,8 +10,17 @@ it along the arc ds = (d_R + d_L)/2, dθ = (d_R − d_L)/L (:func:`~smc.odometry
 
 with F = ∂f/∂q (:func:`~smc.odometry.arc_step_jacobian`), W = ∂f/∂(ds, dθ)
 (:func:`arc_step_input_jacobian`) and Σ_u the covariance of (ds, dθ) from independent
-wheel-travel errors of variance k_w |d_w| each (a random walk per metre driven, which
-covers slip and the unknown radius mismatch); k_θ |dθ| covers the track-width error.
+wheel-travel errors of variance k_w |d_w| each (a random walk per metre driven) plus a
+heading random walk k_h |ds| on dθ; k_θ |dθ| covers the track-width error.
+
+The heading walk is what slip bursts add: a burst (loss ε of one wheel's ground travel
+for τ seconds, the encoder still counting) turns the chair by ε v τ / L and moves it
+back by only half that times L/2 — the burst is mostly a heading jump. At a rate r per
+second per wheel, speed v, the heading variance per metre is 2 (r/v)(ε v τ/L)²; for the
+issue's 5 % bursts of 0.5 s at 0.1 per s, v ≈ 0.9 m/s: 2 · 0.11 · 0.037² ≈ 3e-4 rad²/m,
+the default ``heading_walk`` of the calibrating filter. It widens the lateral and
+heading uncertainty between markers but hardly the along-track one on straights, which
+is what rejects false markers (their ℓ-innovation is metres).
 
 Measurement
 -----------
@@ -52,9 +61,54 @@ which enters F through W = ∂f/∂(ds, dθ); the calibration states are a rando
 dependence on them over one period is neglected): they are observed through their
 correlation with the pose built up while driving between markers.
 
-Re-acquisition (``reacquire_after`` > 0): after that many consecutive rejected
-detections the pose covariance is widened by ``reacquire_std`` and the detection is gated
-again.
+Calibration is on by default. With the radius mismatch a state, the travel noise only
+has to cover random slip: k_w = 5e-6 m²/m and k_θ = 2.5e-5 rad²/rad (the 3-state filter,
+``calibrate=False``, keeps 2e-5 and 1e-4, whose random walk must also cover the mismatch,
+and no heading walk). What the first marker can tell: its single lateral reading,
+quantised to the sensor pitch (15 mm), is all the filter knows of the radius difference
+until the second marker, so the error there is set by that reading (see the README).
+
+Retraction
+----------
+A false marker that falls inside a true marker's gate just before it (the prior is
+widest there) is accepted, and the true marker a moment later is rejected against the
+moved estimate. Each chair therefore keeps the prior of its last accepted fix (state,
+covariance) and the wheel travels since. When a detection within ``retract_window``
+seconds is rejected, the travels are replayed from that prior (the same prediction) and
+the detection gated against it. If it is associated with the same map marker, the two
+detections compete for one marker under one prior, and their likelihood ratio is
+exp((d²_fix − d²_new)/2) (same marker, nearly the same S):
+
+* d²_new < d²_fix − 2 ln ρ (``retract_ratio`` ρ ≥ 1): the fix is retracted and the new
+  detection applied to the replayed prior instead;
+* |d²_new − d²_fix| ≤ 2 ln ρ: neither is trusted; the state is the replayed prior;
+* otherwise the fix stands and the detection stays rejected.
+
+The default ρ = 1 lets the better fit win. Measured: ρ = 20 (drop both when neither is
+20 times likelier) changes nothing on path1/path2 but loses more A–L runs with 1 false
+marker per metre, where a false detection often lands within 0.15 s and a few
+centimetres of a true one while the calibration's 3 % scale prior still leaves the
+along-track uncertainty at decimetres: the pair is then "ambiguous" and the true fix
+was dropped.
+
+:attr:`DetectionLog.retracted` marks retracted fixes.
+
+Adaptive process noise (opt-in, ``adapt_max`` > 1)
+---------------------------------------------------
+The heading part of the process noise accumulated since the last fix,
+Q_t = Σ_k F…F W_k diag(0, σ²_dθ,k) W_kᵀ F…Fᵀ (the wheels' difference, i.e. what a burst
+adds), is kept apart from P. When a detection's d² exceeds χ²₂(``adapt_probability``),
+the prior P + (α − 1) Q_t is used with the least α ∈ [1, ``adapt_max``] that brings d²
+down to that level (bisection on log α; d² decreases monotonically in α), associating
+against P + (α_max − 1) Q_t when the plain gate rejects. It is armed only for a chair whose
+estimate passed a map marker under the bar (predicted ℓ crossing 0 with |λ| within the
+bar) without a fix from it for ``missed_after`` seconds, and disarmed by the next fix.
+Off by default: measured, it did not lose fewer runs under slip bursts than the heading
+walk alone, and with false markers at 1 per metre it accepted more of them.
+
+Re-acquisition (``reacquire_after`` > 0, off by default): after that many consecutive
+rejected detections the pose covariance is widened by ``reacquire_std`` and the detection
+is gated again.
 
 Association and gating
 ----------------------
@@ -105,10 +159,15 @@ class EKFParameters:
 
     Parameters
     ----------
-    wheel_noise : float
-        k_w, variance of each wheel's travel error per metre it travels, m²/m.
-    heading_noise : float
-        k_θ, extra heading variance per radian turned, rad²/rad (track-width error).
+    wheel_noise : float, optional
+        k_w, variance of each wheel's travel error per metre it travels, m²/m; default
+        5e-6 when calibrating, 2e-5 for the 3-state filter.
+    heading_noise : float, optional
+        k_θ, extra heading variance per radian turned, rad²/rad (track-width error);
+        default 2.5e-5 when calibrating, 1e-4 for the 3-state filter.
+    heading_walk : float, optional
+        k_h, heading variance per metre driven, rad²/m (slip bursts, see the module
+        notes); default 3e-4 when calibrating, 0 for the 3-state filter.
     initial_std : tuple of float
         Standard deviations of the initial (x, y, θ), m, m, rad.
     gate_probability : float
@@ -116,10 +175,8 @@ class EKFParameters:
     calibrate : bool
         Estimate the odometry's systematic errors online as three more states
         (δ_R, δ_L, δ_T): true wheel travels d_w (1 + δ_w), true track L (1 + δ_T)
-        (see "Online calibration" in the module notes). Off by default: it fixes
-        radius errors of 2 % on path1, but on the 53 m A–L route with false markers a
-        single accepted false marker corrupts the calibration too and the filter can
-        be lost (1 m), which the 3-state filter is not.
+        (see "Online calibration" in the module notes). On by default; off gives the
+        3-state filter of the previous round.
     calibration_std : tuple of float
         Initial standard deviations of (δ_R, δ_L, δ_T) (dimensionless).
     calibration_walk : float
@@ -130,23 +187,53 @@ class EKFParameters:
         (re-acquisition); 0 disables it.
     reacquire_std : tuple of float
         Standard deviations added to (x, y, θ) on re-acquisition, m, m, rad.
+    adapt_probability : float
+        d² level χ²₂(p) to which the adaptive inflation brings a detection, in (0, 1).
+    adapt_max : float
+        Largest factor α on the heading process noise since the last fix; 1 (default)
+        disables the adaptive inflation (see "Adaptive process noise").
+    missed_after : float
+        The inflation is armed when the estimate passed a map marker this long ago, s,
+        without a fix from it.
+    retract_window : float
+        How long after a fix a rejected detection may retract it, s (0 disables; see
+        "Retraction").
+    retract_ratio : float
+        Likelihood ratio (≥ 1) by which a later detection must fit the fix's prior better
+        to replace it; within it both are dropped (1: the better fit wins).
     """
 
-    wheel_noise: float = 2.0e-5
-    heading_noise: float = 1.0e-4
+    wheel_noise: float | None = None
+    heading_noise: float | None = None
+    heading_walk: float | None = None
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
-    calibrate: bool = False
+    calibrate: bool = True
     calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.03)
     calibration_walk: float = 1.0e-7
     reacquire_after: int = 0
     reacquire_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
+    adapt_probability: float = 0.95
+    adapt_max: float = 1.0
+    missed_after: float = 1.0
+    retract_window: float = 2.0
+    retract_ratio: float = 1.0
 
     def __post_init__(self) -> None:
+        # calibrating, the radius mismatch is a state and the travel noise only covers
+        # slip; the 3-state filter's random walk has to cover the mismatch too
+        if self.wheel_noise is None:
+            object.__setattr__(self, "wheel_noise", 5.0e-6 if self.calibrate else 2.0e-5)
+        if self.heading_noise is None:
+            object.__setattr__(self, "heading_noise", 2.5e-5 if self.calibrate else 1.0e-4)
+        if self.heading_walk is None:
+            object.__setattr__(self, "heading_walk", 3.0e-4 if self.calibrate else 0.0)
         if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
             raise ValueError(f"wheel_noise must be finite and >= 0, got {self.wheel_noise!r}")
         if not (math.isfinite(self.heading_noise) and self.heading_noise >= 0.0):
             raise ValueError(f"heading_noise must be >= 0, got {self.heading_noise!r}")
+        if not (math.isfinite(self.heading_walk) and self.heading_walk >= 0.0):
+            raise ValueError(f"heading_walk must be >= 0, got {self.heading_walk!r}")
         std = tuple(float(v) for v in self.initial_std)
         if len(std) != 3 or not all(math.isfinite(v) and v > 0.0 for v in std):
             raise ValueError(f"initial_std must be three positive numbers, got {std!r}")
@@ -162,17 +249,33 @@ class EKFParameters:
             raise ValueError(f"calibration_walk must be >= 0, got {self.calibration_walk!r}")
         if int(self.reacquire_after) != self.reacquire_after or self.reacquire_after < 0:
             raise ValueError(f"reacquire_after must be an integer >= 0, got {self.reacquire_after}")
+        if not 0.0 < self.adapt_probability < 1.0:
+            raise ValueError(f"adapt_probability must be in (0, 1), got {self.adapt_probability}")
+        if not (math.isfinite(self.retract_window) and self.retract_window >= 0.0):
+            raise ValueError(f"retract_window must be >= 0 s, got {self.retract_window!r}")
+        if not (math.isfinite(self.retract_ratio) and self.retract_ratio >= 1.0):
+            raise ValueError(f"retract_ratio must be finite and >= 1, got {self.retract_ratio!r}")
+        if not (math.isfinite(self.missed_after) and self.missed_after > 0.0):
+            raise ValueError(f"missed_after must be a positive time, s, got {self.missed_after!r}")
+        if not (math.isfinite(self.adapt_max) and self.adapt_max >= 1.0):
+            raise ValueError(f"adapt_max must be a finite number >= 1, got {self.adapt_max!r}")
 
     @property
     def gate(self) -> float:
         """Gate on the squared Mahalanobis distance, χ²₂(gate_probability)."""
         return float(chi2.ppf(self.gate_probability, df=2))
 
+    @property
+    def adapt_level(self) -> float:
+        """d² above which the process noise is inflated, χ²₂(adapt_probability)."""
+        return float(chi2.ppf(self.adapt_probability, df=2))
+
     def as_dict(self) -> dict:
         """Plain-JSON form."""
         return {
             "wheel_noise_m2_per_m": self.wheel_noise,
             "heading_noise_rad2_per_rad": self.heading_noise,
+            "heading_walk_rad2_per_m": self.heading_walk,
             "initial_std": list(self.initial_std),
             "gate_probability": self.gate_probability,
             "gate_chi2": self.gate,
@@ -180,6 +283,11 @@ class EKFParameters:
             "calibration_std": list(self.calibration_std),
             "reacquire_after": int(self.reacquire_after),
             "reacquire_std": list(self.reacquire_std),
+            "adapt_probability": self.adapt_probability,
+            "adapt_max": self.adapt_max,
+            "missed_after_s": self.missed_after,
+            "retract_window_s": self.retract_window,
+            "retract_ratio": self.retract_ratio,
         }
 
 
@@ -280,6 +388,13 @@ def _measure(pose, marker_xy, offset, back_ds, back_dtheta):
     return np.stack([ell, lam], axis=-1), hc, jb
 
 
+def _mahalanobis(H, R, nu, P):
+    """S = H P Hᵀ + R and d² = νᵀ S⁻¹ ν (any matching leading axes)."""
+    S = H @ P @ np.swapaxes(H, -1, -2) + R
+    d2 = np.einsum("...i,...i->...", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+    return S, d2
+
+
 @dataclass(frozen=True, eq=False)
 class DetectionLog:
     """Every detection the filter processed (read-only arrays of one length N).
@@ -305,6 +420,12 @@ class DetectionLog:
         ν = z − h, (ℓ, λ), m.
     pose_before, pose_after : numpy.ndarray, (N, 3)
         State before and after the detection, m, m, rad.
+    inflation : numpy.ndarray
+        Factor α ≥ 1 on the process noise accumulated since the last fix with which
+        the detection was gated (1: none; see "Adaptive process noise").
+    retracted : numpy.ndarray of bool
+        An accepted fix undone later: a detection within ``retract_window`` claimed the
+        same map marker and fitted the fix's prior better (see "Retraction").
     """
 
     t: np.ndarray
@@ -317,6 +438,8 @@ class DetectionLog:
     innovation: np.ndarray
     pose_before: np.ndarray
     pose_after: np.ndarray
+    inflation: np.ndarray
+    retracted: np.ndarray
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -342,6 +465,8 @@ class DetectionLog:
             "false_accepted": int(np.sum(acc & fal)),
             "false_rejected": int(np.sum(~acc & fal)),
             "wrong_marker": int(np.sum(acc & ~fal & (self.marker[sel] != self.truth[sel]))),
+            "false_retracted": int(np.sum(acc & fal & self.retracted[sel])),
+            "true_retracted": int(np.sum(acc & ~fal & self.retracted[sel])),
         }
 
 
@@ -390,6 +515,7 @@ class MarkerEKF:
         self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
         self._gate = self.params.gate
+        self._adapt = self.params.adapt_level
         self._n = 6 if self.params.calibrate else 3
         self._rng_given = rng
         self.reset(np.zeros((1, 3)))
@@ -414,12 +540,29 @@ class MarkerEKF:
         if n > 3:
             var += list(np.square(self.params.calibration_std))
         self._P = np.broadcast_to(np.diag(var), (b, n, n)).copy()
+        self._Q = np.zeros((b, n, n))  # process noise accumulated since the last fix
+        self._alpha: list[tuple[float, int, float]] = []
         self._rejects = np.zeros(b, dtype=int)
+        # map markers the estimate passed (predicted ℓ crossed 0 under the bar) and when,
+        # and chairs that passed one without a fix from it (inflation armed)
+        self._ell_prev = np.full((b, self._xy.shape[0]), np.nan)
+        self._passed = np.full((b, self._xy.shape[0]), np.nan)
+        self._armed = np.zeros(b, dtype=bool)
         self._cal_hist: list[tuple[float, np.ndarray]] = []
         self._ds = np.zeros(b)
         self._dth = np.zeros(b)
         self._t_prev: float | None = None
         self._rng = self._rng_given
+        # the prior of each chair's last accepted fix, for retracting it (see "Retraction")
+        self._snap = (self._x.copy(), self._P.copy(), self._Q.copy(), np.zeros(b), np.zeros(b))
+        self._snap_t = np.full(b, -np.inf)
+        self._snap_marker = np.full(b, -1)
+        self._snap_d2 = np.full(b, np.inf)
+        self._snap_event = np.full(b, -1)
+        self._snap_step = np.zeros(b, dtype=int)
+        self._step = 0
+        self._travels: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._retracted: set[int] = set()
         self.sensor.reset(pose0)
         self._events: list[tuple] = []
 
@@ -433,6 +576,17 @@ class MarkerEKF:
         """
         d_right = np.asarray(d_right, dtype=float)
         d_left = np.asarray(d_left, dtype=float)
+        self._step += 1
+        t_prev = -np.inf if self._t_prev is None else self._t_prev
+        live = t_prev - self._snap_t <= self.params.retract_window
+        if live.any():
+            self._travels.append((self._step, d_right.copy(), d_left.copy()))
+            keep = int(np.min(np.where(live, self._snap_step, self._step)))
+            while self._travels and self._travels[0][0] <= keep:
+                self._travels.pop(0)
+        self._propagate(d_right, d_left)
+
+    def _propagate(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
         n, L = self._n, self.track_m
         if n > 3:  # calibrated travels and track
             cal = self._x[:, 3:6]
@@ -459,10 +613,19 @@ class MarkerEKF:
         su = np.empty(ds.shape + (2, 2))
         su[:, 0, 0] = 0.25 * (var_r + var_l)
         su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
-        su[:, 1, 1] = inv_l**2 * (var_r + var_l)
-        P = f @ self._P @ np.swapaxes(f, 1, 2)
-        P[:, :3, :3] += w @ su @ np.swapaxes(w, 1, 2)
-        P[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self.params.heading_walk * np.abs(ds)
+        ft = np.swapaxes(f, 1, 2)
+        q = w @ su @ np.swapaxes(w, 1, 2)
+        q[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        # the part that turns the heading (the wheels' difference): what a slip burst adds
+        wt = w[:, :, 1:]
+        q_turn = (wt * su[:, 1, 1][:, None, None]) @ np.swapaxes(wt, 1, 2)
+        q_turn[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        P = f @ self._P @ ft
+        P[:, :3, :3] += q
+        Q = f @ self._Q @ ft
+        Q[:, :3, :3] += q_turn
+        self._Q = 0.5 * (Q + np.swapaxes(Q, 1, 2))
         if n > 3:
             P[:, 3:, 3:] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
         x, y, t = arc_step(self._x[:, 0], self._x[:, 1], th, ds, dth)
@@ -530,6 +693,8 @@ class MarkerEKF:
         t = float(reading.t)
         dt = None if self._t_prev is None else t - self._t_prev
         self._t_prev = t
+        if self.params.adapt_max > 1.0:
+            self._watch_passes(t)
         if reading.valid.shape[1] == 0 or not reading.valid.any():
             return
         if dt is None or not dt > 0.0:
@@ -561,26 +726,38 @@ class MarkerEKF:
             if not valid.any():
                 continue
             before = self._x[:, :3].copy()
+            prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
             todo = valid.copy()
             accept = np.zeros_like(valid)
             best = np.zeros(valid.shape, dtype=int)
             d2b = np.full(valid.shape, np.inf)
             nub = np.zeros((valid.shape[0], 2))
+            alph = np.ones(valid.shape)
             for attempt in (0, 1):
                 H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
                 d2 = np.where(used, np.inf, d2)
                 bst = np.argmin(d2, axis=1)
                 d2t = d2[rows, bst]
+                P_use, alpha = self._P, np.ones(valid.shape)
+                hi = todo & (d2t > self._adapt) & (p.adapt_max > 1.0) & self._armed
+                if hi.any():
+                    bst, alpha = self._inflation(H, R, nu, used, bst, d2t, hi)
+                    P_use = self._P + (alpha - 1.0)[:, None, None] * self._Q
+                Hb, nut, Rb = H[rows, bst], nu[rows, bst], R[rows, bst]
+                Sb, d2t = _mahalanobis(Hb, Rb, nut, P_use)
                 acc = todo & (d2t <= self._gate)
                 used[rows[acc], bst[acc]] = True
-                Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
-                K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)  # P Hᵀ S⁻¹
+                K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)  # P Hᵀ S⁻¹
                 x_new = self._x + (K @ nut[..., None])[..., 0]
                 ikh = eye - K @ Hb
-                P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+                P_new = ikh @ P_use @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
                 P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
                 self._x = np.where(acc[:, None], x_new, self._x)
                 self._P = np.where(acc[:, None, None], P_new, self._P)
+                self._Q = np.where(acc[:, None, None], 0.0, self._Q)
+                self._armed &= ~acc
+                self._passed[rows[acc], bst[acc]] = np.nan
+                alph = np.where(todo, alpha, alph)
                 best = np.where(todo, bst, best)
                 d2b = np.where(todo, d2t, d2b)
                 nub = np.where(todo[:, None], nut, nub)
@@ -593,14 +770,120 @@ class MarkerEKF:
                 # re-acquisition: widen the pose uncertainty and gate the detection again
                 self._P[retry, :3, :3] += widen
                 todo = retry
+            retract = np.zeros_like(valid)
+            cand = valid & ~accept & (t - self._snap_t <= p.retract_window) & (p.retract_window > 0)
+            if cand.any():
+                retract, amb, bst, d2t, nut, prior_r = self._retract(
+                    cand, lateral_all[rows, j], age_all[rows, j], res, dt
+                )
+                for b in np.flatnonzero(amb):
+                    self._retracted.add(int(self._snap_event[b]))
+                    self._snap_t[b] = -np.inf  # nothing left to retract
+                if retract.any():
+                    prior = tuple(
+                        np.where(retract.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
+                        for r, a in zip(prior_r, prior, strict=True)
+                    )
+                    best = np.where(retract, bst, best)
+                    d2b = np.where(retract, d2t, d2b)
+                    nub = np.where(retract[:, None], nut, nub)
+                    alph = np.where(retract, 1.0, alph)
+                    accept |= retract
+                    self._rejects = np.where(retract, 0, self._rejects)
+                    for b in np.flatnonzero(retract):
+                        self._retracted.add(int(self._snap_event[b]))
             for b in np.flatnonzero(valid):
+                if accept[b]:  # this fix's prior, to retract it if a later one fits better
+                    self._snap_event[b] = len(self._events)
+                    self._snap_t[b], self._snap_marker[b], self._snap_d2[b] = t, best[b], d2b[b]
+                    self._snap_step[b] = self._step
+                    for a, v in zip(self._snap, prior, strict=True):
+                        a[b] = v[b]
                 self._events.append(
                     (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
                      bool(accept[b]), int(reading.truth[b, j[b]]), nub[b].copy(), before[b],
-                     self._x[b, :3].copy())
+                     self._x[b, :3].copy(), float(alph[b]))
                 )  # fmt: skip
         if self._n > 3:
             self._cal_hist.append((t, self._x[:, 3:6].copy()))
+
+    def _watch_passes(self, t: float) -> None:
+        """Arm the inflation of chairs whose estimate passed a map marker under the bar
+        ``missed_after`` seconds ago without a fix from it (see "Adaptive process noise")."""
+        h, _, _ = _measure(self._x, self._xy, self.ruler.offset, 0.0, 0.0)
+        ell, lam = h[..., 0], h[..., 1]
+        crossed = (self._ell_prev > 0.0) & (ell <= 0.0) & (np.abs(lam) <= self.ruler.half_length)
+        self._passed = np.where(crossed, t, self._passed)
+        late = t - self._passed > self.params.missed_after
+        self._armed |= late.any(axis=1)
+        self._passed = np.where(late, np.nan, self._passed)
+        self._ell_prev = ell
+
+    def _retract(self, cand, lateral, age, res, dt):
+        """Replay the odometry since the last accepted fix of the chairs ``cand`` from
+        that fix's prior and gate the detection against it (see "Retraction").
+
+        Returns the chairs whose last fix is retracted (the state is then the replayed
+        prior updated with this detection), and for them the marker, d², ν and the prior.
+        """
+        save = (self._x, self._P, self._Q, self._ds, self._dth)
+        self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
+        for k, d_r, d_l in self._travels:
+            m = cand & (k > self._snap_step)
+            if not m.any():
+                continue
+            keep = (self._x, self._P, self._Q, self._ds, self._dth)
+            self._propagate(d_r, d_l)
+            self._x = np.where(m[:, None], self._x, keep[0])
+            self._P = np.where(m[:, None, None], self._P, keep[1])
+            self._Q = np.where(m[:, None, None], self._Q, keep[2])
+            self._ds, self._dth = np.where(m, self._ds, keep[3]), np.where(m, self._dth, keep[4])
+        rows = np.arange(cand.shape[0])
+        H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
+        bst = np.argmin(d2, axis=1)
+        d2t = d2[rows, bst]
+        # likelihood ratio of the two detections under the same prior: exp((d²_old − d²)/2)
+        margin = 2.0 * math.log(self.params.retract_ratio)
+        ok = cand & (bst == self._snap_marker) & (d2t <= self._gate)
+        # neither decisively better: both dropped, the state is the replayed prior
+        amb = ok & (np.abs(d2t - self._snap_d2) <= margin)
+        ok &= d2t < self._snap_d2 - margin
+        prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
+        Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
+        x_new = self._x + (K @ nut[..., None])[..., 0]
+        ikh = np.eye(self._n) - K @ Hb
+        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        x_new = np.where(amb[:, None], self._x, x_new)
+        P_new = np.where(amb[:, None, None], self._P, P_new)
+        Q_new = np.where(amb[:, None, None], self._Q, 0.0)
+        keep = ok | amb
+        self._x = np.where(keep[:, None], x_new, save[0])
+        self._P = np.where(keep[:, None, None], P_new, save[1])
+        self._Q = np.where(keep[:, None, None], Q_new, save[2])
+        self._ds = np.where(keep, self._ds, save[3])
+        self._dth = np.where(keep, self._dth, save[4])
+        return ok, amb, bst, d2t, nut, prior
+
+    def _inflation(self, H, R, nu, used, bst, d2t, hi):
+        """Association and process-noise factor α ∈ [1, adapt_max] of the chairs ``hi``
+        (see "Adaptive process noise"): the least α with d²(α) ≤ the adapt level."""
+        amax = self.params.adapt_max
+        rows = np.arange(bst.shape[0])
+        p_max = self._P + (amax - 1.0) * self._Q
+        _, d2m = _mahalanobis(H, R, nu, p_max[:, None])
+        d2m = np.where(used, np.inf, d2m)
+        # a detection outside the gate is associated against the widest prior
+        bst = np.where(hi & (d2t > self._gate), np.argmin(d2m, axis=1), bst)
+        Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
+        lo, up = np.zeros(bst.shape), np.full(bst.shape, math.log(amax))
+        for _ in range(30):  # bisection on log α (d² decreases monotonically with α)
+            mid = 0.5 * (lo + up)
+            _, d2 = _mahalanobis(Hb, Rb, nub, self._P + np.expm1(mid)[:, None, None] * self._Q)
+            big = d2 > self._adapt
+            lo, up = np.where(big, mid, lo), np.where(big, up, mid)
+        return bst, np.where(hi, np.exp(up), 1.0)
 
     def _innovations(self, lateral: np.ndarray, age: np.ndarray, res: float, dt: float):
         """H, R, ν, S, d² of one detection per chair against every map marker."""
@@ -625,8 +908,7 @@ class MarkerEKF:
         )
         z = np.stack([np.zeros_like(lateral), lateral], axis=1)
         nu = z[:, None, :] - h  # (B, M, 2)
-        S = H @ self._P[:, None] @ np.swapaxes(H, -1, -2) + R
-        d2 = np.einsum("bmi,bmi->bm", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+        S, d2 = _mahalanobis(H, R, nu, self._P[:, None])
         return H, R, nu, S, d2
 
     # ---------------------------------------------------------------- bookkeeping
@@ -651,6 +933,8 @@ class MarkerEKF:
             innovation=col(7, float, (2,)),
             pose_before=col(8, float, (3,)),
             pose_after=col(9, float, (3,)),
+            inflation=col(10),
+            retracted=np.array([i in self._retracted for i in range(len(ev))], dtype=bool),
         )
 
     def summary(self, run: int = 0) -> dict:
