@@ -416,7 +416,12 @@ def test_tracked_case_ids_follow_the_tracking_model(tmp_path, monkeypatch):
         'routes = ["r.csv"]\n[track]\nnavigation = ["odometry", "markers"]\n'
         'markers = "markers.csv"\n',
     )
-    before = [c.case_id for c in load_spec(tracked).cases()], next(iter(load_spec(plain).cases())).case_id
+
+    def ids():
+        untracked = next(iter(load_spec(plain).cases())).case_id
+        return [c.case_id for c in load_spec(tracked).cases()], untracked
+
+    before = ids()
     assert len(set(before[0])) == 2
     cm._tracking_model_digest.cache_clear()
     stricter = dataclasses.replace(ekf.EKFParameters(), gate_probability=0.99)
@@ -424,7 +429,7 @@ def test_tracked_case_ids_follow_the_tracking_model(tmp_path, monkeypatch):
     from smc import navigation
 
     monkeypatch.setattr(navigation, "EKFParameters", lambda: stricter)
-    after = [c.case_id for c in load_spec(tracked).cases()], next(iter(load_spec(plain).cases())).case_id
+    after = ids()
     cm._tracking_model_digest.cache_clear()
     assert after[0][0] == before[0][0]  # the odometry case does not use the EKF
     assert after[0][1] != before[0][1]  # the marker case does
