@@ -178,7 +178,9 @@ class Grid:
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]
         for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-            n = per_segment or max(min_per_segment, int(np.ceil((s1 - s0) / ds)))
+            # A length within rounding of a multiple of ds (a 12 m straight at 0.25 m)
+            # must not gain an interval from its last bit.
+            n = per_segment or max(min_per_segment, int(np.ceil((s1 - s0) / ds - 1e-9)))
             counts.append(n)
             nodes.append(np.linspace(s0, s1, n + 1)[1:])
         s = np.concatenate(nodes)

@@ -588,31 +588,40 @@ def _minimize_batched(
     return x, iterations
 
 
-# Memo of optimised normalised η keyed by the normalised segment data (mirror-canonical).
+# Memo of optimised normalised η, one entry per *batch* (a route's curved segments,
+# normalised and mirror-canonical). Keyed by the whole batch, not segment by segment:
+# the batched optimiser's rounding depends on what else is in the batch (array shapes),
+# so sharing single segments between routes made a route's path — and through its
+# length the planner's grid — depend on which routes had been built before (A–L had
+# 230 or 229 grid intervals, 63.423992 or 63.424566 s).
 _SHAPE_CACHE: dict[tuple, np.ndarray] = {}
-_SHAPE_CACHE_SIZE = 20000
+_SHAPE_CACHE_SIZE = 2000
 
 
 def _optimal_shapes(prm: np.ndarray, options: PathOptions) -> np.ndarray:
-    """Optimised normalised η for normalised segments ``prm`` (n, 6); rows (n, 6)."""
+    """Optimised normalised η for normalised segments ``prm`` (n, 6); rows (n, 6).
+
+    A function of ``prm`` and ``options`` alone (whatever was built before)."""
     n = prm.shape[0]
-    out = np.empty((n, 6))
     # Mirroring about the chord negates every parameter and leaves η unchanged.
     rounded = np.round(prm, 12) + 0.0
     first_nonzero = np.argmax(rounded != 0.0, axis=1)
     flip = rounded[np.arange(n), first_nonzero] < 0.0
     canon = np.where(flip[:, None], -rounded, rounded) + 0.0
     head = (options.dkappa_norm, options.max_iterations, options.gradient_tolerance)
-    keys = [head + tuple(row) for row in canon.tolist()]
-    todo = []
-    for i, key in enumerate(keys):
-        hit = _SHAPE_CACHE.get(key)
-        if hit is None:
-            todo.append(i)
-        else:
-            out[i] = hit
+    rows = [tuple(row) for row in canon.tolist()]
+    batch = (head, tuple(rows))
+    hit = _SHAPE_CACHE.get(batch)
+    if hit is not None:
+        return hit.copy()
+    # Identical segments of the route (repeats, mirror images) are optimised once.
+    unique = list(dict.fromkeys(rows))
+    where = {row: i for i, row in enumerate(unique)}
+    todo = list(range(len(unique)))
+    canon_unique = np.array(unique, dtype=float).reshape(len(unique), 6)
+    out_unique = np.empty((len(unique), 6))
     if todo:
-        sub = canon[todo]
+        sub = canon_unique[todo]
         p = options.dkappa_norm
 
         def fun(x: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -635,12 +644,11 @@ def _optimal_shapes(prm: np.ndarray, options: PathOptions) -> np.ndarray:
             x, _ = _minimize_batched(
                 fun, x0, _X_LOWER, _X_UPPER, options.max_iterations, options.gradient_tolerance
             )
-        eta = _x_to_eta(x)
-        if len(_SHAPE_CACHE) + len(todo) > _SHAPE_CACHE_SIZE:
-            _SHAPE_CACHE.clear()
-        for j, i in enumerate(todo):
-            out[i] = eta[j]
-            _SHAPE_CACHE[keys[i]] = eta[j].copy()
+        out_unique[todo] = _x_to_eta(x)
+    out = out_unique[[where[row] for row in rows]]
+    if len(_SHAPE_CACHE) >= _SHAPE_CACHE_SIZE:
+        _SHAPE_CACHE.clear()
+    _SHAPE_CACHE[batch] = out.copy()
     return out
 
 

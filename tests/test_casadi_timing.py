@@ -255,3 +255,31 @@ def test_unresolvable_curvature_is_refused_not_sampled_without_end():
     with pytest.raises(PlanningError) as err:
         CasadiTiming().parameterize(Oscillating(), Limits())
     assert err.value.status == "curvature_unresolved" and "κ'" in str(err.value)
+
+
+def test_a_plan_does_not_depend_on_what_was_planned_before():
+    """Same route, fresh process or after other routes: the same path bits, the same
+    grid and the same trip time (the shape memo once shared single segments between
+    routes, and a 12 m straight gained a 49th interval from a rounding bit)."""
+    import json
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, json, comfort_planner as cp\n"
+        "from waypoints import bundled\nfrom waypoints.generate import random_route\n"
+        "for s in range(int(sys.argv[1])):\n"
+        "    cp.smooth_path(random_route(12, seed=s))\n"
+        "t = cp.plan(bundled('AL.csv'))\n"
+        "print(json.dumps([t.path.length, t.info['intervals'], t.duration]))"
+    )
+    runs = [
+        json.loads(
+            subprocess.run(
+                [sys.executable, "-c", code, str(n)], capture_output=True, text=True, check=True
+            ).stdout
+        )
+        for n in (0, 3)
+    ]
+    assert runs[0] == runs[1]
+    assert runs[0][1] == 229  # 48 intervals on the 12 m straight AB, not 49
