@@ -93,6 +93,17 @@ was dropped.
 
 :attr:`DetectionLog.retracted` marks retracted fixes.
 
+Holding a fix
+-------------
+A retraction comes 0.1–0.2 s after the false fix it undoes, and for that time the
+estimate — and the controller's error — had jumped by up to the bar's half-length. So
+for ``fix_hold`` seconds after a fix (0.25 s by default when calibrating) the reported
+pose (:attr:`MarkerEKF.pose`) is still the fix's prior dead-reckoned through the wheel
+travels since, i.e. the estimate without the fix; the filter's own state has the fix
+(later detections are gated against it, and may retract it). A false fix retracted
+within the hold is never seen outside; a true one reaches the controller 0.25 s later
+(12 cm of dead reckoning at 0.5 m/s).
+
 Adaptive process noise (opt-in, ``adapt_max`` > 1)
 ---------------------------------------------------
 The heading part of the process noise accumulated since the last fix,
@@ -201,6 +212,11 @@ class EKFParameters:
     retract_ratio : float
         Likelihood ratio (≥ 1) by which a later detection must fit the fix's prior better
         to replace it; within it both are dropped (1: the better fit wins).
+    fix_hold : float or None
+        For this long after a fix, s, :attr:`MarkerEKF.pose` still reports the pose
+        without it (the fix's prior, dead-reckoned): a false marker retracted within that
+        time never reaches the controller (see "Holding a fix"). ``None``: 0.25 s when
+        calibrating, else 0 (the 3-state filter as before); at most ``retract_window``.
     """
 
     wheel_noise: float | None = None
@@ -218,8 +234,18 @@ class EKFParameters:
     missed_after: float = 1.0
     retract_window: float = 2.0
     retract_ratio: float = 1.0
+    fix_hold: float | None = None
 
     def __post_init__(self) -> None:
+        if self.fix_hold is None:
+            object.__setattr__(self, "fix_hold", 0.25 if self.calibrate else 0.0)
+        if not (math.isfinite(self.fix_hold) and 0.0 <= self.fix_hold):
+            raise ValueError(f"fix_hold must be a time >= 0 s, got {self.fix_hold!r}")
+        if self.fix_hold > self.retract_window:
+            raise ValueError(
+                f"fix_hold ({self.fix_hold} s) cannot exceed retract_window "
+                f"({self.retract_window} s): the held pose is replayed from the fix's prior"
+            )
         # calibrating, the radius mismatch is a state and the travel noise only covers
         # slip; the 3-state filter's random walk has to cover the mismatch too
         if self.wheel_noise is None:
@@ -288,6 +314,7 @@ class EKFParameters:
             "missed_after_s": self.missed_after,
             "retract_window_s": self.retract_window,
             "retract_ratio": self.retract_ratio,
+            "fix_hold_s": self.fix_hold,
         }
 
 
@@ -652,8 +679,32 @@ class MarkerEKF:
 
     @property
     def pose(self) -> np.ndarray:
-        """Estimated poses (B, 3), m, m, rad (a copy)."""
-        return self._x[:, :3].copy()
+        """Estimated poses (B, 3), m, m, rad (a copy); within ``fix_hold`` of a fix, the
+        pose without it (see "Holding a fix")."""
+        hold = self.params.fix_hold
+        if hold <= 0.0 or self._t_prev is None:
+            return self._x[:, :3].copy()
+        young = self._t_prev - self._snap_t < hold
+        if not young.any():
+            return self._x[:, :3].copy()
+        return np.where(young[:, None], self._prior_replayed(young), self._x[:, :3])
+
+    def _prior_replayed(self, chairs: np.ndarray) -> np.ndarray:
+        """Poses (B, 3) of ``chairs`` dead-reckoned from their last fix's prior through
+        the wheel travels since (the state is left as it was)."""
+        save = (self._x, self._P, self._Q, self._ds, self._dth)
+        try:
+            self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
+            for k, d_r, d_l in self._travels:
+                m = chairs & (k > self._snap_step)
+                if not m.any():
+                    continue
+                keep = self._x
+                self._propagate(d_r, d_l)
+                self._x = np.where(m[:, None], self._x, keep)
+            return self._x[:, :3].copy()
+        finally:
+            self._x, self._P, self._Q, self._ds, self._dth = save
 
     @property
     def covariance(self) -> np.ndarray:

@@ -138,8 +138,8 @@ def test_update_with_a_true_detection_corrects_both_axes():
     err_before = ekf.pose[0] - truth
     # crossing happened 25 mm = half a step ago: age 0.02 s (+ half the 5 ms resolution)
     ekf.update(_reading(0.05, [[marker.y]], age=0.02))
-    err_after = ekf.pose[0] - truth
     log = ekf.log
+    err_after = log.pose_after[0] - truth  # the filter's state (pose reports it after fix_hold)
     assert len(log) == 1 and log.accepted[0] and log.marker[0] == 0
     assert abs(err_after[0]) < 0.25 * abs(err_before[0])  # along track (x_e jump)
     assert abs(err_after[1]) < 0.25 * abs(err_before[1])  # lateral

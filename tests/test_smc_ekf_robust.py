@@ -78,8 +78,10 @@ def _longest_true_rejections(log, run):
 
 
 def _errors(runs):
-    """Max true − estimate per run: overall and from the second accepted true fix on."""
+    """Max true − estimate per run: overall and from the second accepted true fix on
+    (once it is reported: ``fix_hold`` after it)."""
     log = runs[0].estimator.log
+    hold = runs[0].estimator.params.fix_hold
     t = runs[0].simulation.t
     whole, after = [], []
     for r in runs:
@@ -88,7 +90,7 @@ def _errors(runs):
         fixes = log.t[(log.run == r.run) & log.accepted & ~log.is_false & ~log.retracted]
         assert fixes.size >= 2
         whole.append(pe.max())
-        after.append(pe[t >= fixes[1]].max())
+        after.append(pe[t >= fixes[1] + hold].max())
     return np.array(whole), np.array(after)
 
 
@@ -260,6 +262,29 @@ def test_a_fix_is_retracted_when_the_same_marker_fits_its_prior_better(false_lat
         True,
     ]
     assert abs(best.pose[0, 1]) < 0.01
+
+
+def test_a_held_fix_reaches_the_pose_only_if_it_survives_the_hold():
+    """fix_hold: a false fix retracted within the hold is never reported; a fix that
+    stands is reported once the hold is over (the filter's state has it at once)."""
+    held = _chair(EKFParameters(**WIDE, fix_hold=0.1))
+    plain = _chair(EKFParameters(**WIDE))
+    for f in (held, plain):
+        f.update(_reading(0.05, [[0.16]], truth=FALSE_MARKER))  # accepted: a false fix
+    assert abs(plain.pose[0, 1]) > 0.05  # reported at once without a hold
+    assert abs(held.pose[0, 1]) < 1e-12 and abs(held._x[0, 1]) > 0.05  # held: not yet
+    for f in (held, plain):
+        f.predict(np.array([0.05]), np.array([0.05]))
+        f.update(_reading(0.10, [[0.0]], age=0.045))  # the true marker retracts it
+    assert held.log.retracted.tolist() == [True, False] and held.log.accepted[1]
+    odo = _chair(EKFParameters(**WIDE))
+    odo.predict(np.array([0.05]), np.array([0.05]))
+    assert np.allclose(held.pose, odo.pose)  # the true fix is held too: still the prediction
+    held.update(_reading(0.25, [[np.nan]]))  # the clock passes the hold, nothing detected
+    assert np.allclose(held.pose, plain.pose) and abs(held.pose[0, 1]) < 0.01
+    with pytest.raises(ValueError, match="cannot exceed retract_window"):
+        EKFParameters(fix_hold=1.0, retract_window=0.5)
+    assert EKFParameters().fix_hold == 0.25 and EKFParameters(calibrate=False).fix_hold == 0.0
 
 
 def test_heading_walk_adds_heading_variance_per_metre():
