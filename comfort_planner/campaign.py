@@ -224,7 +224,11 @@ def _tracking_model_digest(values_json: str) -> str:
     from waypoints import Marker
 
     markers = (Marker("map", 0.0, 0.0),) if values.get("navigation") else None
-    text = repr(TrackGrid.options(values, markers))
+    options = TrackGrid.options(values, markers)
+    text = repr(options)
+    params = getattr(options.estimator, "params", None)
+    if params is not None:  # the defaults its None fields stand for, too
+        text += repr(params.resolved())
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

@@ -287,8 +287,9 @@ def _temp_name(real: Path, suffix: str) -> tuple[int, str]:
 class signals_interrupt:  # noqa: N801 - used as a context manager, like contextlib's
     """While active, SIGTERM and SIGHUP raise KeyboardInterrupt (so cleanup runs).
 
-    Outside the main thread signals cannot be handled there; nothing is changed. On exit
-    the previous handlers are restored, so uses nest.
+    A signal the process ignores (``nohup`` ignores SIGHUP) stays ignored. Outside the
+    main thread signals cannot be handled there; nothing is changed. On exit the
+    previous handlers are restored, so uses nest.
     """
 
     def __init__(self) -> None:
@@ -302,6 +303,8 @@ class signals_interrupt:  # noqa: N801 - used as a context manager, like context
             if sig is None:
                 continue
             try:
+                if signal.getsignal(sig) is signal.SIG_IGN:
+                    continue
                 self._old[sig] = signal.signal(sig, handler)
             except (ValueError, OSError):  # not the main thread: leave it
                 pass

@@ -238,14 +238,22 @@ def _segment_aw(t, a_t, a_n, k, first, stop):
     """k·sqrt(rms(a_t)² + rms(a_n)²) over ``t[first[i]:stop[i]]`` for every i, with
     time-weighted (trapezoid) r.m.s.; 0 where a piece lasts no time.
 
-    One cumulative trapezoid of a_t² + a_n² serves every segment (a loop of
-    :func:`numpy.trapezoid` per segment scanned the whole record once per segment).
+    The trapezoid pieces are summed per segment with :func:`numpy.add.reduceat` (one pass
+    over the record; a loop of :func:`numpy.trapezoid` per segment scanned the whole
+    record once per segment). Each segment's sum is its own, so a NaN or an overflow in
+    one segment does not leak into the others.
     """
     sq = a_t**2 + a_n**2
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t))])
+    piece = 0.5 * (sq[1:] + sq[:-1]) * np.diff(t)  # piece j spans samples j, j + 1
     last = stop - 1
+    sums = np.zeros(first.size)
+    spans = last > first
+    if spans.any() and piece.size:
+        # reduceat over [first, last) of every segment: pieces first … last − 1
+        edges = np.column_stack([first[spans], last[spans]]).ravel()
+        sums[spans] = np.add.reduceat(np.append(piece, 0.0), edges)[::2]
     duration = t[last] - t[first]
-    ms = np.divide(cum[last] - cum[first], duration, out=np.zeros(first.size), where=duration > 0)
+    ms = np.divide(sums, duration, out=np.zeros(first.size), where=duration > 0)
     return k * np.sqrt(np.maximum(ms, 0.0))
 
 

@@ -33,6 +33,7 @@ from ._cli import (
     add_limit_options,
     boundary_from_args,
     check_outputs,
+    integer,
     limits_from_args,
     number,
     run_main,
@@ -117,17 +118,18 @@ def _stops(args, seg, from_route: tuple[int, ...]) -> tuple[int, ...]:
     """``--stops`` (or the route's stops): interior waypoint indices of ``seg``."""
     if args.stops is None:
         return from_route
-    try:
-        stops = tuple(sorted({int(k) for k in args.stops.split(",")}))
-    except ValueError:
+    try:  # the integer grammar of every option: ASCII digits
+        stops = tuple(sorted({integer(k) for k in args.stops.split(",")}))
+    except argparse.ArgumentTypeError:
         raise UsageError(
             f"verify: --stops must be waypoint numbers like 1,3, got {args.stops!r}"
         ) from None
     bad = [k for k in stops if not 0 < k < len(seg.names)]
     if bad:
+        inner = f"1 to {len(seg.names) - 1}" if len(seg.names) > 1 else "none: one segment"
         raise UsageError(
             f"verify: --stops {bad[0]} is not an interior waypoint of the "
-            f"{len(seg.names)} segment(s) (1 to {len(seg.names) - 1})"
+            f"{len(seg.names)} segment(s) ({inner})"
         )
     return stops
 

@@ -102,7 +102,9 @@ pose (:attr:`MarkerEKF.pose`) is still the fix's prior dead-reckoned through the
 travels since, i.e. the estimate without the fix; the filter's own state has the fix
 (later detections are gated against it, and may retract it). A false fix retracted
 within the hold is never seen outside; a true one reaches the controller 0.25 s later
-(12 cm of dead reckoning at 0.5 m/s).
+(12 cm of dead reckoning at 0.5 m/s). Only the latest fix is held: a second fix within
+the hold (two detections accepted in one period, or markers closer than the hold)
+releases the first one at once.
 
 Adaptive process noise (opt-in, ``adapt_max`` > 1)
 ---------------------------------------------------
@@ -157,11 +159,23 @@ from .odometry import arc_step, arc_step_jacobian
 
 __all__ = [
     "EKFParameters",
+    "ResolvedNoise",
     "MarkerEKF",
     "DetectionLog",
     "arc_step_input_jacobian",
     "marker_measurement",
 ]
+
+
+@dataclass(frozen=True)
+class ResolvedNoise:
+    """The values :class:`MarkerEKF` uses (:meth:`EKFParameters.resolved`): k_w (m²/m),
+    k_θ (rad²/rad), k_h (rad²/m) and the fix hold (s)."""
+
+    wheel_noise: float
+    heading_noise: float
+    heading_walk: float
+    fix_hold: float
 
 
 @dataclass(frozen=True)
@@ -216,7 +230,8 @@ class EKFParameters:
         For this long after a fix, s, :attr:`MarkerEKF.pose` still reports the pose
         without it (the fix's prior, dead-reckoned): a false marker retracted within that
         time never reaches the controller (see "Holding a fix"). ``None``: 0.25 s when
-        calibrating, else 0 (the 3-state filter as before); at most ``retract_window``.
+        calibrating (at most ``retract_window``), else 0 (the 3-state filter as
+        before); never more than ``retract_window``.
     """
 
     wheel_noise: float | None = None
@@ -237,29 +252,18 @@ class EKFParameters:
     fix_hold: float | None = None
 
     def __post_init__(self) -> None:
-        if self.fix_hold is None:
-            object.__setattr__(self, "fix_hold", 0.25 if self.calibrate else 0.0)
-        if not (math.isfinite(self.fix_hold) and 0.0 <= self.fix_hold):
-            raise ValueError(f"fix_hold must be a time >= 0 s, got {self.fix_hold!r}")
-        if self.fix_hold > self.retract_window:
+        # The None fields stay None (so dataclasses.replace(p, calibrate=False) gets the
+        # 3-state defaults, not the calibrating ones); resolved() gives the values used.
+        r = self.resolved()
+        for name in ("wheel_noise", "heading_noise", "heading_walk", "fix_hold"):
+            v = getattr(r, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        if r.fix_hold > self.retract_window:
             raise ValueError(
-                f"fix_hold ({self.fix_hold} s) cannot exceed retract_window "
+                f"fix_hold ({r.fix_hold} s) cannot exceed retract_window "
                 f"({self.retract_window} s): the held pose is replayed from the fix's prior"
             )
-        # calibrating, the radius mismatch is a state and the travel noise only covers
-        # slip; the 3-state filter's random walk has to cover the mismatch too
-        if self.wheel_noise is None:
-            object.__setattr__(self, "wheel_noise", 5.0e-6 if self.calibrate else 2.0e-5)
-        if self.heading_noise is None:
-            object.__setattr__(self, "heading_noise", 2.5e-5 if self.calibrate else 1.0e-4)
-        if self.heading_walk is None:
-            object.__setattr__(self, "heading_walk", 3.0e-4 if self.calibrate else 0.0)
-        if not (math.isfinite(self.wheel_noise) and self.wheel_noise >= 0.0):
-            raise ValueError(f"wheel_noise must be finite and >= 0, got {self.wheel_noise!r}")
-        if not (math.isfinite(self.heading_noise) and self.heading_noise >= 0.0):
-            raise ValueError(f"heading_noise must be >= 0, got {self.heading_noise!r}")
-        if not (math.isfinite(self.heading_walk) and self.heading_walk >= 0.0):
-            raise ValueError(f"heading_walk must be >= 0, got {self.heading_walk!r}")
         std = tuple(float(v) for v in self.initial_std)
         if len(std) != 3 or not all(math.isfinite(v) and v > 0.0 for v in std):
             raise ValueError(f"initial_std must be three positive numbers, got {std!r}")
@@ -296,12 +300,30 @@ class EKFParameters:
         """d² above which the process noise is inflated, χ²₂(adapt_probability)."""
         return float(chi2.ppf(self.adapt_probability, df=2))
 
+    def resolved(self) -> ResolvedNoise:
+        """The noise model and hold actually used: each ``None`` field replaced by its
+        default for ``calibrate`` (see the parameters)."""
+        cal = self.calibrate
+
+        def pick(value, calibrating, three_state):
+            return float(value) if value is not None else (calibrating if cal else three_state)
+
+        return ResolvedNoise(
+            # calibrating, the radius mismatch is a state and the travel noise only
+            # covers slip; the 3-state filter's random walk covers the mismatch too
+            wheel_noise=pick(self.wheel_noise, 5.0e-6, 2.0e-5),
+            heading_noise=pick(self.heading_noise, 2.5e-5, 1.0e-4),
+            heading_walk=pick(self.heading_walk, 3.0e-4, 0.0),
+            fix_hold=pick(self.fix_hold, min(0.25, self.retract_window), 0.0),
+        )
+
     def as_dict(self) -> dict:
-        """Plain-JSON form."""
+        """Plain-JSON form (resolved values)."""
+        r = self.resolved()
         return {
-            "wheel_noise_m2_per_m": self.wheel_noise,
-            "heading_noise_rad2_per_rad": self.heading_noise,
-            "heading_walk_rad2_per_m": self.heading_walk,
+            "wheel_noise_m2_per_m": r.wheel_noise,
+            "heading_noise_rad2_per_rad": r.heading_noise,
+            "heading_walk_rad2_per_m": r.heading_walk,
             "initial_std": list(self.initial_std),
             "gate_probability": self.gate_probability,
             "gate_chi2": self.gate,
@@ -314,7 +336,7 @@ class EKFParameters:
             "missed_after_s": self.missed_after,
             "retract_window_s": self.retract_window,
             "retract_ratio": self.retract_ratio,
-            "fix_hold_s": self.fix_hold,
+            "fix_hold_s": r.fix_hold,
         }
 
 
@@ -541,6 +563,7 @@ class MarkerEKF:
         self.track_m = float(track_m)
         self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
+        self._noise = self.params.resolved()
         self._gate = self.params.gate
         self._adapt = self.params.adapt_level
         self._n = 6 if self.params.calibrate else 3
@@ -605,7 +628,7 @@ class MarkerEKF:
         d_left = np.asarray(d_left, dtype=float)
         self._step += 1
         t_prev = -np.inf if self._t_prev is None else self._t_prev
-        live = t_prev - self._snap_t <= self.params.retract_window
+        live = np.isfinite(self._snap_t) & (t_prev - self._snap_t <= self.params.retract_window)
         if live.any():
             self._travels.append((self._step, d_right.copy(), d_left.copy()))
             keep = int(np.min(np.where(live, self._snap_step, self._step)))
@@ -634,20 +657,20 @@ class MarkerEKF:
             g[:, 1, 2] = -dth / (1 + self._x[:, 5])
             f[:, :3, 3:] = w @ g
             f[:, 3:, 3:] = np.eye(3)
-        kw = self.params.wheel_noise
+        kw = self._noise.wheel_noise
         var_r, var_l = kw * np.abs(d_right), kw * np.abs(d_left)
         inv_l = 1.0 / lt
         su = np.empty(ds.shape + (2, 2))
         su[:, 0, 0] = 0.25 * (var_r + var_l)
         su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
-        su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self.params.heading_walk * np.abs(ds)
+        su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self._noise.heading_walk * np.abs(ds)
         ft = np.swapaxes(f, 1, 2)
         q = w @ su @ np.swapaxes(w, 1, 2)
-        q[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        q[:, 2, 2] += self._noise.heading_noise * np.abs(dth)
         # the part that turns the heading (the wheels' difference): what a slip burst adds
         wt = w[:, :, 1:]
         q_turn = (wt * su[:, 1, 1][:, None, None]) @ np.swapaxes(wt, 1, 2)
-        q_turn[:, 2, 2] += self.params.heading_noise * np.abs(dth)
+        q_turn[:, 2, 2] += self._noise.heading_noise * np.abs(dth)
         P = f @ self._P @ ft
         P[:, :3, :3] += q
         Q = f @ self._Q @ ft
@@ -681,7 +704,7 @@ class MarkerEKF:
     def pose(self) -> np.ndarray:
         """Estimated poses (B, 3), m, m, rad (a copy); within ``fix_hold`` of a fix, the
         pose without it (see "Holding a fix")."""
-        hold = self.params.fix_hold
+        hold = self._noise.fix_hold
         if hold <= 0.0 or self._t_prev is None:
             return self._x[:, :3].copy()
         young = self._t_prev - self._snap_t < hold

@@ -493,3 +493,34 @@ def test_check_outputs_library_function(tmp_path):
         from comfort_planner._cli import check_outputs
 
         check_outputs("plan", [("-o", src)], [src])
+
+
+def test_an_ignored_sighup_stays_ignored(capsys):
+    """``nohup plan …``: SIGHUP is ignored by the caller, so closing the terminal must
+    not interrupt the run (run_main turns SIGTERM/SIGHUP into an interrupt otherwise)."""
+    import argparse
+    import os
+    import signal
+
+    from comfort_planner._cli import run_main
+
+    def run(args):
+        os.kill(os.getpid(), signal.SIGHUP)  # ignored: the run goes on
+        return 0
+
+    def parser():
+        return argparse.ArgumentParser(prog="demo")
+
+    old = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        assert run_main("demo", parser, run, []) == 0
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, old)
+
+    def terminated(args):
+        os.kill(os.getpid(), signal.SIGTERM)  # not ignored: an interrupt, exit 130
+        return 0
+
+    assert run_main("demo", parser, terminated, []) == 130
+    assert "demo: interrupted" in capsys.readouterr().err

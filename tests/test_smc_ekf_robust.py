@@ -81,7 +81,7 @@ def _errors(runs):
     """Max true − estimate per run: overall and from the second accepted true fix on
     (once it is reported: ``fix_hold`` after it)."""
     log = runs[0].estimator.log
-    hold = runs[0].estimator.params.fix_hold
+    hold = runs[0].estimator.params.resolved().fix_hold
     t = runs[0].simulation.t
     whole, after = [], []
     for r in runs:
@@ -284,7 +284,12 @@ def test_a_held_fix_reaches_the_pose_only_if_it_survives_the_hold():
     assert np.allclose(held.pose, plain.pose) and abs(held.pose[0, 1]) < 0.01
     with pytest.raises(ValueError, match="cannot exceed retract_window"):
         EKFParameters(fix_hold=1.0, retract_window=0.5)
-    assert EKFParameters().fix_hold == 0.25 and EKFParameters(calibrate=False).fix_hold == 0.0
+    assert EKFParameters().resolved().fix_hold == 0.25
+    assert EKFParameters(calibrate=False).resolved().fix_hold == 0.0
+    assert EKFParameters(retract_window=0.0).resolved().fix_hold == 0.0  # no retraction: no hold
+    # replace() switches every defaulted value with calibrate (None stays None)
+    three = dataclasses.replace(EKFParameters(), calibrate=False).resolved()
+    assert three == EKFParameters(calibrate=False).resolved()
 
 
 def test_heading_walk_adds_heading_variance_per_metre():
@@ -297,7 +302,8 @@ def test_heading_walk_adds_heading_variance_per_metre():
     assert dv == pytest.approx(3e-4 * 2.0, rel=1e-6)
     assert b.covariance[0, 1, 1] > a.covariance[0, 1, 1]  # it grows into lateral error
     assert b.covariance[0, 0, 0] == pytest.approx(a.covariance[0, 0, 0], rel=1e-9)
-    assert EKFParameters().heading_walk == 3e-4 and EKFParameters(calibrate=False).heading_walk == 0
+    assert EKFParameters().resolved().heading_walk == 3e-4
+    assert EKFParameters(calibrate=False).resolved().heading_walk == 0
 
 
 def test_inflation_is_armed_only_after_a_marker_passed_without_a_fix():

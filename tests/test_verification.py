@@ -274,6 +274,24 @@ def test_time_parameterize_refuses_what_fails_verification():
     assert not flagged.info["verification"]["ok"]
 
 
+def test_a_bad_sample_spoils_only_its_own_segment_a_w():
+    """Per-segment a_w sums each segment on its own: a NaN or a huge value in one
+    segment leaves the others' figures as they were."""
+    t = np.linspace(0.0, 9.0, 901)
+    x, y = 0.5 * t, np.zeros_like(t)
+    seg = np.repeat([0, 1, 2], 300)[: t.size].copy()
+    seg = np.concatenate([seg, np.full(t.size - seg.size, 2)])
+    clean = verify_samples(t, x, y, seg, Limits())
+    spiked = x.copy()
+    spiked[100] = 1e200  # a finite, absurd position in segment 0
+    bad = verify_samples(t, spiked, y, seg, Limits())
+    aw = {c.name: c.value for c in clean.checks if c.name.startswith("a_w ")}
+    aw_bad = {c.name: c.value for c in bad.checks if c.name.startswith("a_w ")}
+    assert not math.isfinite(aw_bad["a_w segment 0"]) or aw_bad["a_w segment 0"] > 1.0
+    for name in ("a_w segment 1", "a_w segment 2"):
+        assert aw_bad[name] == pytest.approx(aw[name], abs=1e-12)
+
+
 def test_a_verdict_is_reached_once_per_trajectory(curved_traj, monkeypatch):
     """The planner's certification, time_parameterize and the pipeline share one verdict
     per (immutable) trajectory; other dt/rtol, or another trajectory, are new verdicts."""

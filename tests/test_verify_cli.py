@@ -263,6 +263,7 @@ def test_verify_judges_the_boundary_states_and_stops_it_is_told(moving, tmp_path
         (["--stops", "0"], "--stops 0 is not an interior waypoint"),
         (["--stops", "3"], "--stops 3 is not an interior waypoint"),
         (["--stops", "b"], "--stops must be waypoint numbers"),
+        (["--stops", "1_0"], "--stops must be waypoint numbers"),
         (["--end-speed", "fast"], "--end-speed must be a number of m/s or 'free'"),
         (["--end-speed", "free", "--end-accel", "0.1"], "--end-accel needs a numeric"),
         (["--start-speed", "-1"], "verify: "),
