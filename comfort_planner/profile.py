@@ -251,8 +251,15 @@ class TimeProfile:
         ----------
         s_query : array_like
             Arc lengths, m.
+
+        Raises
+        ------
+        ValueError
+            If a query is NaN.
         """
         sq = np.atleast_1d(np.asarray(s_query, dtype=float))
+        if np.isnan(sq).any():
+            raise ValueError("time_at: an arc length is NaN")
         s_end = np.append(self.s[1:], self.end_state[0])
         k = np.clip(np.searchsorted(s_end, sq, side="left"), 0, self.jerk.size - 1)
         s0, v0, a0, j0 = self.s[k], self.v[k], self.a[k], self.jerk[k]

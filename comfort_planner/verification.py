@@ -418,11 +418,12 @@ def verify(trajectory, dt: float = 0.01, rtol: float = 0.02) -> Verification:
     from .trajectory import Trajectory
 
     key = (float(dt), float(rtol))
-    known = _VERDICTS.get(trajectory, {}) if isinstance(trajectory, Trajectory) else {}
+    try:  # a Trajectory (subclasses that are unhashable or without weakrefs: no memo)
+        known = _VERDICTS.setdefault(trajectory, {}) if isinstance(trajectory, Trajectory) else {}
+    except TypeError:
+        known = {}
     if key not in known:
         known[key] = _verify(trajectory, dt, rtol)
-        if isinstance(trajectory, Trajectory):
-            _VERDICTS[trajectory] = known
     return known[key]
 
 

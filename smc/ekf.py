@@ -169,8 +169,19 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ResolvedNoise:
-    """The values :class:`MarkerEKF` uses (:meth:`EKFParameters.resolved`): k_w (m²/m),
-    k_θ (rad²/rad), k_h (rad²/m) and the fix hold (s)."""
+    """The values :class:`MarkerEKF` uses (:meth:`EKFParameters.resolved`).
+
+    Parameters
+    ----------
+    wheel_noise : float
+        k_w, travel variance per metre of each wheel, m²/m.
+    heading_noise : float
+        k_θ, heading variance per radian turned, rad²/rad.
+    heading_walk : float
+        k_h, heading variance per metre driven, rad²/m.
+    fix_hold : float
+        How long a fix is held before the reported pose takes it, s.
+    """
 
     wheel_noise: float
     heading_noise: float
