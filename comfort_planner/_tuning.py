@@ -155,59 +155,6 @@ class ProfileCheck:
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
 
 
-def _invert(
-    profile: TimeProfile, s: np.ndarray, interval: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Knot interval and time into it (s) at which the profile reaches arc lengths ``s``.
-
-    ``interval`` gives the knot interval of each query if known (else the last knot
-    whose arc length is ≤ s). Solves ``s_k + v τ + a τ²/2 + j τ³/6 = s`` for τ in
-    ``[0, h_k]`` by Newton's method safeguarded with bisection (s(τ) is non-decreasing).
-    """
-    s = np.asarray(s, dtype=float)
-    if interval is None:
-        interval = np.clip(
-            np.searchsorted(profile.s, s, side="right") - 1, 0, profile.jerk.size - 1
-        )
-    s0, v0, a0, j0 = (
-        profile.s[interval],
-        profile.v[interval],
-        profile.a[interval],
-        profile.jerk[interval],
-    )
-    h = np.diff(profile.t)[interval]
-    target = s - s0
-    lo, hi = np.zeros_like(h), h.copy()
-    # Start from the constant-acceleration estimate, then iterate only where needed.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        disc = np.sqrt(np.maximum(v0**2 + 2.0 * a0 * target, 0.0))
-        tau = np.where(np.abs(a0) > 1e-12, (disc - v0) / a0, target / v0)
-    bad = ~np.isfinite(tau)
-    tau[bad] = np.cbrt(6.0 * np.maximum(target[bad], 0.0) / np.maximum(np.abs(j0[bad]), 1e-300))
-    tau = np.clip(tau, 0.0, h)
-    todo = np.arange(tau.size)
-    for _ in range(100):
-        t_, v_, a_, j_ = tau[todo], v0[todo], a0[todo], j0[todo]
-        f = v_ * t_ + a_ * t_**2 / 2 + j_ * t_**3 / 6 - target[todo]
-        open_ = np.abs(f) > 1e-13 * np.maximum(1.0, np.abs(s[todo]))
-        todo, t_, f = todo[open_], t_[open_], f[open_]
-        v_, a_, j_ = v_[open_], a_[open_], j_[open_]
-        if todo.size == 0:
-            break
-        lo[todo] = np.where(f < 0.0, t_, lo[todo])
-        hi[todo] = np.where(f > 0.0, t_, hi[todo])
-        df = v_ + a_ * t_ + j_ * t_**2 / 2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = t_ - f / df
-        l_, h_ = lo[todo], hi[todo]
-        inside = (step >= l_) & (step <= h_) & np.isfinite(step)
-        new = np.where(inside, step, 0.5 * (l_ + h_))
-        tau[todo] = new
-        moving = np.abs(new - t_) > 1e-15 * h[todo]
-        todo = todo[moving]
-    return interval, tau
-
-
 def state_at_arc_length(
     profile: TimeProfile, s: np.ndarray, interval: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -216,7 +163,7 @@ def state_at_arc_length(
     ``interval`` gives the knot interval of each query if known (else it is looked up:
     the last knot whose arc length is ≤ s).
     """
-    k, tau = _invert(profile, s, interval)
+    k, tau = profile.locate(s, interval)
     v0, a0, j0 = profile.v[k], profile.a[k], profile.jerk[k]
     return v0 + a0 * tau + j0 * tau**2 / 2, a0 + j0 * tau
 
@@ -309,7 +256,7 @@ def check_profile(path: PathLike, profile: TimeProfile, limits: Limits) -> Profi
     a_end = a0 + j * hk
     v_end = profile.v + a0 * hk + j * hk**2 / 2
     # Waypoint times and ∫a_t² dt up to them (exact).
-    k_b, tau_b = _invert(profile, bounds)
+    k_b, tau_b = profile.locate(bounds)
     seg_t = profile.t[k_b] + tau_b
     seg_t[0], seg_t[-1] = 0.0, profile.duration
     full = a0**2 * hk + a0 * j * hk**2 + j**2 * hk**3 / 3.0

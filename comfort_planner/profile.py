@@ -237,15 +237,72 @@ class TimeProfile:
         s = self.s[k] + self.v[k] * tau + self.a[k] * tau**2 / 2 + j * tau**3 / 6
         return ProfileSample(t=tt, s=s, v=v, a=a, jerk=j, interval=k)
 
+    def locate(self, s, interval=None) -> tuple[np.ndarray, np.ndarray]:
+        """Knot interval and time into it (s) at which the profile reaches arc lengths
+        ``s`` (m).
+
+        Solves ``s_k + v τ + a τ²/2 + j τ³/6 = s`` for τ in ``[0, h_k]``, all queries at
+        once, by Newton's method safeguarded with bisection (s(τ) is non-decreasing
+        within a knot interval, v ≥ 0). Hand-written because
+        :func:`scipy.optimize.brentq` solves one scalar root per call (a Python loop
+        over thousands of queries) and importing :mod:`scipy.optimize` costs ~0.4 s of
+        CPU at start-up.
+
+        Parameters
+        ----------
+        s : array_like
+            Arc lengths, m.
+        interval : array_like of int, optional
+            The knot interval of each query if known; default the last knot whose arc
+            length is ≤ s.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The knot interval (int) and the time τ into it (s) of every query.
+        """
+        s = np.asarray(s, dtype=float)
+        if interval is None:
+            interval = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.jerk.size - 1)
+        s0, v0, a0, j0 = self.s[interval], self.v[interval], self.a[interval], self.jerk[interval]
+        h = np.diff(self.t)[interval]
+        target = s - s0
+        lo, hi = np.zeros_like(h), h.copy()
+        # Start from the constant-acceleration estimate, then iterate only where needed.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            disc = np.sqrt(np.maximum(v0**2 + 2.0 * a0 * target, 0.0))
+            tau = np.where(np.abs(a0) > 1e-12, (disc - v0) / a0, target / v0)
+        bad = ~np.isfinite(tau)
+        tau[bad] = np.cbrt(6.0 * np.maximum(target[bad], 0.0) / np.maximum(np.abs(j0[bad]), 1e-300))
+        tau = np.clip(tau, 0.0, h)
+        todo = np.arange(tau.size)
+        for _ in range(100):
+            t_, v_, a_, j_ = tau[todo], v0[todo], a0[todo], j0[todo]
+            f = v_ * t_ + a_ * t_**2 / 2 + j_ * t_**3 / 6 - target[todo]
+            open_ = np.abs(f) > 1e-13 * np.maximum(1.0, np.abs(s[todo]))
+            todo, t_, f = todo[open_], t_[open_], f[open_]
+            v_, a_, j_ = v_[open_], a_[open_], j_[open_]
+            if todo.size == 0:
+                break
+            lo[todo] = np.where(f < 0.0, t_, lo[todo])
+            hi[todo] = np.where(f > 0.0, t_, hi[todo])
+            df = v_ + a_ * t_ + j_ * t_**2 / 2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = t_ - f / df
+            l_, h_ = lo[todo], hi[todo]
+            inside = (step >= l_) & (step <= h_) & np.isfinite(step)
+            new = np.where(inside, step, 0.5 * (l_ + h_))
+            tau[todo] = new
+            moving = np.abs(new - t_) > 1e-15 * h[todo]
+            todo = todo[moving]
+        return interval, tau
+
     def time_at(self, s_query) -> np.ndarray:
         """First time at which the arc length reaches ``s_query`` (m).
 
-        Assumes a non-decreasing s(t) (v >= 0), which every planner here produces. On the
-        knot interval that brackets a query, s(t) is the cubic s_k + v_k τ + a_k τ²/2 +
-        j_k τ³/6; its root is found by bisection, all queries at once (64 halvings: the
-        bracket shrinks below 1e-15 of the interval). Hand-written because
-        :func:`scipy.optimize.brentq` solves one scalar root per call (a Python loop over
-        the queries) and importing :mod:`scipy.optimize` costs ~0.4 s of CPU at start-up.
+        Assumes a non-decreasing s(t) (v >= 0), which every planner here produces: the
+        first knot interval whose end reaches the query, then :meth:`locate` in it; a
+        query reached exactly at a knot gets that knot's time.
 
         Parameters
         ----------
@@ -262,19 +319,8 @@ class TimeProfile:
             raise ValueError("time_at: an arc length is NaN")
         s_end = np.append(self.s[1:], self.end_state[0])
         k = np.clip(np.searchsorted(s_end, sq, side="left"), 0, self.jerk.size - 1)
-        s0, v0, a0, j0 = self.s[k], self.v[k], self.a[k], self.jerk[k]
-        width = self.t[k + 1] - self.t[k]
-
-        def ds(tau):
-            return ((j0 * tau / 6.0 + a0 / 2.0) * tau + v0) * tau - (sq - s0)
-
-        lo, hi = np.zeros_like(sq), width.copy()
-        below = s0 >= sq  # reached at the knot already
-        above = s_end[k] <= sq  # reached only at the next knot (its own value, exactly)
-        for _ in range(64):
-            mid = 0.5 * (lo + hi)
-            inside = ds(mid) < 0.0
-            lo = np.where(inside, mid, lo)
-            hi = np.where(inside, hi, mid)
-        tau = np.where(below, 0.0, np.where(above, width, 0.5 * (lo + hi)))
-        return (self.t[k] + tau).reshape(sq.shape)
+        _, tau = self.locate(sq.ravel(), k.ravel())
+        tau = tau.reshape(sq.shape)
+        tau = np.where(self.s[k] >= sq, 0.0, tau)  # reached at the knot already
+        tau = np.where(s_end[k] <= sq, self.t[k + 1] - self.t[k], tau)  # at the next knot
+        return self.t[k] + tau

@@ -276,7 +276,12 @@ def _certify_tail(tail: Trajectory, prior: tuple[float, float], rtol: float = 0.
         lim = tail.limits
         bounds = np.asarray(tail.path.segment_bounds, dtype=float)
         t1 = float(tail.profile.time_at(bounds[1:2])[0]) - tail.start_time
-        e1 = (result.get(first).value / lim.k_factor) ** 2 * t1
+        own = next((c for c in result.checks if c.name == first), None)
+        if own is not None:
+            e1 = (own.value / lim.k_factor) ** 2 * t1
+        else:  # the tail leaves that segment within one sample: bound its part by the peaks
+            peak_t, peak_n = result.get("peak |a_t|").value, result.get("peak |a_n|").value
+            e1 = (peak_t**2 + peak_n**2) * t1
         pooled = lim.k_factor * math.sqrt((prior[1] + e1) / (prior[0] + t1))
         if pooled > lim.aw_max * (1 + rtol) + 1e-6:
             bad.append(

@@ -56,8 +56,8 @@ def test_time_at_is_the_first_time_s_is_reached(h, jerk, v0):
     prof = _profile(np.array(h), np.array(jerk[: len(h)]), v0=v0)
     t = np.linspace(0.0, prof.duration, 20001)
     s = prof.evaluate(t).s
-    if np.any(np.diff(s) < -1e-12):  # a reversing profile is outside time_at's contract
-        return
+    if np.any(np.diff(s) < -1e-12) or s[-1] - s[0] < 1e-6:  # reversing, or not moving:
+        return  # outside time_at's contract
     targets = np.concatenate([np.linspace(s[0], s[-1], 41), prof.s])  # knots exactly
     got = prof.time_at(targets)
     assert got.shape == targets.shape

@@ -163,3 +163,17 @@ def test_replan_refuses_a_tail_outside_the_limits(al):
     assert err.value.status == "limits" and "jerk" in str(err.value)
     flagged = cp.replan(traj, 20.0, method=toppra, horizon=15.0, certify=False)
     assert flagged.info["certified"] is False and not verify(flagged).ok
+
+
+def test_replan_just_before_a_waypoint(al):
+    """The rest of the current segment lasts less than one 10 ms sample: the tail has
+    no a_w figure of its own there, and the pooled check bounds that sliver by the
+    tail's peak accelerations instead of failing (it raised KeyError)."""
+    _, _, traj = al
+    bounds = traj.path.segment_bounds
+    for k in (3, 9):
+        t = float(traj.profile.time_at(bounds[k : k + 1])[0]) - 0.004
+        tail = cp.replan(traj, t)
+        whole = splice(traj, tail)
+        _assert_continuous(whole, t)
+        assert verify(whole).ok
