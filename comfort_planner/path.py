@@ -595,7 +595,9 @@ def _minimize_batched(
 # length the planner's grid — depend on which routes had been built before (A–L had
 # 230 or 229 grid intervals, 63.423992 or 63.424566 s).
 _SHAPE_CACHE: dict[tuple, np.ndarray] = {}
-_SHAPE_CACHE_SIZE = 2000
+#: Most segment rows kept in the memo (each entry counts its route's rows): bounded by
+#: rows, not entries, since one entry may hold a 1,000-waypoint route.
+_SHAPE_CACHE_ROWS = 20000
 
 
 def _optimal_shapes(prm: np.ndarray, options: PathOptions) -> np.ndarray:
@@ -607,21 +609,16 @@ def _optimal_shapes(prm: np.ndarray, options: PathOptions) -> np.ndarray:
     rounded = np.round(prm, 12) + 0.0
     first_nonzero = np.argmax(rounded != 0.0, axis=1)
     flip = rounded[np.arange(n), first_nonzero] < 0.0
-    canon = np.where(flip[:, None], -rounded, rounded) + 0.0
+    canon = np.ascontiguousarray(np.where(flip[:, None], -rounded, rounded) + 0.0)
     head = (options.dkappa_norm, options.max_iterations, options.gradient_tolerance)
-    rows = [tuple(row) for row in canon.tolist()]
-    batch = (head, tuple(rows))
+    batch = (head, n, canon.tobytes())  # the rounded values, exactly
     hit = _SHAPE_CACHE.get(batch)
     if hit is not None:
         return hit.copy()
     # Identical segments of the route (repeats, mirror images) are optimised once.
-    unique = list(dict.fromkeys(rows))
-    where = {row: i for i, row in enumerate(unique)}
-    todo = list(range(len(unique)))
-    canon_unique = np.array(unique, dtype=float).reshape(len(unique), 6)
-    out_unique = np.empty((len(unique), 6))
-    if todo:
-        sub = canon_unique[todo]
+    sub, where = np.unique(canon, axis=0, return_inverse=True)
+    out = np.empty((0, 6))
+    if n:
         p = options.dkappa_norm
 
         def fun(x: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -631,10 +628,10 @@ def _optimal_shapes(prm: np.ndarray, options: PathOptions) -> np.ndarray:
             # Start from the heuristic η = (chord, chord, 0, 0, 0, 0) or, where another
             # speed scale gives a lower objective (e.g. the heuristic is a near-cusp),
             # from that one.
-            idx = np.arange(len(todo))
+            idx = np.arange(len(sub))
             x0, f0 = None, None
             for scale in _START_SCALES:
-                xs = _eta_to_x(np.tile([scale, scale, 0.0, 0.0, 0.0, 0.0], (len(todo), 1)))
+                xs = _eta_to_x(np.tile([scale, scale, 0.0, 0.0, 0.0, 0.0], (len(sub), 1)))
                 fs = fun(xs, idx)[0]
                 if x0 is None:
                     x0, f0 = xs, fs
@@ -644,9 +641,8 @@ def _optimal_shapes(prm: np.ndarray, options: PathOptions) -> np.ndarray:
             x, _ = _minimize_batched(
                 fun, x0, _X_LOWER, _X_UPPER, options.max_iterations, options.gradient_tolerance
             )
-        out_unique[todo] = _x_to_eta(x)
-    out = out_unique[[where[row] for row in rows]]
-    if len(_SHAPE_CACHE) >= _SHAPE_CACHE_SIZE:
+        out = _x_to_eta(x)[where.ravel()]
+    if sum(len(v) for v in _SHAPE_CACHE.values()) + n > _SHAPE_CACHE_ROWS:
         _SHAPE_CACHE.clear()
     _SHAPE_CACHE[batch] = out.copy()
     return out
