@@ -381,6 +381,13 @@ def _ipopt_options(max_iter: int, tol: float, linear_solver: str, warm: bool = F
         "ipopt.linear_solver": linear_solver,
         "ipopt.fast_step_computation": "yes",  # measured: same iterates, 0.82× CPU
         "ipopt.mumps_pivot_order": 2,  # AMF ordering; measured: same iterates, 0.8× CPU
+        # No MUMPS scaling or maximum-transversal permutation: the KKT matrix of this
+        # NLP is well scaled (SI units, O(1) entries), and both cost a pass per
+        # factorisation. Measured on 120 random and hostile routes: same outcomes, one
+        # route 36 instead of 37 iterations (trip 5e-9 relative), the rest identical;
+        # A–L repeat 0.87×, 200 / 800 waypoints 0.86× / 0.88× CPU.
+        "ipopt.mumps_permuting_scaling": 0,
+        "ipopt.mumps_scaling": 0,
     }
     if warm:  # re-planning (replanning.py): start from the previous primal-dual point
         opts.update(

@@ -700,6 +700,7 @@ class _Tables:
 _LEN_X, _LEN_W = leggauss(8)
 _NEWTON_X, _NEWTON_W = leggauss(6)
 _NEWTON_STEPS = 2
+_NEWTON_DONE = 1e-9  # u units; see _evaluate_flat
 _MIN_PIECES = 32
 _MAX_PIECES = 4096
 _DENSE_PER_PIECE = 8
@@ -1232,15 +1233,24 @@ class SmoothPath:
         # Newton steps on S(u) = s, with S from a 6-node Gauss–Legendre integral of |p'|
         # over the table piece. The Hermite table alone is good to ~1e-4 in u where |p'|
         # varies fast; Newton converges quadratically from there (two steps: < 1e-12 m).
+        # A sample whose step moved u by less than _NEWTON_DONE is left where it is: the
+        # next step would move it by ~C·step² (C = |S''|/2|S'|, ≈ 4 on A–L), far below
+        # rounding. Most samples (straights, gentle arcs) need one step, not two.
+        todo = np.arange(s.size)
         for _ in range(_NEWTON_STEPS):
-            half = 0.5 * (u - u0)
-            pts = np.empty((7, u.size))
-            pts[:6] = (u0 + half)[None] + half[None] * _NEWTON_X[:, None]
-            pts[6] = u
-            d1 = _horner(c[1], pts - shift[None], 6)
+            uu, a0 = u[todo], u0[todo]
+            half = 0.5 * (uu - a0)
+            pts = np.empty((7, todo.size))
+            pts[:6] = (a0 + half)[None] + half[None] * _NEWTON_X[:, None]
+            pts[6] = uu
+            d1 = _horner(c[1][..., todo], pts - shift[todo][None], 6)
             sig = np.hypot(d1[0], d1[1])
-            s_u = t.piece_s0[j] + half * (_NEWTON_W @ sig[:6])
-            u = np.clip(u + (s - s_u) / sig[6], u0, u1)
+            s_u = t.piece_s0[j[todo]] + half * (_NEWTON_W @ sig[:6])
+            new = np.clip(uu + (s[todo] - s_u) / sig[6], a0, u1[todo])
+            u[todo] = new
+            todo = todo[np.abs(new - uu) > _NEWTON_DONE]
+            if todo.size == 0:
+                break
         x = (u - shift)[None]
         p0, p1, p2, p3 = (_horner(c[k], x, 7 - k)[:, 0].T for k in range(4))
         _, th_raw, kappa, dkappa = _frame(p1, p2, p3)
