@@ -55,7 +55,7 @@ legitimately cross itself).
 
 Arc length is integrated with composite Gauss–Legendre quadrature with an embedded
 error check (relative error below 1e-11; 6e-14 against ``scipy.integrate.quad`` on A-L);
-``s → u`` uses a cubic Hermite table (du/ds = 1/|p'|, :func:`_hermite`) polished by two
+``s → u`` uses a cubic Hermite table (du/ds = 1/|p'|, :func:`_hermite`) polished by up to two
 vectorised Newton steps (positions good to ~1e-13 m).
 """
 
