@@ -110,7 +110,8 @@ class ProfileCheck:
     jerk_peak : float
         Largest |da_t/dt| inside the knot intervals, m/s³ (jumps of a_t excluded).
     accel_jump_peak : float
-        Largest jump of a_t at a knot, including the start and end (at rest), m/s².
+        Largest jump of a_t at a knot, including the start and end (from the boundary
+        accelerations given to :func:`check_profile`), m/s².
     jerk_n_peak : float
         Largest |da_n/dt| = |2 v a_t κ + v³ κ'|, m/s³ (both one-sided values at knots).
     """
@@ -226,7 +227,12 @@ class PathTable:
         return cls(s, weight, np.asarray(g.kappa, float), np.asarray(g.dkappa, float), seg)
 
 
-def check_profile(path: PathLike, profile: TimeProfile, limits: Limits) -> ProfileCheck:
+def check_profile(
+    path: PathLike,
+    profile: TimeProfile,
+    limits: Limits,
+    end_accelerations: tuple[float, float | None] = (0.0, 0.0),
+) -> ProfileCheck:
     """Per-segment a_w and peak values of ``profile`` along ``path``.
 
     ``∫a_t² dt`` is exact (a_t is linear in t on every knot interval) up to each waypoint
@@ -243,6 +249,10 @@ def check_profile(path: PathLike, profile: TimeProfile, limits: Limits) -> Profi
         Arc length against time.
     limits : Limits
         Supplies ``k_factor`` and the wheelchair geometry.
+    end_accelerations : tuple of float
+        The tangential acceleration (m/s²) the chair has before the start and must have
+        after the end: the first and last "jump" of a_t are measured from them (default
+        rest at both ends). ``None`` at the end (a free end) measures no jump there.
 
     Returns
     -------
@@ -278,7 +288,9 @@ def check_profile(path: PathLike, profile: TimeProfile, limits: Limits) -> Profi
     abs_k = np.abs(table.kappa)
     wheel = v * (1.0 + 0.5 * vehicle.track_m * abs_k) / vehicle.wheel_radius_m
     jerk_n = 2.0 * v * a * table.kappa + v**3 * table.dkappa
-    jumps = np.concatenate([[a0[0]], a0[1:] - a_end[:-1], [a_end[-1]]])
+    a_before, a_after = end_accelerations
+    last = [] if a_after is None else [a_end[-1] - a_after]
+    jumps = np.concatenate([[a0[0] - a_before], a0[1:] - a_end[:-1], last])
     seg_t.setflags(write=False)
     aw.setflags(write=False)
     return ProfileCheck(

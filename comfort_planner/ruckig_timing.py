@@ -232,6 +232,7 @@ class RuckigTiming(TunedBaseline):
 
         t_start = time.perf_counter()
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
+        ends = (start.a, 0.0 if end is None else end.a)  # a free end reaches a = 0
         bounds = np.asarray(path.segment_bounds, dtype=float)
         n_seg = bounds.size - 1
         vehicle = limits.vehicle
@@ -345,7 +346,7 @@ class RuckigTiming(TunedBaseline):
                         clock += prof.t[k]
             t_k.append(clock)
             profile = TimeProfile(t=t_k, s=s_k, v=v_k, a=a_k, jerk=j_k)
-            check = check_profile(path, profile, limits)
+            check = check_profile(path, profile, limits, ends)
             over = check.hard_violation(limits)
             if over or check.jerk_peak > limits.jerk_max * (1.0 + 1e-9):
                 raise PlanningError(

@@ -189,6 +189,7 @@ class ToppraTiming(TunedBaseline):
 
         t_start = time.perf_counter()
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
+        ends = (start.a, None if end is None else end.a)  # jumps from these (_tuning)
         length = float(path.length)
         bounds = np.asarray(path.segment_bounds, dtype=float)
         n_seg = bounds.size - 1
@@ -245,7 +246,7 @@ class ToppraTiming(TunedBaseline):
                     wheel_cap2,
                 )
                 profile = run(accel_int, cap2_int)
-                check = check_profile(path, profile, limits)
+                check = check_profile(path, profile, limits, ends)
                 over = check.hard_violation(limits)
                 if not over:
                     return Candidate(

@@ -165,6 +165,25 @@ def test_ruckig_honours_the_start_state():
     assert v0 == pytest.approx(0.7, abs=1e-3) and a0 == pytest.approx(0.1, abs=2e-2)
     result = verify(traj)
     assert result.ok, result.failures()
+    # Its a_t is continuous from the chair's own 0.1 m/s² (no jump measured from rest).
+    assert traj.info["jerk_bounded"] is True and traj.info["max_accel_jump"] <= 1e-9
+    assert traj.info["max_jerk"] <= LIMITS.jerk_max * (1 + 1e-9)
+
+
+def test_acceleration_jumps_are_measured_from_the_boundary_states():
+    from comfort_planner._tuning import check_profile
+    from comfort_planner.profile import TimeProfile
+
+    # Constant 0.1 m/s² from 0.7 m/s over 1 s, then constant -0.2 m/s² for 1 s.
+    prof = TimeProfile(t=[0.0, 1.0, 2.0], s=[0.0, 0.75], v=[0.7, 0.8], a=[0.1, -0.2], jerk=[0, 0])
+    assert check_profile(PATH, prof, LIMITS).accel_jump_peak == pytest.approx(0.3)  # interior
+    ends = check_profile(PATH, prof, LIMITS, (0.1, -0.2)).accel_jump_peak
+    assert ends == pytest.approx(0.3)  # the interior jump alone
+    coast = TimeProfile(t=[0.0, 1.0], s=[0.0], v=[0.7], a=[0.1], jerk=[0.0])
+    assert check_profile(PATH, coast, LIMITS).accel_jump_peak == pytest.approx(0.1)
+    assert check_profile(PATH, coast, LIMITS, (0.1, 0.1)).accel_jump_peak == 0.0
+    assert check_profile(PATH, coast, LIMITS, (0.1, None)).accel_jump_peak == 0.0
+    assert check_profile(PATH, coast, LIMITS, (0.0, None)).accel_jump_peak == pytest.approx(0.1)
 
 
 def test_toppra_takes_the_start_speed_and_says_it_ignores_the_acceleration():
