@@ -172,8 +172,8 @@ class Grid:
             Fixes the number of intervals of every segment instead (a layout that does
             not depend on the segment lengths, for re-planning horizons).
         graded : tuple of bool
-            Which ends are graded (only a rest end needs it: a moving end would get
-            intervals too short to cross).
+            Which ends are graded (a rest end, and a braking start; a cruising end
+            would get intervals too short to cross).
         """
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]
@@ -757,7 +757,10 @@ class CasadiTiming:
             )
         _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond the maximum
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
-        graded = (start.v == 0.0, end is not None and end.v == 0.0)  # rest ends only
+        # Graded: a rest end, and a braking start (its jerk-limited dip towards v = 0 is
+        # centimetres long; v ≥ 0 is held at nodes and mid-intervals only, so coarse
+        # intervals there let v go negative inside one, which certification refuses).
+        graded = (start.v == 0.0 or start.a < 0.0, end is not None and end.v == 0.0)
         grid = Grid.for_path(
             path, self.ds, self.min_per_segment, per_segment=self.fixed_layout, graded=graded
         )

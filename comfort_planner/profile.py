@@ -269,7 +269,7 @@ class TimeProfile:
         target = s - s0
         lo, hi = np.zeros_like(h), h.copy()
         # Start from the constant-acceleration estimate, then iterate only where needed.
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             disc = np.sqrt(np.maximum(v0**2 + 2.0 * a0 * target, 0.0))
             tau = np.where(np.abs(a0) > 1e-12, (disc - v0) / a0, target / v0)
         bad = ~np.isfinite(tau)

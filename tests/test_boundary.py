@@ -195,3 +195,21 @@ def test_toppra_takes_the_start_speed_and_says_it_ignores_the_acceleration():
     free = _toppra().parameterize(PATH, LIMITS, start=PathState(0.7, 0.0), end=None)
     assert free.profile.end_state[1] > 0.3
     assert any("end=None" in item for item in free.info["ignored"])
+
+
+@pytest.mark.parametrize("v0, a0", [(0.14, -0.5), (0.1, -0.4), (0.2, -0.6), (0.08, -0.3)])
+def test_casadi_plans_a_slow_hard_braking_start(v0, a0):
+    # Jerk-limited, the chair's speed only dips to v0 - a0²/2j (0.015-0.035 m/s here)
+    # before it can accelerate again: feasible. On the plain grid the dip fell inside one
+    # coarse interval, v went negative there, and these starts were refused ("boundary
+    # states infeasible" or a failed certification).
+    assert v0 - a0**2 / (2 * LIMITS.jerk_max) > 0.01
+    traj = CasadiTiming().parameterize(PATH, LIMITS, start=PathState(v0, a0))
+    assert traj.profile.v[0] == pytest.approx(v0, abs=1e-9)
+    assert traj.profile.a[0] == pytest.approx(a0, abs=1e-9)
+    assert verify(traj).ok
+    smp = traj.sample(0.002)
+    assert smp.v.min() >= -1e-9
+    # Independent of the optimiser: the sampled positions never move backwards.
+    step = np.diff(smp.x) * np.cos(smp.theta[:-1]) + np.diff(smp.y) * np.sin(smp.theta[:-1])
+    assert step.min() > -1e-9

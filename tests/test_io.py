@@ -446,6 +446,24 @@ def test_sigterm_cleans_up_like_sigint(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def _wait_for_cpu(pid: int, cpu_s: float, wall_s: float = 60.0) -> None:
+    """Return once process ``pid`` has used ``cpu_s`` of CPU (Linux /proc), or after 3 s
+    of wall time where /proc is missing. A fixed sleep is not enough on a loaded
+    machine: the signal may then arrive before the process has installed its handler."""
+    stat = f"/proc/{pid}/stat"
+    if not os.path.exists(stat):  # pragma: no cover - not Linux
+        time.sleep(3.0)
+        return
+    tick = os.sysconf("SC_CLK_TCK")
+    deadline = time.monotonic() + wall_s
+    while time.monotonic() < deadline:
+        with open(stat) as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        if (int(fields[11]) + int(fields[12])) / tick >= cpu_s:  # utime + stime
+            return
+        time.sleep(0.05)
+
+
 def test_sigterm_in_a_real_plan_process(tmp_path):
     """A plan process killed with SIGTERM while it works leaves no temporary file."""
     out = tmp_path / "t.csv"
@@ -466,7 +484,7 @@ def test_sigterm_in_a_real_plan_process(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(3.0)
+    _wait_for_cpu(proc.pid, 1.5)  # past start-up (≈ 0.3 s of CPU), whatever the load
     proc.send_signal(signal.SIGTERM)
     try:
         _, err = proc.communicate(timeout=60)
