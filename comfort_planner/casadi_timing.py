@@ -760,7 +760,11 @@ class CasadiTiming:
         # Graded: a rest end, and a braking start (its jerk-limited dip towards v = 0 is
         # centimetres long; v ≥ 0 is held at nodes and mid-intervals only, so coarse
         # intervals there let v go negative inside one, which certification refuses).
-        graded = (start.v == 0.0 or start.a < 0.0, end is not None and end.v == 0.0)
+        # Not for a re-planning horizon (fixed layout): one layout keeps its warm start,
+        # and alternating layouts as the chair brakes and accelerates cost its 20 Hz loop
+        # +7 % median CPU (bench_replan); a slow hard-braking re-plan is still refused.
+        braking = start.a < 0.0 and self.fixed_layout is None
+        graded = (start.v == 0.0 or braking, end is not None and end.v == 0.0)
         grid = Grid.for_path(
             path, self.ds, self.min_per_segment, per_segment=self.fixed_layout, graded=graded
         )
