@@ -37,6 +37,13 @@ from typing import Any
 
 import numpy as np
 
+# One grammar of numbers and one set of maxima for every input the toolkit reads: a
+# plain ASCII decimal literal (``float()`` alone would also take "1_000", "nan",
+# "infinity" and digits of other scripts), at most MAX_WAYPOINTS waypoints, coordinates
+# within ±MAX_ABS_COORDINATE_M (beyond 2^23 m a float resolves less than 1e-9 m).
+from comfort_planner.io import parse_number
+from comfort_planner.sizing import MAX_ABS_COORDINATE_M, MAX_WAYPOINTS
+
 __all__ = [
     "Waypoint",
     "Route",
@@ -58,21 +65,10 @@ __all__ = [
 
 #: Two consecutive waypoints closer than this (m) are rejected as the same position.
 MIN_WAYPOINT_SPACING_M = 1e-6
-#: Largest number of waypoints (markers) in a file or Route (see comfort_planner.sizing).
-MAX_WAYPOINTS = 1000
-#: Largest |x|, |y| (m): beyond 2^23 m a float resolves less than 1e-9 m
-#: (comfort_planner.sizing.MAX_ABS_COORDINATE_M).
-MAX_ABS_COORDINATE_M = float(2**23)
-
 _ROUTE_COLUMNS = ("name", "x", "y", "theta")
 _STOP_COLUMNS = ("stop", "dwell_s")  # optional
 _MARKER_COLUMNS = ("name", "x", "y")
 _TWO_PI = 2.0 * math.pi
-# A plain ASCII decimal literal (what people and ``repr(float)`` write): the one grammar
-# of files and options (comfort_planner.io.NUMBER_PATTERN). ``float()`` alone would also
-# accept "1_000", "nan", "infinity" and digits of other scripts ("١"); those are refused.
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
-_NON_FINITE_WORDS = {"nan", "inf", "infinity"}
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
 
@@ -406,17 +402,10 @@ def _short(text: str, limit: int = 40) -> str:
 
 
 def _number(row: _Row, column: str, source: str) -> float:
-    text = row.fields[column]
-    if _NUMBER.fullmatch(text):
-        value = float(text)
-        if math.isfinite(value):
-            return value
-        raise WaypointError(source, row.line, f"column {column!r}: {text!r} overflows to {value}")
-    if text.lower().lstrip("+-") in _NON_FINITE_WORDS:
-        raise WaypointError(
-            source, row.line, f"column {column!r}: non-finite value {text!r} (NaN/inf not allowed)"
-        )
-    raise WaypointError(source, row.line, f"column {column!r}: not a number: {_short(text)!r}")
+    try:
+        return parse_number(row.fields[column])
+    except ValueError as exc:
+        raise WaypointError(source, row.line, f"column {column!r}: {exc}") from None
 
 
 def _stop_fields(row: _Row, source: str) -> tuple[bool, float]:
