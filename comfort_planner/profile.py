@@ -275,7 +275,13 @@ class TimeProfile:
         bad = ~np.isfinite(tau)
         tau[bad] = np.cbrt(6.0 * np.maximum(target[bad], 0.0) / np.maximum(np.abs(j0[bad]), 1e-300))
         tau = np.clip(tau, 0.0, h)
-        todo = np.arange(tau.size)
+        # A query at or past the interval's end (the NLP meets its advance equality to
+        # ~1e-11 m, so a knot's own arc length may lie a hair beyond the cubic's reach)
+        # is answered by h; the loop would crawl there by bisection, a bit per step.
+        s_h = v0 * h + a0 * h**2 / 2 + j0 * h**3 / 6
+        end = s_h <= target
+        tau[end] = h[end]
+        todo = np.flatnonzero(~end)
         for _ in range(100):
             t_, v_, a_, j_ = tau[todo], v0[todo], a0[todo], j0[todo]
             f = v_ * t_ + a_ * t_**2 / 2 + j_ * t_**3 / 6 - target[todo]
