@@ -592,6 +592,22 @@ def _one_thread_for_the_kkt_solves() -> None:
         os.environ.setdefault(name, "1")
 
 
+#: Speed (m/s) below which an end's jerk-limited dip gets the graded grid (Grid.for_path).
+DIP_GRADING_SPEED = 0.25
+
+
+def _dips_towards_rest(state: PathState, sign: float, limits: Limits) -> bool:
+    """Whether the speed near an end dips below :data:`DIP_GRADING_SPEED` (m/s).
+
+    ``sign = -1`` for a start (braking, a < 0, reaches its lowest speed after it),
+    ``+1`` for an end (accelerating, a > 0, had its lowest speed before): with the jerk
+    at its limit that speed is ``v − a²/(2 j_max)``.
+    """
+    if state.v == 0.0 or sign * state.a <= 0.0:
+        return False
+    return state.v - state.a**2 / (2.0 * limits.jerk_max) < DIP_GRADING_SPEED
+
+
 @cache
 def _linear_solver_available(name: str) -> bool:
     """Whether this IPOPT build can load the linear solver ``name`` (a 1-variable probe)."""
@@ -757,14 +773,18 @@ class CasadiTiming:
             )
         _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond the maximum
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
-        # Graded: a rest end, and a braking start (its jerk-limited dip towards v = 0 is
-        # centimetres long; v ≥ 0 is held at nodes and mid-intervals only, so coarse
-        # intervals there let v go negative inside one, which certification refuses).
-        # Not for a re-planning horizon (fixed layout): one layout keeps its warm start,
-        # and alternating layouts as the chair brakes and accelerates cost its 20 Hz loop
-        # +7 % median CPU (bench_replan); a slow hard-braking re-plan is still refused.
-        braking = start.a < 0.0 and self.fixed_layout is None
-        graded = (start.v == 0.0 or braking, end is not None and end.v == 0.0)
+        # Graded: a rest end, and an end near a jerk-limited dip towards v = 0 (a slow
+        # start that brakes, a slow end reached accelerating): the dip is centimetres
+        # long, v ≥ 0 is held at nodes and mid-intervals only, and a coarse interval
+        # there lets v go negative inside it, which certification refuses. Not a
+        # cruising end (graded intervals too short to cross at speed make it
+        # infeasible), nor a re-planning horizon (fixed layout): one layout keeps its
+        # warm start; alternating layouts cost its 20 Hz loop +7 % median CPU.
+        free = self.fixed_layout is None
+        graded = (
+            start.v == 0.0 or (free and _dips_towards_rest(start, -1.0, limits)),
+            end is not None and (end.v == 0.0 or (free and _dips_towards_rest(end, 1.0, limits))),
+        )
         grid = Grid.for_path(
             path, self.ds, self.min_per_segment, per_segment=self.fixed_layout, graded=graded
         )

@@ -20,8 +20,9 @@ limits) and converted exactly to a :class:`TimeProfile` with zero jerk per inter
 the acceleration jumps at every knot, so the tangential jerk is unbounded and reported
 as ``max_jerk = inf`` with ``max_accel_jump``. toppra has no integral constraint, so the
 bounds ``A_t = A_n = c·a_max`` are tuned (:mod:`comfort_planner._tuning`) until every
-waypoint segment meets ``a_w ≤ aw_max``. Start and end are at rest, but the
-acceleration jumps from 0 at the start and to 0 at the end: toppra cannot ramp it.
+waypoint segment meets ``a_w ≤ aw_max``. toppra takes the boundary speeds but cannot
+ramp the acceleration: it jumps from the start state's (0 at rest) at the start and to
+the end state's at the end (no end jump is counted for a free end).
 """
 
 from __future__ import annotations

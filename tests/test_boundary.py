@@ -177,8 +177,10 @@ def test_acceleration_jumps_are_measured_from_the_boundary_states():
     # Constant 0.1 m/s² from 0.7 m/s over 1 s, then constant -0.2 m/s² for 1 s.
     prof = TimeProfile(t=[0.0, 1.0, 2.0], s=[0.0, 0.75], v=[0.7, 0.8], a=[0.1, -0.2], jerk=[0, 0])
     assert check_profile(PATH, prof, LIMITS).accel_jump_peak == pytest.approx(0.3)  # interior
-    ends = check_profile(PATH, prof, LIMITS, (0.1, -0.2)).accel_jump_peak
-    assert ends == pytest.approx(0.3)  # the interior jump alone
+    # From the boundary states: -0.5 -> 0.1 at the start, -0.2 -> 0.4 after the end.
+    ends = check_profile(PATH, prof, LIMITS, (-0.5, 0.4)).accel_jump_peak
+    assert ends == pytest.approx(0.6)
+    assert check_profile(PATH, prof, LIMITS, (0.1, 0.3)).accel_jump_peak == pytest.approx(0.5)
     coast = TimeProfile(t=[0.0, 1.0], s=[0.0], v=[0.7], a=[0.1], jerk=[0.0])
     assert check_profile(PATH, coast, LIMITS).accel_jump_peak == pytest.approx(0.1)
     assert check_profile(PATH, coast, LIMITS, (0.1, 0.1)).accel_jump_peak == 0.0
@@ -195,6 +197,26 @@ def test_toppra_takes_the_start_speed_and_says_it_ignores_the_acceleration():
     free = _toppra().parameterize(PATH, LIMITS, start=PathState(0.7, 0.0), end=None)
     assert free.profile.end_state[1] > 0.3
     assert any("end=None" in item for item in free.info["ignored"])
+
+
+@pytest.mark.parametrize("v0, a0", [(1.5, -1e-15), (1.5, -1e-3), (1.4999, -1e-2)])
+def test_a_cruising_start_that_barely_brakes_is_not_graded(v0, a0):
+    # Grading a start at top speed makes it infeasible (intervals too short to cross);
+    # the sign of a rounding-level deceleration must not decide whether it plans.
+    base = CasadiTiming().parameterize(PATH, LIMITS, start=PathState(v0, 0.0))
+    traj = CasadiTiming().parameterize(PATH, LIMITS, start=PathState(v0, a0))  # plans
+    assert verify(traj).ok
+    assert traj.duration == pytest.approx(base.duration, rel=1e-2)
+
+
+def test_casadi_plans_a_slow_end_reached_accelerating():
+    # The time-reversed dip: arriving at 0.14 m/s while accelerating at 0.5 m/s² means
+    # the speed was 0.015 m/s shortly before (jerk-limited); refused before grading.
+    end = PathState(0.14, 0.5)
+    traj = CasadiTiming().parameterize(PATH, LIMITS, end=end)
+    assert traj.profile.end_state[1] == pytest.approx(0.14, abs=1e-9)
+    assert verify(traj).ok
+    assert traj.sample(0.002).v.min() >= -1e-9
 
 
 @pytest.mark.parametrize("v0, a0", [(0.14, -0.5), (0.1, -0.4), (0.2, -0.6), (0.08, -0.3)])

@@ -446,17 +446,18 @@ def test_sigterm_cleans_up_like_sigint(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def _wait_for_cpu(pid: int, cpu_s: float, wall_s: float = 60.0) -> None:
-    """Return once process ``pid`` has used ``cpu_s`` of CPU (Linux /proc), or after 3 s
-    of wall time where /proc is missing. A fixed sleep is not enough on a loaded
-    machine: the signal may then arrive before the process has installed its handler."""
-    stat = f"/proc/{pid}/stat"
+def _wait_for_cpu(proc: subprocess.Popen, cpu_s: float, wall_s: float = 60.0) -> None:
+    """Return once ``proc`` has used ``cpu_s`` of CPU (Linux /proc) or has exited, or
+    after 3 s of wall time where /proc is missing. A fixed sleep is not enough on a
+    loaded machine: the signal may then arrive before the process has installed its
+    handler."""
+    stat = f"/proc/{proc.pid}/stat"
     if not os.path.exists(stat):  # pragma: no cover - not Linux
         time.sleep(3.0)
         return
     tick = os.sysconf("SC_CLK_TCK")
     deadline = time.monotonic() + wall_s
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and proc.poll() is None:
         with open(stat) as f:
             fields = f.read().rsplit(")", 1)[1].split()
         if (int(fields[11]) + int(fields[12])) / tick >= cpu_s:  # utime + stime
@@ -484,7 +485,7 @@ def test_sigterm_in_a_real_plan_process(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    _wait_for_cpu(proc.pid, 1.5)  # past start-up (≈ 0.3 s of CPU), whatever the load
+    _wait_for_cpu(proc, 1.5)  # past start-up (≈ 0.3 s of CPU), whatever the load
     proc.send_signal(signal.SIGTERM)
     try:
         _, err = proc.communicate(timeout=60)
