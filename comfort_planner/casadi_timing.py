@@ -435,6 +435,10 @@ def _node_kernel(ca):
 def _differentiated(ca, name: str, z, params, out):
     """Value, Jacobian-nonzero and Hessian-nonzero functions of a kernel, and patterns.
 
+    The Jacobian function returns the value too (``jac_g`` gives IPOPT both: one pass
+    over the kernel's shared subexpressions instead of two; measured ≈ 1 ms less per
+    A–L solve).
+
     The Hessian is the upper triangle of ∇²(λ·out) with respect to the kernel's
     variables; the patterns are (row, col) of each returned nonzero, local indices.
     """
@@ -442,7 +446,7 @@ def _differentiated(ca, name: str, z, params, out):
     jac = ca.jacobian(out, z)
     hess = ca.triu(ca.hessian(ca.dot(lam, out), z)[0])
     f_val = ca.Function(f"{name}_g", [z, *params], [out])
-    f_jac = ca.Function(f"{name}_jac", [z, *params], [ca.vertcat(*jac.nonzeros())])
+    f_jac = ca.Function(f"{name}_jac", [z, *params], [out, ca.vertcat(*jac.nonzeros())])
     f_hess = ca.Function(f"{name}_hess", [z, *params, lam], [ca.vertcat(*hess.nonzeros())])
     jr, jc = jac.sparsity().get_triplet()
     hr, hc = hess.sparsity().get_triplet()
@@ -481,7 +485,8 @@ def _structured_nlp(layout: _Layout, opts: dict):
     args.append(ca.repmat(p[layout.global_params()], 1, n))
     lam = take(lam_g, erow)
     g_parts, g_rows = [ca.vec(f_val.map(n)(*args))], [erow.ravel(order="F")]
-    j_parts = [ca.vec(f_jac.map(n)(*args))]
+    gj, jv = f_jac.map(n)(*args)
+    gj_parts, j_parts = [ca.vec(gj)], [ca.vec(jv)]
     j_rows, j_cols = [erow[jr].ravel(order="F")], [zvar[jc].ravel(order="F")]
     h_parts = [ca.vec(f_hess.map(n)(*args, lam))]
     h_rows, h_cols = [zvar[hr].ravel(order="F")], [zvar[hc].ravel(order="F")]
@@ -493,7 +498,9 @@ def _structured_nlp(layout: _Layout, opts: dict):
         nargs = [take(x, wvar), take(p, layout.node_params())]
         g_parts.append(ca.vec(n_val.map(m)(*nargs)))
         g_rows.append(crow.ravel(order="F"))
-        j_parts.append(ca.vec(n_jac.map(m)(*nargs)))
+        ngj, njv = n_jac.map(m)(*nargs)
+        gj_parts.append(ca.vec(ngj))
+        j_parts.append(ca.vec(njv))
         j_rows.append(crow[njr].ravel(order="F"))
         j_cols.append(wvar[njc].ravel(order="F"))
         h_parts.append(ca.vec(n_hess.map(m)(*nargs, take(lam_g, crow))))
@@ -503,13 +510,14 @@ def _structured_nlp(layout: _Layout, opts: dict):
     k = int(gr.size)
     gsum = ca.DM(ca.Sparsity.triplet(layout.ng, k, gr.tolist(), list(range(k))), 1.0)
     g = ca.densify(ca.mtimes(gsum, ca.vertcat(*g_parts)))
+    g_j = ca.densify(ca.mtimes(gsum, ca.vertcat(*gj_parts)))
     jac = _scatter(ca, j_parts, j_rows, j_cols, layout.ng, layout.nx)
     hess = _scatter(ca, h_parts, h_rows, h_cols, layout.nx, layout.nx)  # upper triangle
     f = ca.sum1(x[2 * n + 2 :])
     grad = ca.MX(ca.DM(np.concatenate([np.zeros(2 * n + 2), np.ones(n)])))
     derivatives = {
         "grad_f": ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f"]),
-        "jac_g": ca.Function("jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g_j, jac], ["x", "p"], ["g", "jac_g"]),
         "hess_lag": ca.Function(
             "hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["hess"]
         ),
