@@ -606,20 +606,28 @@ class WheelchairPlant:
             radii = np.array([self._rR, self._rL])
             v_wheel = full[1:, :, 2:4] * (self._eps * radii)  # ground speed if no slip
             step_lim = trac * p.tc
-            travel = np.empty_like(v_wheel)
             vg = self._vg
-            for j in range(steps):
-                dv = v_wheel[j] - vg
-                clipped = np.abs(dv) > step_lim
-                vg_new = vg + np.clip(dv, -step_lim, step_lim)
-                travel[j] = np.where(
-                    clipped | self._trac_slip, 0.5 * (vg + vg_new) * p.tc, radii * dphi[j]
-                )
-                limited_trac[j] = clipped[:, 0] | clipped[:, 1]
-                self._trac_slip = clipped
-                vg = vg_new
-            self._vg = vg
-            dphi = travel / radii  # ground travel expressed as wheel angle
+            change = np.abs(np.concatenate([(v_wheel[0] - vg)[None], np.diff(v_wheel, axis=0)]))
+            if not (self._trac_slip.any() or (change > step_lim).any()):
+                # No tyre slips in this block (the usual case, checked for the whole
+                # block at once): the ground speed follows the wheels cycle by cycle and
+                # the travel is r·Δφ, what the loop below gives; the loop cost +30-50 %
+                # of a simulation when it ran every block.
+                self._vg = v_wheel[-1].copy()
+            else:
+                travel = np.empty_like(v_wheel)
+                for j in range(steps):
+                    dv = v_wheel[j] - vg
+                    clipped = np.abs(dv) > step_lim
+                    vg_new = vg + np.clip(dv, -step_lim, step_lim)
+                    travel[j] = np.where(
+                        clipped | self._trac_slip, 0.5 * (vg + vg_new) * p.tc, radii * dphi[j]
+                    )
+                    limited_trac[j] = clipped[:, 0] | clipped[:, 1]
+                    self._trac_slip = clipped
+                    vg = vg_new
+                self._vg = vg
+                dphi = travel / radii  # ground travel expressed as wheel angle
         if p.errors.slip_std > 0.0:
             dphi = dphi * (1.0 + p.errors.slip_std * self._rng.standard_normal(dphi.shape))
         e = p.errors
