@@ -181,12 +181,15 @@ class ResolvedNoise:
         k_h, heading variance per metre driven, rad²/m.
     fix_hold : float
         How long a fix is held before the reported pose takes it, s.
+    radius_difference_std : float
+        Prior standard deviation of δ_R − δ_L (dimensionless; used when calibrating).
     """
 
     wheel_noise: float
     heading_noise: float
     heading_walk: float
     fix_hold: float
+    radius_difference_std: float
 
 
 @dataclass(frozen=True)
@@ -215,6 +218,12 @@ class EKFParameters:
         3-state filter of the previous round.
     calibration_std : tuple of float
         Initial standard deviations of (δ_R, δ_L, δ_T) (dimensionless).
+    radius_difference_std : float, optional
+        Prior standard deviation of the radius *difference* δ_R − δ_L (dimensionless):
+        δ_R and δ_L start correlated, ρ = (σ_R² + σ_L² − σ_Δ²)/(2 σ_R σ_L), so the
+        common scale keeps its wide prior while the difference — which a slip burst
+        before a marker mimics — is held to σ_Δ (see "Prior of the radius difference").
+        Must lie in [|σ_R − σ_L|, σ_R + σ_L]; default 0.012 (clipped into that range).
     calibration_walk : float
         Random-walk variance of each calibration state per metre driven, 1/m.
     reacquire_after : int
@@ -251,7 +260,8 @@ class EKFParameters:
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
     calibrate: bool = True
-    calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.03)
+    calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.015)
+    radius_difference_std: float | None = None
     calibration_walk: float = 1.0e-7
     reacquire_after: int = 0
     reacquire_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
@@ -286,6 +296,13 @@ class EKFParameters:
             if len(v) != 3 or not all(math.isfinite(a) and a >= 0.0 for a in v):
                 raise ValueError(f"{name} must be three numbers >= 0, got {v!r}")
             object.__setattr__(self, name, v)
+        if self.radius_difference_std is not None:
+            sd, (sr, sl, _) = float(self.radius_difference_std), self.calibration_std
+            if not (math.isfinite(sd) and abs(sr - sl) <= sd <= sr + sl):
+                raise ValueError(
+                    f"radius_difference_std must be in [|σ_R − σ_L|, σ_R + σ_L] = "
+                    f"[{abs(sr - sl)}, {sr + sl}] (calibration_std), got {sd!r}"
+                )
         if not (math.isfinite(self.calibration_walk) and self.calibration_walk >= 0.0):
             raise ValueError(f"calibration_walk must be >= 0, got {self.calibration_walk!r}")
         if int(self.reacquire_after) != self.reacquire_after or self.reacquire_after < 0:
@@ -326,7 +343,23 @@ class EKFParameters:
             heading_noise=pick(self.heading_noise, 2.5e-5, 1.0e-4),
             heading_walk=pick(self.heading_walk, 3.0e-4, 0.0),
             fix_hold=pick(self.fix_hold, min(0.25, self.retract_window), 0.0),
+            radius_difference_std=self._difference_std(),
         )
+
+    def _difference_std(self) -> float:
+        sr, sl, _ = self.calibration_std
+        if self.radius_difference_std is not None:
+            return float(self.radius_difference_std)
+        return float(min(max(0.012, abs(sr - sl)), sr + sl))
+
+    def calibration_prior(self) -> np.ndarray:
+        """Initial covariance (3, 3) of (δ_R, δ_L, δ_T): variances from
+        ``calibration_std``, δ_R and δ_L correlated so that std(δ_R − δ_L) is
+        ``radius_difference_std`` (dimensionless²)."""
+        sr, sl, st = self.calibration_std
+        sd = self._difference_std()
+        cov = (sr * sr + sl * sl - sd * sd) / 2.0  # ρ σ_R σ_L
+        return np.array([[sr * sr, cov, 0.0], [cov, sl * sl, 0.0], [0.0, 0.0, st * st]])
 
     def as_dict(self) -> dict:
         """Plain-JSON form (resolved values)."""
@@ -340,6 +373,7 @@ class EKFParameters:
             "gate_chi2": self.gate,
             "calibrate": self.calibrate,
             "calibration_std": list(self.calibration_std),
+            "radius_difference_std": r.radius_difference_std,
             "reacquire_after": int(self.reacquire_after),
             "reacquire_std": list(self.reacquire_std),
             "adapt_probability": self.adapt_probability,
@@ -597,10 +631,11 @@ class MarkerEKF:
         n = self._n
         self._x = np.zeros((b, n))
         self._x[:, :3] = pose0
-        var = list(np.square(self.params.initial_std))
+        p0 = np.zeros((n, n))
+        p0[:3, :3] = np.diag(np.square(self.params.initial_std))
         if n > 3:
-            var += list(np.square(self.params.calibration_std))
-        self._P = np.broadcast_to(np.diag(var), (b, n, n)).copy()
+            p0[3:, 3:] = self.params.calibration_prior()
+        self._P = np.broadcast_to(p0, (b, n, n)).copy()
         self._Q = np.zeros((b, n, n))  # process noise accumulated since the last fix
         self._alpha: list[tuple[float, int, float]] = []
         self._rejects = np.zeros(b, dtype=int)
