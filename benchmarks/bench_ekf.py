@@ -10,14 +10,19 @@ one batch (seed ``--seed``) with three estimators:
 * ``default``: :class:`smc.ekf.EKFParameters` defaults (online calibration, retraction);
 * ``perfect fix``: a bound no marker filter can beat — at every true marker detection the
   estimate is set to the true pose, and between markers it dead-reckons with the chair's
-  true radii and track (only the slip stays unknown, which no encoder sees).
+  true radii and track (only the slip stays unknown, which no encoder sees);
+* ``oracle 1st``: the same, but with the nominal radii and track until the first true
+  detection (no marker filter can know the geometry before its first marker): a run it
+  loses is lost for want of detections (the ruler missed the first marker), not by the
+  filter.
 
 Per case and estimator it prints the max ‖true − estimate‖ over each run (median, max),
 the runs above 0.15 m and above 0.5 m (lost: beyond the ruler's half-length markers are
-no longer seen), the longest run of consecutive rejected true markers, and for the
-calibrating filter the final δ_R − δ_L (median). Then A–L (53 m, markers every 5 m)
-with false markers at 0.05 (default) and 1 per metre: ``old`` against ``default``,
-``--al-trials`` runs for two seeds.
+no longer seen), how many of the lost runs had a marker missed by the ruler (``miss``),
+the longest run of consecutive rejected true markers, and for the calibrating filter
+the final δ_R − δ_L (median). Then A–L (53 m, markers every 5 m) with false markers at
+0.05 (default) and 1 per metre: ``old`` against ``default``, ``--al-trials`` runs for
+the seeds ``--seed`` + 1 and + 2.
 
 Usage::
 
@@ -81,6 +86,26 @@ class PerfectFix(MarkerEKF):
         reading = self.sensor.sense(t, true_pose, self._rng)
         hit = (reading.valid & (reading.truth != FALSE_MARKER)).any(axis=1)
         self._x[hit, :3] = true_pose[hit]
+        self._hits = getattr(self, "_hits", np.zeros(hit.shape, dtype=int)) + hit
+
+
+class FirstFixOracle(PerfectFix):
+    """:class:`PerfectFix` with the nominal geometry until the first true detection."""
+
+    def reset(self, pose0) -> None:
+        super().reset(pose0)
+        self._hits = np.zeros(np.asarray(pose0).shape[0], dtype=int)
+
+    def predict(self, d_right, d_left) -> None:
+        e, known = self._err, self._hits > 0
+        d_r = np.asarray(d_right) * (1 + np.where(known, e.wheel_radius_right, 0.0))
+        d_l = np.asarray(d_left) * (1 + np.where(known, e.wheel_radius_left, 0.0))
+        lt = self.track_m * (1 + np.where(known, e.track_width, 0.0))
+        x, y, t = arc_step(
+            self._x[:, 0], self._x[:, 1], self._x[:, 2], 0.5 * (d_r + d_l), (d_r - d_l) / lt
+        )
+        self._x = self._x.copy()
+        self._x[:, 0], self._x[:, 1], self._x[:, 2] = x, y, t
 
 
 def longest_true_rejection_run(log, run: int) -> int:
@@ -104,10 +129,11 @@ def _plan(name: str):
 def _runs(ref, markers, errors, estimator, trials, seed, false_rate=None):
     plant = PlantParameters.realistic(errors)
     ruler = MagneticRuler() if false_rate is None else MagneticRuler(false_rate=false_rate)
-    if estimator == "perfect fix":
+    if estimator in ("perfect fix", "oracle 1st"):
+        cls = PerfectFix if estimator == "perfect fix" else FirstFixOracle
 
         def nav(p):
-            return PerfectFix(markers, ruler, track_m=p.wheelchair.track_m, errors=errors)
+            return cls(markers, ruler, track_m=p.wheelchair.track_m, errors=errors)
 
         opts = TrackOptions(plant=plant, seed=seed, estimator=nav)
     else:
@@ -126,10 +152,12 @@ def _runs(ref, markers, errors, estimator, trials, seed, false_rate=None):
         "max_m": float(err.max()),
         "above_0.15": int(np.sum(err > 0.15)),
         "lost_0.5": int(np.sum(err > 0.5)),
+        # lost runs in which the ruler missed a marker that passed under the bar
+        "lost_with_miss": int(np.sum((err > 0.5) & (res[0].estimator.sensor.missed > 0))),
         "trials": trials,
         "cpu_s": cpu,
     }
-    if estimator != "perfect fix":
+    if estimator not in ("perfect fix", "oracle 1st"):
         row["max_true_rejections_in_a_row"] = max(
             longest_true_rejection_run(log, b) for b in range(trials)
         )
@@ -152,27 +180,28 @@ def main() -> None:
     rows = []
     head = (
         f"{'path':6} {'case':22} {'estimator':12} {'median':>7} {'max':>7} {'>0.15':>6} "
-        f"{'>0.5':>5} {'rej':>4} {'dR-dL':>7}"
+        f"{'>0.5':>5} {'miss':>4} {'rej':>4} {'dR-dL':>7}"
     )
     print(f"{args.trials} trials per case, one batch, seed {args.seed}; errors in m")
     print(head)
     for path in ("path1", "path2"):
         ref, markers = _plan(path)
         for case, errors in CASES.items():
-            for est in ("old", "default", "perfect fix"):
+            for est in ("old", "default", "perfect fix", "oracle 1st"):
                 r = _runs(ref, markers, errors, est, args.trials, args.seed)
                 rows.append({"path": path, "case": case, "estimator": est, **r})
                 rej = r.get("max_true_rejections_in_a_row", "")
                 cal = f"{r['dR_minus_dL']:.4f}" if "dR_minus_dL" in r else ""
                 print(
                     f"{path:6} {case:22} {est:12} {r['median_m']:7.3f} {r['max_m']:7.3f} "
-                    f"{r['above_0.15']:>6} {r['lost_0.5']:>5} {rej!s:>4} {cal:>7}",
+                    f"{r['above_0.15']:>6} {r['lost_0.5']:>5} {r['lost_with_miss']:>4} {rej!s:>4} "
+                    f"{cal:>7}",
                     flush=True,
                 )
     ref, markers = _plan("AL")
     print(f"\nA-L, markers every 5 m, typical chair, {args.al_trials} trials per seed")
     for fr in (0.05, 1.0):
-        for seed in (1, 2):
+        for seed in (args.seed + 1, args.seed + 2):
             for est in ("old", "default"):
                 r = _runs(ref, markers, TYPICAL, est, args.al_trials, seed, false_rate=fr)
                 rows.append({"path": "AL", "false_rate": fr, "seed": seed, "estimator": est, **r})

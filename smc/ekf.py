@@ -385,6 +385,10 @@ class EKFParameters:
         }
 
 
+#: Least speed used to turn an early detection's along-track innovation into hold time, m/s.
+_HOLD_MIN_SPEED = 0.2
+
+
 def _sinc_half_and_derivative(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # g(u) = sin(u)/u and g'(u) = (u cos u − sin u)/u²; numpy has no derivative of sinc,
     # and the closed form cancels catastrophically near 0, where the series is used
@@ -652,6 +656,7 @@ class MarkerEKF:
         # the prior of each chair's last accepted fix, for retracting it (see "Retraction")
         self._snap = (self._x.copy(), self._P.copy(), self._Q.copy(), np.zeros(b), np.zeros(b))
         self._snap_t = np.full(b, -np.inf)
+        self._snap_hold = np.zeros(b)  # how long the reported pose holds the last fix, s
         self._snap_marker = np.full(b, -1)
         self._snap_d2 = np.full(b, np.inf)
         self._snap_event = np.full(b, -1)
@@ -753,7 +758,7 @@ class MarkerEKF:
         hold = self._noise.fix_hold
         if hold <= 0.0 or self._t_prev is None:
             return self._x[:, :3].copy()
-        young = self._t_prev - self._snap_t < hold
+        young = self._t_prev - self._snap_t < self._snap_hold
         if not young.any():
             return self._x[:, :3].copy()
         return np.where(young[:, None], self._prior_replayed(young), self._x[:, :3])
@@ -916,6 +921,12 @@ class MarkerEKF:
                 if accept[b]:  # this fix's prior, to retract it if a later one fits better
                     self._snap_event[b] = len(self._events)
                     self._snap_t[b], self._snap_marker[b], self._snap_d2[b] = t, best[b], d2b[b]
+                    # an early detection (ν_ℓ < 0: the prior put the marker |ν_ℓ| ahead) is
+                    # held until the chair has also covered that distance, by when the
+                    # true marker would have competed for it if this one was false
+                    v = max(abs(float(self._ds[b])) / dt, _HOLD_MIN_SPEED)
+                    early = max(0.0, -float(nub[b, 0])) / v
+                    self._snap_hold[b] = min(self._noise.fix_hold + early, p.retract_window)
                     self._snap_step[b] = self._step
                     for a, v in zip(self._snap, prior, strict=True):
                         a[b] = v[b]
