@@ -59,9 +59,9 @@ def paths():
     return out
 
 
-def _run(paths, name, errors, params=None, trials=TRIALS, estimator=None):
+def _run(paths, name, errors, params=None, trials=TRIALS, estimator=None, seed=0):
     ref, markers = paths[name]
-    opts = TrackOptions(plant=PlantParameters.realistic(errors), seed=0)
+    opts = TrackOptions(plant=PlantParameters.realistic(errors), seed=seed)
     if estimator is None:
         opts = with_navigation(opts, NavigationMode.MARKERS, markers, params=params)
     else:
@@ -77,9 +77,9 @@ def _longest_true_rejections(log, run):
     return best
 
 
-def _errors(runs):
-    """Max true − estimate per run: overall and from the second accepted true fix on
-    (once it is reported: ``fix_hold`` after it)."""
+def _errors(runs, nth=1):
+    """Max true − estimate per run: overall and from the (``nth`` + 1)-th accepted true
+    fix on (once it is reported: ``fix_hold`` after it)."""
     log = runs[0].estimator.log
     hold = runs[0].estimator.params.resolved().fix_hold
     t = runs[0].simulation.t
@@ -88,9 +88,9 @@ def _errors(runs):
         pe = position_error(r.simulation)
         pe = pe[r.run] if pe.shape[0] > 1 else pe[0]
         fixes = log.t[(log.run == r.run) & log.accepted & ~log.is_false & ~log.retracted]
-        assert fixes.size >= 2
+        assert fixes.size >= nth + 1
         whole.append(pe.max())
-        after.append(pe[t >= fixes[1] + hold].max())
+        after.append(pe[t >= fixes[nth] + hold].max())
     return np.array(whole), np.array(after)
 
 
@@ -100,8 +100,14 @@ def test_radius_errors_within_bounds_on_both_paths(paths, name, errors):
     runs = _run(paths, name, errors)
     whole, after = _errors(runs)
     assert whole.max() <= 0.25  # never lost
-    assert after.max() <= 0.15  # once two markers have calibrated the radii
-    assert np.sum(whole <= 0.15) >= TRIALS - 2  # throughout, in most runs
+    if errors is BOTH2:  # the common scale: from the second marker on
+        assert after.max() <= 0.15
+        assert np.sum(whole <= 0.15) >= TRIALS - 2  # throughout, in most runs
+    else:  # the difference is learnt over two markers (radius_difference_std, a
+        # trade against slip bursts that mimic it): ≤ 0.15 m from the third on
+        assert after.max() <= 0.25
+        assert _errors(runs, nth=2)[1].max() <= 0.15
+        assert np.sum(whole <= 0.15) >= TRIALS // 2
     log = runs[0].estimator.log
     assert all(_longest_true_rejections(log, b) <= 1 for b in range(TRIALS))
     # the previous round's filter on the same runs: off by more than the bound
@@ -187,6 +193,49 @@ def test_slip_bursts_heading_walk_keeps_the_markers(paths):
     plain = _run(paths, "path1", SLIP, EKFParameters(heading_walk=0.0), trials=10)
     err0 = np.array([r.estimation.max_position for r in plain])
     assert np.sum(err > 0.5) < np.sum(err0 > 0.5)
+
+
+#: The previous round's default: independent 3 % priors on δ_R, δ_L (std of δ_R − δ_L
+#: 4.2 %) and δ_T.
+PREVIOUS = EKFParameters(radius_difference_std=0.03 * 2**0.5, calibration_std=(0.03,) * 3)
+
+
+@pytest.mark.parametrize("name, seed", [("path1", 0), ("path2", 1)])
+def test_slip_bursts_do_not_lose_the_filter(paths, name, seed):
+    """A burst before a marker is, at that marker, a lateral offset that a radius
+    difference would also explain; with the previous independent 3 % radius priors the
+    filter learnt it as up to 1.8 % of radius difference and lost the markers (> 0.5 m).
+    The default's prior on δ_R − δ_L (1.2 %) keeps these seeded runs (the previous
+    priors lose one each), and its median stays within 5 cm of the 3-state filter's
+    (measured over 120 runs: not always below it; README)."""
+    runs = _run(paths, name, SLIP, trials=6, seed=seed)
+    err = np.array([r.estimation.max_position for r in runs])
+    assert err.max() <= 0.5
+    prev = _run(paths, name, SLIP, PREVIOUS, trials=6, seed=seed)
+    assert max(r.estimation.max_position for r in prev) > 0.5
+    old = _run(paths, name, SLIP, OLD, trials=6, seed=seed)
+    assert np.median(err) <= np.median([r.estimation.max_position for r in old]) + 0.05
+
+
+def test_radius_difference_prior_correlates_the_radii():
+    p = EKFParameters()
+    cov = p.calibration_prior()
+    sd = np.sqrt(cov[0, 0] + cov[1, 1] - 2 * cov[0, 1])
+    assert sd == pytest.approx(0.012) and p.resolved().radius_difference_std == 0.012
+    assert np.sqrt(cov[0, 0]) == pytest.approx(0.03) and np.sqrt(cov[2, 2]) == 0.015
+    assert np.sqrt(0.25 * (cov[0, 0] + cov[1, 1] + 2 * cov[0, 1])) > 0.029  # the scale
+    ekf = MarkerEKF([MARKER], QUIET, p)
+    ekf.reset(np.zeros((2, 3)))
+    assert np.allclose(ekf._P[1, 3:, 3:], cov)
+    # independent priors when the difference std is sqrt(σ_R² + σ_L²)
+    ind = EKFParameters(radius_difference_std=0.05, calibration_std=(0.03, 0.04, 0.01))
+    assert ind.calibration_prior()[0, 1] == pytest.approx(0.0, abs=1e-15)
+    with pytest.raises(ValueError, match="radius_difference_std"):
+        EKFParameters(radius_difference_std=0.07)  # > σ_R + σ_L
+    with pytest.raises(ValueError, match="radius_difference_std"):
+        EKFParameters(radius_difference_std=0.001, calibration_std=(0.03, 0.01, 0.01))
+    # a small calibration prior clips the default difference into the valid range
+    assert EKFParameters(calibration_std=(0.001,) * 3).resolved().radius_difference_std == 0.002
 
 
 def test_slip_bursts_shorten_the_true_travel(paths):
@@ -290,6 +339,52 @@ def test_a_held_fix_reaches_the_pose_only_if_it_survives_the_hold():
     # replace() switches every defaulted value with calibrate (None stays None)
     three = dataclasses.replace(EKFParameters(), calibrate=False).resolved()
     assert three == EKFParameters(calibrate=False).resolved()
+
+
+@pytest.mark.parametrize("lead", [0.30, -0.10])
+def test_an_early_fix_is_held_until_the_chair_covered_its_lead(lead):
+    """A detection the prior puts ``lead`` metres ahead of the bar (ν_ℓ = −lead < 0,
+    "early") is held for fix_hold + lead / v: a false marker before a widely uncertain
+    true one stays unreported until the true one has had the time to retract it. A late
+    one (lead < 0) is held for fix_hold only."""
+    p = EKFParameters(initial_std=(0.2, 0.05, 0.02), calibrate=False, fix_hold=0.1)
+    ekf = MarkerEKF([MARKER], QUIET, p)
+    ekf.reset(np.array([[1.0 - QUIET.offset - lead - 0.05, 0.0, 0.0]]))
+    ekf.update(_reading(0.0, [[np.nan]]))
+    ekf.predict(np.array([0.05]), np.array([0.05]))  # 1 m/s
+    ekf.update(_reading(0.05, [[0.0]], age=0.0))
+    assert ekf.log.accepted[0] and ekf.log.innovation[0, 0] == pytest.approx(-lead, abs=0.01)
+    hold = 0.1 + max(lead, 0.0) / 1.0
+    reported = []
+    for k in range(2, 16):
+        ekf.predict(np.array([0.05]), np.array([0.05]))
+        ekf.update(_reading(0.05 * k, [[np.nan]]))
+        reported.append((0.05 * (k - 1), abs(ekf.pose[0, 0] - ekf._x[0, 0]) < 1e-9))
+    held = [dt for dt, same in reported if not same]
+    assert held and hold - 0.06 < max(held) < hold + 0.01  # held for the whole hold
+    assert all(same for dt, same in reported if dt > hold + 0.01)  # and then released
+
+
+def test_al_false_marker_before_a_missed_gap_is_not_reported():
+    """A–L, default false-marker rate, seed 5: after a missed marker the along-track
+    uncertainty reaches 0.3 m in a turn, a false marker 0.65 m early is accepted and
+    retracted by the true one 0.6 s later; with a fixed 0.25 s hold it was reported for
+    0.35 s and one run reached 0.77 m (lost). Held until the chair covered its lead, it
+    never reaches the controller."""
+    import comfort_planner
+    from smc.msr import place_markers
+
+    traj = comfort_planner.plan(bundled("AL.csv"), comfort_planner.Limits())
+    ref = Reference.from_trajectory(traj, dt=0.01)
+    opts = with_navigation(
+        TrackOptions(plant=PlantParameters.realistic(), seed=5), NavigationMode.MARKERS,
+        place_markers(traj.path, 5.0),
+    )  # fmt: skip
+    runs = track_batch(ref, opts, 6)
+    err = np.array([r.estimation.max_position for r in runs])
+    log = runs[0].estimator.log
+    assert np.sum(log.accepted & log.is_false & log.retracted) >= 1  # the false fix was taken
+    assert err.max() < 0.3
 
 
 def test_heading_walk_adds_heading_variance_per_metre():
