@@ -61,12 +61,47 @@ which enters F through W = ∂f/∂(ds, dθ); the calibration states are a rando
 dependence on them over one period is neglected): they are observed through their
 correlation with the pose built up while driving between markers.
 
-Calibration is on by default. With the radius mismatch a state, the travel noise only
-has to cover random slip: k_w = 5e-6 m²/m and k_θ = 2.5e-5 rad²/rad (the 3-state filter,
-``calibrate=False``, keeps 2e-5 and 1e-4, whose random walk must also cover the mismatch,
-and no heading walk). What the first marker can tell: its single lateral reading,
-quantised to the sensor pitch (15 mm), is all the filter knows of the radius difference
-until the second marker, so the error there is set by that reading (see the README).
+Calibration is on by default (priors: next section). With the radius mismatch a state,
+the travel noise only has to cover random slip: k_w = 5e-6 m²/m and k_θ = 2.5e-5
+rad²/rad (the 3-state filter, ``calibrate=False``, keeps 2e-5 and 1e-4, whose random walk
+must also cover the mismatch, and no heading walk). What the first marker can tell: its
+single lateral reading, quantised to the sensor pitch (15 mm), is all the filter knows of
+the radius difference until the second marker, so the error there is set by that reading
+and by the prior (see the README and the next section).
+
+Prior of the radius difference
+------------------------------
+δ_R and δ_L start with standard deviations σ_R = σ_L = 3 % (``calibration_std``), so the
+common scale (δ_R + δ_L)/2 — the +2 % of both tyres, which the longitudinal ℓ of every
+marker observes — is found from the first markers. Their *difference* Δδ = δ_R − δ_L
+gets a prior of its own, σ_Δ = ``radius_difference_std`` = 1.2 %, by correlating them:
+
+    Σ_RL = [[σ_R², ρ σ_R σ_L], [ρ σ_R σ_L, σ_L²]],   ρ = (σ_R² + σ_L² − σ_Δ²) / (2 σ_R σ_L)
+
+(0.92 by default; the common scale keeps a std of 2.9 %). The reason is what the first
+marker can tell. Over the s metres from the start (the heading known), a radius
+difference turns the chair by κ = Δδ/L per metre and puts the marker at
+
+    λ_Δ = κ (s²/2 + d s)
+
+on the bar (d = ruler offset), while a slip burst at s_b — a heading jump j ≈ 0.04 rad
+that the encoders do not see — puts it at λ_j = j (s − s_b + d). One lateral reading
+cannot tell the two apart, and the filter splits it by the prior variances. At path1's
+first marker (s ≈ 0.95 m, d = 0.55 m) the Δδ part of the lateral variance is
+(σ_Δ/L · 0.97 m)², against ≈ 0.022² m² from the heading walk and the initial pose:
+with independent 3 % priors (σ_Δ = 4.2 %, 0.066 m) ≈ 90 % of a burst's 3 cm offset was
+learnt as Δδ ≈ 1.7 % (measured: 1.68 %). Dead reckoning on with that turns the chair by
+0.025 rad/m: > 0.3 m (the bar's half-length) before the next marker 3.5 m on, and the
+filter is lost — the measured cause of most lost runs under slip bursts. With
+σ_Δ = 1.2 % (0.019 m) the share is ≈ 40 % (measured: 0.76 %), ≈ 0.08 m at the next
+marker, inside the bar, where the second reading corrects it. The cost: a true 2 %
+difference is learnt over two markers instead of one (≈ 0.16 m left at the second
+marker; ≤ 0.15 m from the third marker on). Measured over 6 seeds × 10 runs per path
+(README): 1.2 % loses fewer runs under slip bursts and +2 % right radius together (14 of
+240) than 0.9 % (15), 1.6 % (20), 2 % (22) or the independent priors (26).
+
+The track prior is 1.5 % (typical track errors are 1–4 % of an uncalibrated chair): a
+burst in a turn is otherwise learnt as a track error in the same way.
 
 Retraction
 ----------
@@ -105,6 +140,15 @@ within the hold is never seen outside; a true one reaches the controller 0.25 s 
 (12 cm of dead reckoning at 0.5 m/s). Only the latest fix is held: a second fix within
 the hold (two detections accepted in one period, or markers closer than the hold)
 releases the first one at once.
+
+An *early* detection — ν_ℓ < 0: the prior put the marker |ν_ℓ| ahead of the bar — is
+held longer, for fix_hold + |ν_ℓ|/v (v the odometric speed, at least 0.2 m/s; at most
+``retract_window``): if it was a false marker before the true one, the true one comes
+once the chair has covered about that distance, and retracts it within the hold. True
+detections have |ν_ℓ| of a few centimetres (< 0.04 s more); after a missed marker, with
+the along-track uncertainty at 0.3 m in a turn, a false marker 0.65 m early was accepted
+and retracted 0.6 s later, after a 0.25 s hold had already reported it (A–L, seed 5:
+0.77 m).
 
 Adaptive process noise (opt-in, ``adapt_max`` > 1)
 ---------------------------------------------------
