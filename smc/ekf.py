@@ -295,7 +295,8 @@ class EKFParameters:
         without it (the fix's prior, dead-reckoned): a false marker retracted within that
         time never reaches the controller (see "Holding a fix"). ``None``: 0.25 s when
         calibrating (at most ``retract_window``), else 0 (the 3-state filter as
-        before); never more than ``retract_window``.
+        before); never more than ``retract_window``. An early detection (ν_ℓ < 0) is
+        held |ν_ℓ|/v longer (at most ``retract_window``).
     """
 
     wheel_noise: float | None = None
