@@ -8,6 +8,8 @@ one batch (seed ``--seed``) with three estimators:
 
 * ``old``: the 3-state filter of the previous round (``calibrate=False``, no retraction);
 * ``default``: :class:`smc.ekf.EKFParameters` defaults (online calibration, retraction);
+* ``previous``: the default with the previous round's calibration priors (independent
+  3 % on δ_R, δ_L and δ_T; the default has std(δ_R − δ_L) = 1.2 % and δ_T 1.5 %);
 * ``perfect fix``: a bound no marker filter can beat — at every true marker detection the
   estimate is set to the true pose, and between markers it dead-reckons with the chair's
   true radii and track (only the slip stays unknown, which no encoder sees);
@@ -60,6 +62,7 @@ CASES = {
     ),
 }
 OLD = EKFParameters(calibrate=False, retract_window=0.0)
+PREVIOUS = EKFParameters(radius_difference_std=0.03 * 2**0.5, calibration_std=(0.03,) * 3)
 
 
 class PerfectFix(MarkerEKF):
@@ -137,7 +140,7 @@ def _runs(ref, markers, errors, estimator, trials, seed, false_rate=None):
 
         opts = TrackOptions(plant=plant, seed=seed, estimator=nav)
     else:
-        params = OLD if estimator == "old" else EKFParameters()
+        params = {"old": OLD, "previous": PREVIOUS}.get(estimator, EKFParameters())
         opts = with_navigation(
             TrackOptions(plant=plant, seed=seed), NavigationMode.MARKERS, markers,
             ruler=ruler, params=params,
@@ -187,7 +190,7 @@ def main() -> None:
     for path in ("path1", "path2"):
         ref, markers = _plan(path)
         for case, errors in CASES.items():
-            for est in ("old", "default", "perfect fix", "oracle 1st"):
+            for est in ("old", "previous", "default", "perfect fix", "oracle 1st"):
                 r = _runs(ref, markers, errors, est, args.trials, args.seed)
                 rows.append({"path": path, "case": case, "estimator": est, **r})
                 rej = r.get("max_true_rejections_in_a_row", "")
@@ -202,7 +205,7 @@ def main() -> None:
     print(f"\nA-L, markers every 5 m, typical chair, {args.al_trials} trials per seed")
     for fr in (0.05, 1.0):
         for seed in (args.seed + 1, args.seed + 2):
-            for est in ("old", "default"):
+            for est in ("old", "previous", "default"):
                 r = _runs(ref, markers, TYPICAL, est, args.al_trials, seed, false_rate=fr)
                 rows.append({"path": "AL", "false_rate": fr, "seed": seed, "estimator": est, **r})
                 print(
