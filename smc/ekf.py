@@ -61,12 +61,47 @@ which enters F through W = ∂f/∂(ds, dθ); the calibration states are a rando
 dependence on them over one period is neglected): they are observed through their
 correlation with the pose built up while driving between markers.
 
-Calibration is on by default. With the radius mismatch a state, the travel noise only
-has to cover random slip: k_w = 5e-6 m²/m and k_θ = 2.5e-5 rad²/rad (the 3-state filter,
-``calibrate=False``, keeps 2e-5 and 1e-4, whose random walk must also cover the mismatch,
-and no heading walk). What the first marker can tell: its single lateral reading,
-quantised to the sensor pitch (15 mm), is all the filter knows of the radius difference
-until the second marker, so the error there is set by that reading (see the README).
+Calibration is on by default (priors: next section). With the radius mismatch a state,
+the travel noise only has to cover random slip: k_w = 5e-6 m²/m and k_θ = 2.5e-5
+rad²/rad (the 3-state filter, ``calibrate=False``, keeps 2e-5 and 1e-4, whose random walk
+must also cover the mismatch, and no heading walk). What the first marker can tell: its
+single lateral reading, quantised to the sensor pitch (15 mm), is all the filter knows of
+the radius difference until the second marker, so the error there is set by that reading
+and by the prior (see the README and the next section).
+
+Prior of the radius difference
+------------------------------
+δ_R and δ_L start with standard deviations σ_R = σ_L = 3 % (``calibration_std``), so the
+common scale (δ_R + δ_L)/2 — the +2 % of both tyres, which the longitudinal ℓ of every
+marker observes — is found from the first markers. Their *difference* Δδ = δ_R − δ_L
+gets a prior of its own, σ_Δ = ``radius_difference_std`` = 1.2 %, by correlating them:
+
+    Σ_RL = [[σ_R², ρ σ_R σ_L], [ρ σ_R σ_L, σ_L²]],   ρ = (σ_R² + σ_L² − σ_Δ²) / (2 σ_R σ_L)
+
+(0.92 by default; the common scale keeps a std of 2.9 %). The reason is what the first
+marker can tell. Over the s metres from the start (the heading known), a radius
+difference turns the chair by κ = Δδ/L per metre and puts the marker at
+
+    λ_Δ = κ (s²/2 + d s)
+
+on the bar (d = ruler offset), while a slip burst at s_b — a heading jump j ≈ 0.04 rad
+that the encoders do not see — puts it at λ_j = j (s − s_b + d). One lateral reading
+cannot tell the two apart, and the filter splits it by the prior variances. At path1's
+first marker (s ≈ 0.95 m, d = 0.55 m) the Δδ part of the lateral variance is
+(σ_Δ/L · 0.97 m)², against ≈ 0.022² m² from the heading walk and the initial pose:
+with independent 3 % priors (σ_Δ = 4.2 %, 0.066 m) ≈ 90 % of a burst's 3 cm offset was
+learnt as Δδ ≈ 1.7 % (measured: 1.68 %). Dead reckoning on with that turns the chair by
+0.025 rad/m: > 0.3 m (the bar's half-length) before the next marker 3.5 m on, and the
+filter is lost — the measured cause of most lost runs under slip bursts. With
+σ_Δ = 1.2 % (0.019 m) the share is ≈ 40 % (measured: 0.76 %), ≈ 0.08 m at the next
+marker, inside the bar, where the second reading corrects it. The cost: a true 2 %
+difference is learnt over two markers instead of one (≈ 0.16 m left at the second
+marker; ≤ 0.15 m from the third marker on). Measured over 6 seeds × 10 runs per path
+(README): 1.2 % loses fewer runs under slip bursts and +2 % right radius together (14 of
+240) than 0.9 % (15), 1.6 % (20), 2 % (22) or the independent priors (26).
+
+The track prior is 1.5 % (typical track errors are 1–4 % of an uncalibrated chair): a
+burst in a turn is otherwise learnt as a track error in the same way.
 
 Retraction
 ----------
@@ -105,6 +140,15 @@ within the hold is never seen outside; a true one reaches the controller 0.25 s 
 (12 cm of dead reckoning at 0.5 m/s). Only the latest fix is held: a second fix within
 the hold (two detections accepted in one period, or markers closer than the hold)
 releases the first one at once.
+
+An *early* detection — ν_ℓ < 0: the prior put the marker |ν_ℓ| ahead of the bar — is
+held longer, for fix_hold + |ν_ℓ|/v (v the odometric speed, at least 0.2 m/s; at most
+``retract_window``): if it was a false marker before the true one, the true one comes
+once the chair has covered about that distance, and retracts it within the hold. True
+detections have |ν_ℓ| of a few centimetres (< 0.04 s more); after a missed marker, with
+the along-track uncertainty at 0.3 m in a turn, a false marker 0.65 m early was accepted
+and retracted 0.6 s later, after a 0.25 s hold had already reported it (A–L, seed 5:
+0.77 m).
 
 Adaptive process noise (opt-in, ``adapt_max`` > 1)
 ---------------------------------------------------
@@ -181,12 +225,15 @@ class ResolvedNoise:
         k_h, heading variance per metre driven, rad²/m.
     fix_hold : float
         How long a fix is held before the reported pose takes it, s.
+    radius_difference_std : float
+        Prior standard deviation of δ_R − δ_L (dimensionless; used when calibrating).
     """
 
     wheel_noise: float
     heading_noise: float
     heading_walk: float
     fix_hold: float
+    radius_difference_std: float
 
 
 @dataclass(frozen=True)
@@ -215,6 +262,12 @@ class EKFParameters:
         3-state filter of the previous round.
     calibration_std : tuple of float
         Initial standard deviations of (δ_R, δ_L, δ_T) (dimensionless).
+    radius_difference_std : float, optional
+        Prior standard deviation of the radius *difference* δ_R − δ_L (dimensionless):
+        δ_R and δ_L start correlated, ρ = (σ_R² + σ_L² − σ_Δ²)/(2 σ_R σ_L), so the
+        common scale keeps its wide prior while the difference — which a slip burst
+        before a marker mimics — is held to σ_Δ (see "Prior of the radius difference").
+        Must lie in [|σ_R − σ_L|, σ_R + σ_L]; default 0.012 (clipped into that range).
     calibration_walk : float
         Random-walk variance of each calibration state per metre driven, 1/m.
     reacquire_after : int
@@ -242,7 +295,8 @@ class EKFParameters:
         without it (the fix's prior, dead-reckoned): a false marker retracted within that
         time never reaches the controller (see "Holding a fix"). ``None``: 0.25 s when
         calibrating (at most ``retract_window``), else 0 (the 3-state filter as
-        before); never more than ``retract_window``.
+        before); never more than ``retract_window``. An early detection (ν_ℓ < 0) is
+        held |ν_ℓ|/v longer (at most ``retract_window``).
     """
 
     wheel_noise: float | None = None
@@ -251,7 +305,8 @@ class EKFParameters:
     initial_std: tuple[float, float, float] = (0.01, 0.01, 0.005)
     gate_probability: float = 0.999
     calibrate: bool = True
-    calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.03)
+    calibration_std: tuple[float, float, float] = (0.03, 0.03, 0.015)
+    radius_difference_std: float | None = None
     calibration_walk: float = 1.0e-7
     reacquire_after: int = 0
     reacquire_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
@@ -286,6 +341,13 @@ class EKFParameters:
             if len(v) != 3 or not all(math.isfinite(a) and a >= 0.0 for a in v):
                 raise ValueError(f"{name} must be three numbers >= 0, got {v!r}")
             object.__setattr__(self, name, v)
+        if self.radius_difference_std is not None:
+            sd, (sr, sl, _) = float(self.radius_difference_std), self.calibration_std
+            if not (math.isfinite(sd) and abs(sr - sl) <= sd <= sr + sl):
+                raise ValueError(
+                    f"radius_difference_std must be in [|σ_R − σ_L|, σ_R + σ_L] = "
+                    f"[{abs(sr - sl)}, {sr + sl}] (calibration_std), got {sd!r}"
+                )
         if not (math.isfinite(self.calibration_walk) and self.calibration_walk >= 0.0):
             raise ValueError(f"calibration_walk must be >= 0, got {self.calibration_walk!r}")
         if int(self.reacquire_after) != self.reacquire_after or self.reacquire_after < 0:
@@ -326,7 +388,23 @@ class EKFParameters:
             heading_noise=pick(self.heading_noise, 2.5e-5, 1.0e-4),
             heading_walk=pick(self.heading_walk, 3.0e-4, 0.0),
             fix_hold=pick(self.fix_hold, min(0.25, self.retract_window), 0.0),
+            radius_difference_std=self._difference_std(),
         )
+
+    def _difference_std(self) -> float:
+        sr, sl, _ = self.calibration_std
+        if self.radius_difference_std is not None:
+            return float(self.radius_difference_std)
+        return float(min(max(0.012, abs(sr - sl)), sr + sl))
+
+    def calibration_prior(self) -> np.ndarray:
+        """Initial covariance (3, 3) of (δ_R, δ_L, δ_T): variances from
+        ``calibration_std``, δ_R and δ_L correlated so that std(δ_R − δ_L) is
+        ``radius_difference_std`` (dimensionless²)."""
+        sr, sl, st = self.calibration_std
+        sd = self._difference_std()
+        cov = (sr * sr + sl * sl - sd * sd) / 2.0  # ρ σ_R σ_L
+        return np.array([[sr * sr, cov, 0.0], [cov, sl * sl, 0.0], [0.0, 0.0, st * st]])
 
     def as_dict(self) -> dict:
         """Plain-JSON form (resolved values)."""
@@ -340,6 +418,7 @@ class EKFParameters:
             "gate_chi2": self.gate,
             "calibrate": self.calibrate,
             "calibration_std": list(self.calibration_std),
+            "radius_difference_std": r.radius_difference_std,
             "reacquire_after": int(self.reacquire_after),
             "reacquire_std": list(self.reacquire_std),
             "adapt_probability": self.adapt_probability,
@@ -349,6 +428,10 @@ class EKFParameters:
             "retract_ratio": self.retract_ratio,
             "fix_hold_s": r.fix_hold,
         }
+
+
+#: Least speed used to turn an early detection's along-track innovation into hold time, m/s.
+_HOLD_MIN_SPEED = 0.2
 
 
 def _sinc_half_and_derivative(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -597,10 +680,11 @@ class MarkerEKF:
         n = self._n
         self._x = np.zeros((b, n))
         self._x[:, :3] = pose0
-        var = list(np.square(self.params.initial_std))
+        p0 = np.zeros((n, n))
+        p0[:3, :3] = np.diag(np.square(self.params.initial_std))
         if n > 3:
-            var += list(np.square(self.params.calibration_std))
-        self._P = np.broadcast_to(np.diag(var), (b, n, n)).copy()
+            p0[3:, 3:] = self.params.calibration_prior()
+        self._P = np.broadcast_to(p0, (b, n, n)).copy()
         self._Q = np.zeros((b, n, n))  # process noise accumulated since the last fix
         self._alpha: list[tuple[float, int, float]] = []
         self._rejects = np.zeros(b, dtype=int)
@@ -617,6 +701,7 @@ class MarkerEKF:
         # the prior of each chair's last accepted fix, for retracting it (see "Retraction")
         self._snap = (self._x.copy(), self._P.copy(), self._Q.copy(), np.zeros(b), np.zeros(b))
         self._snap_t = np.full(b, -np.inf)
+        self._snap_hold = np.zeros(b)  # how long the reported pose holds the last fix, s
         self._snap_marker = np.full(b, -1)
         self._snap_d2 = np.full(b, np.inf)
         self._snap_event = np.full(b, -1)
@@ -718,7 +803,7 @@ class MarkerEKF:
         hold = self._noise.fix_hold
         if hold <= 0.0 or self._t_prev is None:
             return self._x[:, :3].copy()
-        young = self._t_prev - self._snap_t < hold
+        young = self._t_prev - self._snap_t < self._snap_hold
         if not young.any():
             return self._x[:, :3].copy()
         return np.where(young[:, None], self._prior_replayed(young), self._x[:, :3])
@@ -881,6 +966,12 @@ class MarkerEKF:
                 if accept[b]:  # this fix's prior, to retract it if a later one fits better
                     self._snap_event[b] = len(self._events)
                     self._snap_t[b], self._snap_marker[b], self._snap_d2[b] = t, best[b], d2b[b]
+                    # an early detection (ν_ℓ < 0: the prior put the marker |ν_ℓ| ahead) is
+                    # held until the chair has also covered that distance, by when the
+                    # true marker would have competed for it if this one was false
+                    v = max(abs(float(self._ds[b])) / dt, _HOLD_MIN_SPEED)
+                    early = max(0.0, -float(nub[b, 0])) / v
+                    self._snap_hold[b] = min(self._noise.fix_hold + early, p.retract_window)
                     self._snap_step[b] = self._step
                     for a, v in zip(self._snap, prior, strict=True):
                         a[b] = v[b]
