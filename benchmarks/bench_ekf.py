@@ -9,7 +9,7 @@ one batch (seed ``--seed``) with three estimators:
 * ``old``: the 3-state filter of the previous round (``calibrate=False``, no retraction);
 * ``default``: :class:`smc.ekf.EKFParameters` defaults (online calibration, retraction);
 * ``previous``: the default with the previous round's calibration priors (independent
-  3 % on δ_R, δ_L and δ_T; the default has std(δ_R − δ_L) = 1.2 % and δ_T 1.5 %);
+  3 % on δ_R, δ_L and δ_T; the default has std(δ_R − δ_L) = 1.5 % and δ_T 1.5 %);
 * ``perfect fix``: a bound no marker filter can beat — at every true marker detection the
   estimate is set to the true pose, and between markers it dead-reckons with the chair's
   true radii and track (only the slip stays unknown, which no encoder sees);
@@ -29,6 +29,7 @@ the seeds ``--seed`` + 1 and + 2.
 Usage::
 
     python benchmarks/bench_ekf.py [--trials 10] [--seed 0] [--al-trials 6] [--json rows.json]
+    python benchmarks/bench_ekf.py --seeds 6     # seeds 0-5 pooled into one table
 """
 
 from __future__ import annotations
@@ -173,48 +174,102 @@ def _runs(ref, markers, errors, estimator, trials, seed, false_rate=None):
     return row
 
 
+ESTIMATORS = ("old", "previous", "default", "perfect fix", "oracle 1st")
+
+
+def _path_rows(trials: int, seed: int, echo: bool) -> list[dict]:
+    rows = []
+    for path in ("path1", "path2"):
+        ref, markers = _plan(path)
+        for case, errors in CASES.items():
+            for est in ESTIMATORS:
+                r = _runs(ref, markers, errors, est, trials, seed)
+                rows.append({"path": path, "case": case, "estimator": est, "seed": seed, **r})
+                if echo:
+                    rej = r.get("max_true_rejections_in_a_row", "")
+                    cal = f"{r['dR_minus_dL']:.4f}" if "dR_minus_dL" in r else ""
+                    print(
+                        f"{path:6} {case:22} {est:12} {r['median_m']:7.3f} {r['max_m']:7.3f} "
+                        f"{r['above_0.15']:>6} {r['lost_0.5']:>5} {r['lost_with_miss']:>4} "
+                        f"{rej!s:>4} {cal:>7}",
+                        flush=True,
+                    )
+    return rows
+
+
+def _al_rows(trials: int, seeds, echo: bool) -> list[dict]:
+    ref, markers = _plan("AL")
+    rows = []
+    for fr in (0.05, 1.0):
+        for seed in seeds:
+            for est in ("old", "previous", "default"):
+                r = _runs(ref, markers, TYPICAL, est, trials, seed, false_rate=fr)
+                rows.append({"path": "AL", "false_rate": fr, "seed": seed, "estimator": est, **r})
+                if echo:
+                    print(
+                        f"false {fr:4}/m seed {seed} {est:8} median {r['median_m']:.3f} m "
+                        f"max {r['max_m']:.2f} m, >0.5 m: {r['lost_0.5']}, false kept "
+                        f"{r['false_kept']}/{r['false_total']}, true rejected in a row "
+                        f"{r['max_true_rejections_in_a_row']}",
+                        flush=True,
+                    )
+    return rows
+
+
+def _pooled(rows: list[dict]) -> None:
+    """Lost runs (with a ruler miss), runs above 0.15 m, median and range of the
+    per-seed medians, largest max — per (path, case, estimator) over all seeds."""
+    print(
+        f"{'path':6} {'case':22} {'estimator':12} {'runs':>4} {'lost (miss)':>11} {'>0.15':>5}"
+        "  median of seed medians (range)   max"
+    )
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        case = r.get("case") or f"false {r['false_rate']}/m"
+        groups.setdefault((r["path"], case, r["estimator"]), []).append(r)
+    for (path, case, est), rs in groups.items():
+        meds = np.array([r["median_m"] for r in rs])
+        lost = sum(r["lost_0.5"] for r in rs)
+        miss = sum(r["lost_with_miss"] for r in rs)
+        print(
+            f"{path:6} {case:22} {est:12} {sum(r['trials'] for r in rs):>4} "
+            f"{lost:>5} ({miss}){'':>4} {sum(r['above_0.15'] for r in rs):>5}  "
+            f"{np.median(meds):.3f} ({meds.min():.3f}-{meds.max():.3f})"
+            f"{max(r['max_m'] for r in rs):>10.2f}",
+            flush=True,
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--seeds", type=int, default=None,
+        help="pool seeds 0..N-1 (A-L: seeds 1..N+1 once each) and print one table",
+    )  # fmt: skip
     ap.add_argument("--al-trials", type=int, default=6)
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
-    rows = []
-    head = (
-        f"{'path':6} {'case':22} {'estimator':12} {'median':>7} {'max':>7} {'>0.15':>6} "
-        f"{'>0.5':>5} {'miss':>4} {'rej':>4} {'dR-dL':>7}"
-    )
-    print(f"{args.trials} trials per case, one batch, seed {args.seed}; errors in m")
-    print(head)
-    for path in ("path1", "path2"):
-        ref, markers = _plan(path)
-        for case, errors in CASES.items():
-            for est in ("old", "previous", "default", "perfect fix", "oracle 1st"):
-                r = _runs(ref, markers, errors, est, args.trials, args.seed)
-                rows.append({"path": path, "case": case, "estimator": est, **r})
-                rej = r.get("max_true_rejections_in_a_row", "")
-                cal = f"{r['dR_minus_dL']:.4f}" if "dR_minus_dL" in r else ""
-                print(
-                    f"{path:6} {case:22} {est:12} {r['median_m']:7.3f} {r['max_m']:7.3f} "
-                    f"{r['above_0.15']:>6} {r['lost_0.5']:>5} {r['lost_with_miss']:>4} {rej!s:>4} "
-                    f"{cal:>7}",
-                    flush=True,
-                )
-    ref, markers = _plan("AL")
-    print(f"\nA-L, markers every 5 m, typical chair, {args.al_trials} trials per seed")
-    for fr in (0.05, 1.0):
-        for seed in (args.seed + 1, args.seed + 2):
-            for est in ("old", "previous", "default"):
-                r = _runs(ref, markers, TYPICAL, est, args.al_trials, seed, false_rate=fr)
-                rows.append({"path": "AL", "false_rate": fr, "seed": seed, "estimator": est, **r})
-                print(
-                    f"false {fr:4}/m seed {seed} {est:8} median {r['median_m']:.3f} m "
-                    f"max {r['max_m']:.2f} m, >0.5 m: {r['lost_0.5']}, false kept "
-                    f"{r['false_kept']}/{r['false_total']}, true rejected in a row "
-                    f"{r['max_true_rejections_in_a_row']}",
-                    flush=True,
-                )
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise SystemExit("bench_ekf: --seeds must be >= 1")
+        print(
+            f"{args.trials} trials per case and seed, seeds 0-{args.seeds - 1} pooled "
+            f"(A-L: {args.al_trials} trials, seeds 1-{args.seeds + 1}); errors in m"
+        )
+        rows = [r for s in range(args.seeds) for r in _path_rows(args.trials, s, False)]
+        rows += _al_rows(args.al_trials, range(1, args.seeds + 2), False)
+        _pooled(rows)
+    else:
+        print(f"{args.trials} trials per case, one batch, seed {args.seed}; errors in m")
+        print(
+            f"{'path':6} {'case':22} {'estimator':12} {'median':>7} {'max':>7} {'>0.15':>6} "
+            f"{'>0.5':>5} {'miss':>4} {'rej':>4} {'dR-dL':>7}"
+        )
+        rows = _path_rows(args.trials, args.seed, True)
+        print(f"\nA-L, markers every 5 m, typical chair, {args.al_trials} trials per seed")
+        rows += _al_rows(args.al_trials, (args.seed + 1, args.seed + 2), True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)

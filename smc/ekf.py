@@ -74,11 +74,11 @@ Prior of the radius difference
 δ_R and δ_L start with standard deviations σ_R = σ_L = 3 % (``calibration_std``), so the
 common scale (δ_R + δ_L)/2 — the +2 % of both tyres, which the longitudinal ℓ of every
 marker observes — is found from the first markers. Their *difference* Δδ = δ_R − δ_L
-gets a prior of its own, σ_Δ = ``radius_difference_std`` = 1.2 %, by correlating them:
+gets a prior of its own, σ_Δ = ``radius_difference_std`` = 1.5 %, by correlating them:
 
     Σ_RL = [[σ_R², ρ σ_R σ_L], [ρ σ_R σ_L, σ_L²]],   ρ = (σ_R² + σ_L² − σ_Δ²) / (2 σ_R σ_L)
 
-(0.92 by default; the common scale keeps a std of 2.9 %). The reason is what the first
+(0.875 by default; the common scale keeps a std of 2.9 %). The reason is what the first
 marker can tell. Over the s metres from the start (the heading known), a radius
 difference turns the chair by κ = Δδ/L per metre and puts the marker at
 
@@ -93,12 +93,15 @@ with independent 3 % priors (σ_Δ = 4.2 %, 0.066 m) ≈ 90 % of a burst's 3 cm 
 learnt as Δδ ≈ 1.7 % (measured: 1.68 %). Dead reckoning on with that turns the chair by
 0.025 rad/m: > 0.3 m (the bar's half-length) before the next marker 3.5 m on, and the
 filter is lost — the measured cause of most lost runs under slip bursts. With
-σ_Δ = 1.2 % (0.019 m) the share is ≈ 40 % (measured: 0.76 %), ≈ 0.08 m at the next
-marker, inside the bar, where the second reading corrects it. The cost: a true 2 %
-difference is learnt over two markers instead of one (≈ 0.16 m left at the second
-marker; ≤ 0.15 m from the third marker on). Measured over 6 seeds × 10 runs per path
-(README): 1.2 % loses fewer runs under slip bursts and +2 % right radius together (14 of
-240) than 0.9 % (15), 1.6 % (20), 2 % (22) or the independent priors (26).
+σ_Δ = 1.5 % (0.024 m) the share is ≈ 55 % (Δδ ≈ 1 %), ≈ 0.1 m at the next marker,
+inside the bar, where the second reading corrects it. The cost: a true 2 % difference
+is not all learnt at the first marker. Measured over 6 seeds × 10 runs per path (both
+paths, 120 runs per case; lost = > 0.5 m): σ_Δ = 1.2 / 1.3 / 1.4 / **1.5** / 1.6 / 2 /
+3 / 4.2 % lose 9 / 11 / 12 / **10** / 15 / 16 / 19 / 23 runs under 5 % slip bursts,
+while under +2 % right radius 48 / 31 / 20 / **15** / 16 / 14 / 13 / 15 runs exceed
+0.15 m (4 lost at every σ_Δ, 3 of them runs in which the ruler missed the first
+marker). 1.5 % is the knee: nearly the radius accuracy of the wide prior with nearly
+the slip robustness of the narrowest.
 
 The track prior is 1.5 % (typical track errors are 1–4 % of an uncalibrated chair): a
 burst in a turn is otherwise learnt as a track error in the same way.
@@ -267,7 +270,7 @@ class EKFParameters:
         δ_R and δ_L start correlated, ρ = (σ_R² + σ_L² − σ_Δ²)/(2 σ_R σ_L), so the
         common scale keeps its wide prior while the difference — which a slip burst
         before a marker mimics — is held to σ_Δ (see "Prior of the radius difference").
-        Must lie in [|σ_R − σ_L|, σ_R + σ_L]; default 0.012 (clipped into that range).
+        Must lie in [|σ_R − σ_L|, σ_R + σ_L]; default 0.015 (clipped into that range).
     calibration_walk : float
         Random-walk variance of each calibration state per metre driven, 1/m.
     reacquire_after : int
@@ -395,7 +398,7 @@ class EKFParameters:
         sr, sl, _ = self.calibration_std
         if self.radius_difference_std is not None:
             return float(self.radius_difference_std)
-        return float(min(max(0.012, abs(sr - sl)), sr + sl))
+        return float(min(max(0.015, abs(sr - sl)), sr + sl))
 
     def calibration_prior(self) -> np.ndarray:
         """Initial covariance (3, 3) of (δ_R, δ_L, δ_T): variances from

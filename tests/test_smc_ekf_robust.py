@@ -6,16 +6,19 @@ later detection of the same marker contradicts. Asserted here, on one batch per 
 (realistic chair, seed 0):
 
 * +2 % right radius and +2 % both radii, path1 and path2: never lost (≤ 0.25 m), within
-  0.15 m from the second accepted marker on and in most runs throughout; the 3-state
-  filter of the previous round fails the same runs; the radius error converges;
+  0.15 m from the second accepted marker on (+2 % both) or the third (+2 % right: the
+  radius difference's prior is narrow against slip bursts) and throughout in all but
+  one or two runs; the 3-state filter of the previous round fails the same runs; the
+  radius error converges;
 * no true marker is rejected twice in a row (from :attr:`MarkerEKF.log`);
 * 5 % slip bursts: even a perfect fix at every marker exceeds 0.15 m in some runs (the
   requirement cannot be met with this marker spacing; see the README), and the default
   filter loses fewer runs than without the heading random walk.
 
-What is not reached: before the second marker the error can exceed 0.15 m (up to
-0.19 m measured): the first marker's single lateral reading, quantised to the 15 mm
-sensor pitch, is all the filter knows of the radius difference by then (README).
+What is not reached: before the third marker the error can exceed 0.15 m in a few runs
+(up to 0.21 m here): the first marker's single lateral reading, quantised to the 15 mm
+sensor pitch and indistinguishable from a slip burst, is all the filter knows of the
+radius difference by then (README).
 """
 
 from __future__ import annotations
@@ -103,11 +106,12 @@ def test_radius_errors_within_bounds_on_both_paths(paths, name, errors):
     if errors is BOTH2:  # the common scale: from the second marker on
         assert after.max() <= 0.15
         assert np.sum(whole <= 0.15) >= TRIALS - 2  # throughout, in most runs
-    else:  # the difference is learnt over two markers (radius_difference_std, a
-        # trade against slip bursts that mimic it): ≤ 0.15 m from the third on
+    else:  # the difference may take two markers to learn (radius_difference_std, a
+        # trade against slip bursts that mimic it): ≤ 0.15 m from the third on, and
+        # throughout in all runs but one (a 1.2 % prior: half of them on path1)
         assert after.max() <= 0.25
         assert _errors(runs, nth=2)[1].max() <= 0.15
-        assert np.sum(whole <= 0.15) >= TRIALS // 2
+        assert np.sum(whole <= 0.15) >= TRIALS - 1
     log = runs[0].estimator.log
     assert all(_longest_true_rejections(log, b) <= 1 for b in range(TRIALS))
     # the previous round's filter on the same runs: off by more than the bound
@@ -205,7 +209,7 @@ def test_slip_bursts_do_not_lose_the_filter(paths, name, seed):
     """A burst before a marker is, at that marker, a lateral offset that a radius
     difference would also explain; with the previous independent 3 % radius priors the
     filter learnt it as up to 1.8 % of radius difference and lost the markers (> 0.5 m).
-    The default's prior on δ_R − δ_L (1.2 %) keeps these seeded runs (the previous
+    The default's prior on δ_R − δ_L (1.5 %) keeps these seeded runs (the previous
     priors lose one each), and its median stays within 5 cm of the 3-state filter's
     (measured over 120 runs: not always below it; README)."""
     runs = _run(paths, name, SLIP, trials=6, seed=seed)
@@ -221,7 +225,7 @@ def test_radius_difference_prior_correlates_the_radii():
     p = EKFParameters()
     cov = p.calibration_prior()
     sd = np.sqrt(cov[0, 0] + cov[1, 1] - 2 * cov[0, 1])
-    assert sd == pytest.approx(0.012) and p.resolved().radius_difference_std == 0.012
+    assert sd == pytest.approx(0.015) and p.resolved().radius_difference_std == 0.015
     assert np.sqrt(cov[0, 0]) == pytest.approx(0.03) and np.sqrt(cov[2, 2]) == 0.015
     assert np.sqrt(0.25 * (cov[0, 0] + cov[1, 1] + 2 * cov[0, 1])) > 0.029  # the scale
     ekf = MarkerEKF([MARKER], QUIET, p)
