@@ -727,7 +727,9 @@ class MarkerEKF:
         d_left = np.asarray(d_left, dtype=float)
         self._step += 1
         t_prev = -np.inf if self._t_prev is None else self._t_prev
-        live = np.isfinite(self._snap_t) & (t_prev - self._snap_t <= self.params.retract_window)
+        with np.errstate(invalid="ignore"):  # -inf - -inf before the first fix: no snapshot
+            age = t_prev - self._snap_t
+        live = np.isfinite(self._snap_t) & (age <= self.params.retract_window)
         if live.any():
             self._travels.append((self._step, d_right.copy(), d_left.copy()))
             keep = int(np.min(np.where(live, self._snap_step, self._step)))
