@@ -73,11 +73,19 @@ class PerfectFix(MarkerEKF):
         super().__init__(*args, **kwargs)
         self._err = errors
 
+    def reset(self, pose0) -> None:
+        super().reset(pose0)
+        self._hits = np.zeros(np.asarray(pose0).shape[0], dtype=int)
+
+    def _knows_geometry(self):
+        """Whether each chair dead-reckons with its true radii and track (always)."""
+        return True
+
     def predict(self, d_right, d_left) -> None:
-        e = self._err
-        d_r = np.asarray(d_right) * (1 + e.wheel_radius_right)
-        d_l = np.asarray(d_left) * (1 + e.wheel_radius_left)
-        lt = self.track_m * (1 + e.track_width)
+        e, known = self._err, self._knows_geometry()
+        d_r = np.asarray(d_right) * (1 + np.where(known, e.wheel_radius_right, 0.0))
+        d_l = np.asarray(d_left) * (1 + np.where(known, e.wheel_radius_left, 0.0))
+        lt = self.track_m * (1 + np.where(known, e.track_width, 0.0))
         x, y, t = arc_step(
             self._x[:, 0], self._x[:, 1], self._x[:, 2], 0.5 * (d_r + d_l), (d_r - d_l) / lt
         )
@@ -90,26 +98,14 @@ class PerfectFix(MarkerEKF):
         reading = self.sensor.sense(t, true_pose, self._rng)
         hit = (reading.valid & (reading.truth != FALSE_MARKER)).any(axis=1)
         self._x[hit, :3] = true_pose[hit]
-        self._hits = getattr(self, "_hits", np.zeros(hit.shape, dtype=int)) + hit
+        self._hits = self._hits + hit
 
 
 class FirstFixOracle(PerfectFix):
     """:class:`PerfectFix` with the nominal geometry until the first true detection."""
 
-    def reset(self, pose0) -> None:
-        super().reset(pose0)
-        self._hits = np.zeros(np.asarray(pose0).shape[0], dtype=int)
-
-    def predict(self, d_right, d_left) -> None:
-        e, known = self._err, self._hits > 0
-        d_r = np.asarray(d_right) * (1 + np.where(known, e.wheel_radius_right, 0.0))
-        d_l = np.asarray(d_left) * (1 + np.where(known, e.wheel_radius_left, 0.0))
-        lt = self.track_m * (1 + np.where(known, e.track_width, 0.0))
-        x, y, t = arc_step(
-            self._x[:, 0], self._x[:, 1], self._x[:, 2], 0.5 * (d_r + d_l), (d_r - d_l) / lt
-        )
-        self._x = self._x.copy()
-        self._x[:, 0], self._x[:, 1], self._x[:, 2] = x, y, t
+    def _knows_geometry(self):
+        return self._hits > 0
 
 
 def longest_true_rejection_run(log, run: int) -> int:

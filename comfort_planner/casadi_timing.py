@@ -172,8 +172,9 @@ class Grid:
             Fixes the number of intervals of every segment instead (a layout that does
             not depend on the segment lengths, for re-planning horizons).
         graded : tuple of bool
-            Which ends are graded (a rest end, and a braking start; a cruising end
-            would get intervals too short to cross).
+            Which ends are graded (a rest end, and an end near a jerk-limited dip
+            towards rest, see :func:`_dips_towards_rest`; a cruising end would get
+            intervals too short to cross).
         """
         bounds = np.asarray(path.segment_bounds, dtype=float)
         counts, nodes = [], [np.array([0.0])]

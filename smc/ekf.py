@@ -99,7 +99,7 @@ is not all learnt at the first marker. Measured over 6 seeds × 10 runs per path
 paths, 120 runs per case; lost = > 0.5 m): σ_Δ = 1.2 / 1.3 / 1.4 / **1.5** / 1.6 / 2 /
 3 / 4.2 % lose 9 / 11 / 12 / **10** / 15 / 16 / 19 / 23 runs under 5 % slip bursts,
 while under +2 % right radius 48 / 31 / 20 / **15** / 16 / 14 / 13 / 15 runs exceed
-0.15 m (4 lost at every σ_Δ, 3 of them runs in which the ruler missed the first
+0.15 m (3–5 lost at every σ_Δ; at 1.5 % all 4 are runs in which the ruler missed a
 marker). 1.5 % is the knee: nearly the radius accuracy of the wide prior with nearly
 the slip robustness of the narrowest.
 
