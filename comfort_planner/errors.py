@@ -19,6 +19,7 @@ __all__ = [
     "OutputError",
     "FigureFormatError",
     "TrajectoryCSVError",
+    "SampleError",
     "ObstacleFileError",
     "MapError",
     "SpecError",
@@ -107,6 +108,12 @@ class TrajectoryCSVError(ValueError):
         self.row = row
         where = f"{self.file}:{row}" if row is not None else self.file
         super().__init__(f"{where}: {message}")
+
+
+class SampleError(ValueError):
+    """Samples that cannot be verified as given (too few, times not increasing, segment
+    labels that do not fit, a sampling the float resolution cannot resolve); ``str`` is
+    one line naming the array, the index and the reason."""
 
 
 class ObstacleFileError(ValueError):

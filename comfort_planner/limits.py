@@ -5,9 +5,26 @@ All quantities are SI: metres, seconds, radians.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 
 __all__ = ["Wheelchair", "Limits", "ROBCHAIR", "LIMIT_RANGES"]
+
+
+def _real(owner: str, name: str, value) -> float:
+    """``value`` as a float: a Python or numpy real number (not a bool, not complex).
+
+    Raises ``TypeError`` naming ``owner.name`` and the accepted types otherwise.
+    """
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        raise TypeError(f"{owner}.{name} must be a real number (int, float or numpy scalar), "
+                        f"got the bool {value!r}")  # fmt: skip
+    if not isinstance(value, numbers.Real):
+        raise TypeError(
+            f"{owner}.{name} must be a real number (int, float or numpy scalar), got "
+            f"{type(value).__name__} {value!r:.60}"
+        )
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -31,7 +48,8 @@ class Wheelchair:
 
     def __post_init__(self) -> None:
         for name in ("track_m", "wheel_radius_m", "top_speed_mps"):
-            value = getattr(self, name)
+            value = _real("Wheelchair", name, getattr(self, name))
+            object.__setattr__(self, name, value)
             if not 1e-3 <= value <= 1e3:  # also refuses NaN and inf
                 raise ValueError(f"{name} must be between 0.001 and 1000 (SI), got {value!r}")
 
@@ -77,7 +95,9 @@ LIMIT_RANGES: dict[str, tuple[float, float, str]] = {
 class Limits:
     """Comfort and actuator limits a trajectory must respect.
 
-    Every field must lie in its :data:`LIMIT_RANGES` range (``ValueError`` otherwise).
+    Every field must be a real number (``int``, ``float`` or a numpy scalar, stored as
+    ``float``; ``TypeError`` otherwise) in its :data:`LIMIT_RANGES` range, bounds
+    included (``ValueError`` otherwise).
 
     Parameters
     ----------
@@ -106,11 +126,38 @@ class Limits:
 
     def __post_init__(self) -> None:
         for name, (lo, hi, unit) in LIMIT_RANGES.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name} must be a number, got {value!r}")
+            value = _real("Limits", name, getattr(self, name))
+            object.__setattr__(self, name, value)
             if not lo <= value <= hi:  # also refuses NaN
                 raise ValueError(f"{name} must be between {lo:g} and {hi:g} {unit}, got {value!r}")
+
+        if not isinstance(self.vehicle, Wheelchair):
+            raise TypeError(
+                f"Limits.vehicle must be a Wheelchair, got {type(self.vehicle).__name__}"
+            )
+
+    def tightened(self, margin: float) -> Limits:
+        """Every bound (a_w, v, a, jerk) times ``1 - margin``, the same k and vehicle.
+
+        The planners' inner bounds: a tightened bound may fall below the documented
+        minimum of :data:`LIMIT_RANGES` (``Limits(v_max=0.001)`` tightened by 0.4 % is
+        0.000996 m/s), so the result is built without the range check; it is never a
+        user input.
+
+        Parameters
+        ----------
+        margin : float
+            Relative tightening in [0, 1).
+        """
+        if not 0.0 <= margin < 1.0:
+            raise ValueError(f"margin must be in [0, 1), got {margin!r}")
+        out = object.__new__(Limits)
+        shrink = 1.0 - float(margin)
+        for name in ("aw_max", "v_max", "a_max", "jerk_max"):
+            object.__setattr__(out, name, getattr(self, name) * shrink)
+        object.__setattr__(out, "k_factor", self.k_factor)
+        object.__setattr__(out, "vehicle", self.vehicle)
+        return out
 
     def speed_cap(self, kappa):
         """Speed allowed by v_max, the lateral bound and the wheel limit at curvature κ.

@@ -205,7 +205,10 @@ def test_rest_at_both_ends_is_checked():
     t, x, y, th, seg = _motion(*STRAIGHT)
     # Cut the record in the middle of the motion: the end is not at rest.
     half = t.size // 2
-    res = _check(_limits(), t[:half], x[:half], y[:half], th[:half], seg[:half])
+    assert seg[half - 1] == 0  # the half record lies in segment AB only
+    res = verify_samples(
+        t[:half], x[:half], y[:half], seg[:half], _limits(), theta=th[:half], segment_names=["AB"]
+    )
     assert not res.get("speed at end").ok and res.get("speed at start").ok
 
 
@@ -279,12 +282,12 @@ def test_a_bad_sample_spoils_only_its_own_segment_a_w():
     """Per-segment a_w sums each segment on its own: a NaN or a huge value in one
     segment leaves the others' figures as they were."""
     t = np.linspace(0.0, 9.0, 901)
-    x, y = 0.5 * t, np.zeros_like(t)
+    x, y = math.pi / 6.0 * t, np.zeros_like(t)  # not on a decimal grid: full resolution
     seg = np.repeat([0, 1, 2], 300)[: t.size].copy()
     seg = np.concatenate([seg, np.full(t.size - seg.size, 2)])
     clean = verify_samples(t, x, y, seg, Limits())
     spiked = x.copy()
-    spiked[100] = 1e200  # a finite, absurd position in segment 0
+    spiked[100] = 1e6  # a finite, absurd position in segment 0
     bad = verify_samples(t, spiked, y, seg, Limits())
     aw = {c.name: c.value for c in clean.checks if c.name.startswith("a_w ")}
     aw_bad = {c.name: c.value for c in bad.checks if c.name.startswith("a_w ")}

@@ -134,7 +134,7 @@ def test_any_t_x_y_table_and_looser_limits(planned, tmp_path, capsys):
 BAD = {
     "missing file": (["nope.csv"], "no such file"),
     "both segmentations": (["{csv}", "--waypoints", PATH1, "--segments", "segment"], "not allowed"),
-    "no such column": (["{csv}", "--segments", "lane"], "no numeric column 'lane'"),
+    "no such column": (["{csv}", "--segments", "lane"], "no column 'lane'"),
     "bad limit": (["{csv}", "--aw-max", "-1"], "aw_max"),
     "bad tol": (["{csv}", "--waypoints", PATH1, "--waypoint-tol", "0"], "--waypoint-tol"),
     "wrong route": (["{csv}", "--waypoints", str(bundled("AL.csv"))], "does not"),

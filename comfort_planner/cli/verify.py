@@ -12,10 +12,17 @@ The motion is judged at rest at both ends with no stop in between unless told ot
 ``plan``, and the stops from the route of ``--waypoints`` (its ``stop``/``dwell_s``
 columns) or ``--stops``.
 
+A column holds numbers in every row (a cell that is not a number is refused with its row
+and column) or is a text column (labels, left out; but never ``segment`` or ``theta``);
+the segment labels must be integers, each segment one run of rows. The checks
+are valid at any sampling interval and at any coordinate the planner accepts (±2²³ m;
+beyond, or with a sampling too fine for the coordinates' float resolution, the file is
+refused with the reason): see :func:`comfort_planner.verify_samples`.
+
 Prints the per-segment a_w table, every other check, and the verdict. Exit codes: 0 every
 limit holds; 2 bad input (one line on stderr, nothing written); 5 a limit is violated
 (one line on stderr naming each violated limit and segment; the report is still written);
-130 interrupted.
+130 interrupted. Nothing else reaches stderr: no warning, no traceback.
 """
 
 from __future__ import annotations
@@ -37,7 +44,13 @@ from comfort_planner.cli.common import (
     run_main,
     write_outputs,
 )
-from comfort_planner.errors import EXIT_LIMITS, EXIT_OK, TrajectoryCSVError
+from comfort_planner.errors import (
+    EXIT_LIMITS,
+    EXIT_OK,
+    SampleError,
+    SizeError,
+    TrajectoryCSVError,
+)
 
 __all__ = ["main", "build_parser", "run"]
 
@@ -108,7 +121,7 @@ def _segmentation(args, table):
         return Segmentation(seg.index, seg.names, f"waypoints {args.waypoints}"), stops
     if args.segments:
         return segments_from_column(table, args.segments), ()
-    if "segment" in table:
+    if "segment" in table or "segment" in table.text_columns:
         return segments_from_column(table, "segment"), ()
     import numpy as np
 
@@ -196,21 +209,26 @@ def run(args) -> int:
             f"found {len(table)}"
         )
     t = table["t"]
+    if "theta" in table.text_columns:
+        raise UsageError(f"verify: {args.trajectory}: column theta holds text, not headings (rad)")
     theta = table["theta"] if "theta" in table else None
     stops = _stops(args, seg, route_stops)
-    result = verify_samples(
-        t,
-        table["x"],
-        table["y"],
-        seg.index,
-        limits,
-        theta=theta,
-        segment_names=seg.names,
-        rtol=args.rtol,
-        start=(start.v, start.a),
-        end=None if end is None else (end.v, end.a),
-        stop_waypoints=stops,
-    )
+    try:  # samples the checks cannot judge (coordinates, float resolution): exit 2
+        result = verify_samples(
+            t,
+            table["x"],
+            table["y"],
+            seg.index,
+            limits,
+            theta=theta,
+            segment_names=seg.names,
+            rtol=args.rtol,
+            start=(start.v, start.a),
+            end=None if end is None else (end.v, end.a),
+            stop_waypoints=stops,
+        )
+    except (SampleError, SizeError) as exc:
+        raise UsageError(f"verify: {args.trajectory}: {exc}") from None
     bounds = np.concatenate([np.flatnonzero(np.diff(seg.index)) + 1, [t.size - 1]])
     starts = np.concatenate([[0], bounds[:-1]])
     durations = t[bounds] - t[starts]
@@ -220,6 +238,11 @@ def run(args) -> int:
         f"verify: {args.trajectory}: {len(table)} samples over {t[-1] - t[0]:.2f} s, "
         f"{len(seg.names)} segment(s) from {seg.source}"
     )
+    if result.stride > 1:
+        print(
+            f"judged on every {result.stride}th sample (and the last): the coordinates' "
+            "resolution cannot carry the derivatives at the file's own step"
+        )
     print(_table(result, seg, durations, limits))
     if failures:
         print(f"verdict: LIMITS VIOLATED ({len(failures)} of {len(result.checks)} checks)")

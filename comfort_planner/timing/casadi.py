@@ -425,16 +425,9 @@ class CasadiTiming:
 
 
 def _shrunk(limits: Limits, margin: float) -> Limits:
-    """``limits`` with every bound tightened by the relative ``margin``."""
-    shrink = 1.0 - margin
-    return Limits(
-        aw_max=limits.aw_max * shrink,
-        v_max=limits.v_max * shrink,
-        a_max=limits.a_max * shrink,
-        jerk_max=limits.jerk_max * shrink,
-        k_factor=limits.k_factor,
-        vehicle=limits.vehicle,
-    )
+    """``limits`` with every bound tightened by the relative ``margin`` (below the
+    documented minima if need be: a planner's inner bound, see :meth:`Limits.tightened`)."""
+    return limits.tightened(margin)
 
 
 def _solve(

@@ -8,7 +8,12 @@ trajectory's derivatives.
 
 :func:`read_trajectory_csv` reads any such table — the planner's or another tool's —
 as long as it has the columns asked for (``t, x, y`` by default). A UTF-8 BOM, CRLF
-line ends, blank lines and ``#`` comment lines are accepted; column order is free.
+line ends, blank lines and ``#`` comment lines are accepted; column order is free. A
+column is numbers or text: one whose every cell is text (labels from another tool) is
+left out and listed in :attr:`TrajectoryTable.text_columns`; a cell that is not a number
+in a column that has numbers is refused with its row and column, never dropped with its
+column (a ``segment`` or ``theta`` column silently dropped would let a tampered file
+pass).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ __all__ = [
     "segments_from_waypoints",
     "format_float",
     "MAX_ROWS",
+    "MAX_SEGMENT_LABEL",
     "read_trajectory_csv",
     "write_samples_csv",
     "write_trajectory_csv",
@@ -55,11 +61,14 @@ class TrajectoryTable:
         planner's are SI (s, m, rad, m/s, rad/s, m/s², m/s³).
     lines : numpy.ndarray of int
         1-based file line of every row, for messages.
+    text_columns : tuple of str
+        Columns left out because every cell holds text, not numbers.
     """
 
     source: str
     columns: Mapping[str, np.ndarray]
     lines: np.ndarray
+    text_columns: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return int(self.lines.size)
@@ -130,6 +139,9 @@ def write_trajectory_csv(traj: Trajectory, path: str | os.PathLike, dt: float = 
     write_samples_csv(traj.sample(dt), path)
 
 
+#: Largest |segment label| of a trajectory table's segment column (labels are integers).
+MAX_SEGMENT_LABEL = 2**31 - 1
+
 #: Most data rows :func:`read_trajectory_csv` reads by default (2.8 h at 100 Hz); the
 #: table is sized before it is read, so no file can exhaust the memory.
 MAX_ROWS = 1_000_000
@@ -158,14 +170,15 @@ def read_trajectory_csv(
     Returns
     -------
     TrajectoryTable
-        The required columns and every other column whose values are all numbers.
+        Every column of numbers, as floats (text columns listed, not kept).
 
     Raises
     ------
     TrajectoryCSVError
-        One line naming the file and row: missing file or column, a value that is not
-        a finite number, a wrong field count, fewer than two or more than ``max_rows``
-        rows, times that do not increase.
+        One line naming the file and row: missing file or column, a cell that is not a
+        finite number in a required column or in a column that holds numbers elsewhere
+        (the column is named), a wrong field count, fewer than two or more than
+        ``max_rows`` rows, times that do not increase.
     """
     import io
 
@@ -182,7 +195,7 @@ def read_trajectory_csv(
         msg, prefix = str(exc), f"{os.fspath(p)}: "
         raise TrajectoryCSVError(p, msg[len(prefix) :] if msg.startswith(prefix) else msg) from None
     try:
-        columns, lines = _parse(
+        columns, lines, text_columns = _parse(
             p, csv.reader(io.StringIO(text, newline="")), tuple(required), max_rows
         )
     except csv.Error as exc:
@@ -194,16 +207,22 @@ def read_trajectory_csv(
             i = int(bad[0]) + 1
             msg = f"time {float(t[i])!r} does not increase (previous {float(t[i - 1])!r})"
             raise TrajectoryCSVError(p, msg, int(lines[i]))
-    return TrajectoryTable(source=str(p), columns=MappingProxyType(columns), lines=lines)
+    return TrajectoryTable(
+        source=str(p), columns=MappingProxyType(columns), lines=lines, text_columns=text_columns
+    )
 
 
 def _parse(p: Path, reader, required: tuple[str, ...], max_rows: int):
-    """Stream the rows: floats per column (optional columns dropped at their first
-    non-number), the file line of every row."""
+    """Stream the rows: floats per column, the file line of every row, the text columns.
+
+    A required column must hold a number in every cell (refused at the first that does
+    not); any other column must be all numbers or all text (refused at its first
+    non-number once a number is seen, or at its first number after text).
+    """
     from comfort_planner.io.inputs import parse_number
 
     header: list[str] | None = None
-    values: list[list[float] | None] = []
+    values: list[list[float]] = []
     lines: list[int] = []
     for number, row in enumerate(reader, start=1):
         if not row or not any(c.strip() for c in row) or row[0].lstrip().startswith("#"):
@@ -218,8 +237,13 @@ def _parse(p: Path, reader, required: tuple[str, ...], max_rows: int):
             dup = sorted({n for n in header if header.count(n) > 1})
             if dup:
                 raise TrajectoryCSVError(p, f"duplicate column(s) {', '.join(dup)}", number)
-            strict = [n in required for n in header]
+            empty = [i + 1 for i, n in enumerate(header) if not n]
+            if empty:
+                raise TrajectoryCSVError(p, f"header field {empty[0]} has no name", number)
             values = [[] for _ in header]
+            strict = [n in required for n in header]
+            text_at: list[tuple[int, str] | None] = [None] * len(header)  # first text cell
+            numbers = [0] * len(header)
             continue
         if len(row) != len(header):
             raise TrajectoryCSVError(p, f"expected {len(header)} fields, found {len(row)}", number)
@@ -227,34 +251,44 @@ def _parse(p: Path, reader, required: tuple[str, ...], max_rows: int):
             raise TrajectoryCSVError(p, f"more than {max_rows} data rows", number)
         lines.append(number)
         for j, cell in enumerate(row):
-            col = values[j]
-            if col is None:
-                continue
             text = cell.strip()
             try:  # the one number grammar of files and options (ASCII decimal, finite)
                 value = parse_number(text)
             except ValueError:
-                if strict[j]:
-                    what = "is not finite" if _non_finite(text) else "is not a number"
-                    raise TrajectoryCSVError(
-                        p, f"column {header[j]}: {text!r} {what}", number
-                    ) from None
-                values[j] = None
+                if strict[j] or numbers[j]:
+                    raise _not_a_number(p, header[j], text, number, strict[j]) from None
+                if text_at[j] is None:
+                    text_at[j] = (number, text)
+                values[j].append(math.nan)
                 continue
-            col.append(value)
+            if text_at[j] is not None:  # a number in a column that began as text
+                line, first = text_at[j]
+                raise _not_a_number(p, header[j], first, line, False)
+            numbers[j] += 1
+            values[j].append(value)
     if header is None:
         raise TrajectoryCSVError(p, f"empty file, expected a header with {','.join(required)}")
     if len(lines) < 2:
         raise TrajectoryCSVError(p, f"needs at least 2 data rows, found {len(lines)}")
     columns: dict[str, np.ndarray] = {}
-    for name, col in zip(header, values, strict=True):
-        if col is not None:
-            arr = np.asarray(col, dtype=float)
-            arr.setflags(write=False)
-            columns[name] = arr
+    texts = []
+    for name, col, text in zip(header, values, text_at, strict=True):
+        if text is not None:
+            texts.append(name)
+            continue
+        arr = np.asarray(col, dtype=float)
+        arr.setflags(write=False)
+        columns[name] = arr
     line_arr = np.asarray(lines, dtype=int)
     line_arr.setflags(write=False)
-    return columns, line_arr
+    return columns, line_arr, tuple(texts)
+
+
+def _not_a_number(p: Path, column: str, text: str, line: int, required: bool):
+    what = "is not finite" if _non_finite(text) else "is not a number"
+    shown = text if len(text) <= 40 else text[:37] + "..."
+    where = "" if required else " (the column holds numbers in other rows)"
+    return TrajectoryCSVError(p, f"column {column}: {shown!r} {what}{where}", line)
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,8 +319,9 @@ def _readonly_int(a) -> np.ndarray:
 def segments_from_column(table: TrajectoryTable, column: str = "segment") -> Segmentation:
     """Segments given by an integer column of ``table`` (the planner writes ``segment``).
 
-    Each distinct value must form one contiguous run of rows; the runs are numbered in
-    order and named ``"segment <value>"``.
+    Each distinct value must be an integer of at most :data:`MAX_SEGMENT_LABEL` in
+    magnitude and form one contiguous run of rows; the runs are numbered in order and
+    named ``"segment <value>"``.
 
     Parameters
     ----------
@@ -302,19 +337,30 @@ def segments_from_column(table: TrajectoryTable, column: str = "segment") -> Seg
     Raises
     ------
     TrajectoryCSVError
-        If the column is missing, not integer or a segment's rows are not contiguous.
+        If the column is missing, holds a value that is not an integer label (or is
+        beyond ±:data:`MAX_SEGMENT_LABEL`), or a segment's rows are not contiguous.
     """
-    if column not in table:
-        raise TrajectoryCSVError(table.source, f"no numeric column {column!r} for the segments")
-    values = table[column]
-    bad = np.flatnonzero(~np.isfinite(values) | (values != np.round(values)))
-    if bad.size:
+    if column in table.text_columns:
         raise TrajectoryCSVError(
-            table.source,
-            f"column {column}: {values[bad[0]]!r} is not a segment number",
-            int(table.lines[bad[0]]),
+            table.source, f"column {column} holds text, not integer segment labels"
         )
-    v = values.astype(int)
+    if column not in table:
+        raise TrajectoryCSVError(table.source, f"no column {column!r} for the segments")
+    values = table[column]
+    bad = np.flatnonzero(
+        ~np.isfinite(values) | (values != np.round(values)) | (np.abs(values) > MAX_SEGMENT_LABEL)
+    )
+    if bad.size:
+        value = float(values[bad[0]])
+        why = (
+            f"is beyond ±{MAX_SEGMENT_LABEL}"
+            if value == round(value)
+            else "is not an integer segment label"
+        )
+        raise TrajectoryCSVError(
+            table.source, f"column {column}: {value!r} {why}", int(table.lines[bad[0]])
+        )
+    v = values.astype(np.int64)
     starts = np.concatenate([[0], np.flatnonzero(np.diff(v) != 0) + 1])
     run_values = v[starts]
     seen: set[int] = set()
