@@ -33,6 +33,7 @@ from comfort_planner.errors import (
     PathError,
     PlanningError,
     PolylineError,
+    SampleError,
     SizeError,
 )
 from comfort_planner.limits import ROBCHAIR, Limits, Wheelchair
@@ -61,7 +62,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from comfort_planner.trajectory.profile import TimeProfile
     from comfort_planner.trajectory.states import REST, PathState, Stop
     from comfort_planner.trajectory.trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
-    from comfort_planner.verification.checks import Verification, verify
+    from comfort_planner.verification.checks import Verification, verify, verify_samples
 
 #: Public name -> the module that defines it (imported on first access).
 _LAZY: dict[str, str] = {
@@ -92,7 +93,9 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(
         ("CSV_COLUMNS", "Trajectory", "TrajectorySamples"), "comfort_planner.trajectory.trajectory"
     ),
-    **dict.fromkeys(("Verification", "verify"), "comfort_planner.verification.checks"),
+    **dict.fromkeys(
+        ("Verification", "verify", "verify_samples"), "comfort_planner.verification.checks"
+    ),
 }
 
 __all__ = [
@@ -103,6 +106,7 @@ __all__ = [
     "PathError",
     "PathContractError",
     "PolylineError",
+    "SampleError",
     "SizeError",
     # imported on first use (_LAZY):
     "Case",
@@ -140,6 +144,7 @@ __all__ = [
     "TrajectorySamples",
     "Verification",
     "verify",
+    "verify_samples",
 ]
 
 

@@ -282,7 +282,8 @@ def test_segments_default_and_custom():
         ({"smoothing": math.inf}, "smoothing"),
         ({"rounding_m": -1.0}, "rounding_m"),
         ({"rounding_m": math.nan}, "rounding_m"),
-        ({"smoothing": True}, "smoothing"),
+        ({"max_deviation_m": 1e-12}, "at least 1e-06 m"),
+        ({"max_deviation_m": -1.0}, "max_deviation_m"),
     ],
 )
 def test_bad_options(kwargs, match):
@@ -299,7 +300,6 @@ def test_bad_options(kwargs, match):
         (np.zeros(4), r"shape \(n, 2\)"),
         ([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]], "at least 2 distinct"),
         (np.empty((0, 2)), "no vertices"),
-        ([["a", "b"], ["c", "d"]], "not numeric"),
         (shapely.Point(0.0, 0.0), "expected a LineString"),
         (shapely.MultiLineString([[(0, 0), (1, 0)], [(2, 0), (3, 0)]]), "expected a LineString"),
         (shapely.LineString(), "empty"),

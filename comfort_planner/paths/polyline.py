@@ -99,12 +99,30 @@ __all__ = [
     "ARC_LENGTH_RTOL",
     "MIN_SPEED_RATIO",
     "DEFAULT_MAX_DEVIATION_M",
+    "MAX_POLYLINE_VERTICES",
+    "MAX_FIT_POINTS",
+    "MIN_DEVIATION_M",
+    "MAX_DEVIATION_POINTS",
     "MAX_LENGTH_RATIO",
     "CORNER_ANGLE_RAD",
 ]
 
 #: Default bound on the distance between the smooth path and the polyline, m.
 DEFAULT_MAX_DEVIATION_M = 0.5
+#: Most vertices :func:`path_from_polyline` takes (after merging duplicates); 10⁵
+#: vertices build in a few seconds (benchmarks/bench_polyline.py). Beyond: simplify
+#: (:func:`shapely.simplify`) or split the polyline.
+MAX_POLYLINE_VERTICES = 100_000
+#: Most points the spline is fitted to (the vertices, or the polyline resampled every
+#: σ/4 to round its corners: ``4 × length / rounding_m``).
+MAX_FIT_POINTS = 200_000
+#: Smallest ``max_deviation_m`` accepted, m: the curve is compared with the polyline
+#: on lines densified every ``max_deviation_m / 8``, at most
+#: :data:`MAX_DEVIATION_POINTS` points, so the smallest bound for a polyline of length
+#: L is also ``8 L / MAX_DEVIATION_POINTS`` (4 mm for 1 km).
+MIN_DEVIATION_M = 1e-6
+#: Most points of the densified lines the deviation is measured on.
+MAX_DEVIATION_POINTS = 2_000_000
 #: The smooth path is never longer than this multiple of the polyline.
 MAX_LENGTH_RATIO = 1.1
 #: A vertex turning more than this (rad) is a corner: the default rounds corners.
@@ -141,21 +159,65 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- input
 
 
+_XY_TYPES = "an (n, 2) array_like of real numbers (m) or a shapely LineString"
+
+
 def _vertices(xy: Any) -> np.ndarray:
-    """(n, 2) float array from a numpy-like polyline or a shapely LineString."""
+    """(n, 2) float array from a numpy-like polyline or a shapely LineString, sized and
+    type-checked before it is converted."""
+    from comfort_planner.errors import SizeError
+    from comfort_planner.io.sizing import check_coordinates
+
     if isinstance(xy, shapely.geometry.base.BaseGeometry):
         if not isinstance(xy, shapely.LineString):
             raise PolylineError(f"expected a LineString, got a {xy.geom_type}")
         if xy.is_empty:
             raise PolylineError("the LineString is empty")
-        return np.asarray(xy.coords, dtype=float)[:, :2]
-    try:
-        arr = np.asarray(xy, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise PolylineError(f"polyline is not numeric: {exc}") from None
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise PolylineError(f"polyline must have shape (n, 2), got {arr.shape}")
+        n = shapely.get_num_coordinates(xy)
+        if n > MAX_POLYLINE_VERTICES:
+            raise SizeError(_too_many(n))
+        arr = np.asarray(xy.coords, dtype=float)[:, :2]
+    else:
+        if xy is None or isinstance(xy, (str, bytes, dict)):
+            raise TypeError(f"xy must be {_XY_TYPES}, got {type(xy).__name__}")
+        try:
+            n = len(xy)
+        except TypeError:
+            raise TypeError(f"xy must be {_XY_TYPES}, got {type(xy).__name__}") from None
+        if n > MAX_POLYLINE_VERTICES:
+            raise SizeError(_too_many(n))
+        try:
+            raw = np.asarray(xy)
+        except (TypeError, ValueError):
+            raise TypeError(f"xy must be {_XY_TYPES} (not ragged)") from None
+        if raw.dtype.kind == "c":
+            raise TypeError(f"xy must be real numbers, got complex values ({raw.dtype})")
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(f"xy must be {_XY_TYPES}, got values of dtype {raw.dtype}")
+        arr = raw.astype(float)
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise PolylineError(f"polyline must have shape (n, 2), got {arr.shape}")
+    finite = np.isfinite(arr).all(axis=1)
+    if finite.all():
+        check_coordinates(arr, "polyline coordinate")
     return arr
+
+
+def _too_many(n: int) -> str:
+    return (
+        f"the polyline has {n} vertices, more than the maximum {MAX_POLYLINE_VERTICES}; "
+        "simplify it (shapely.simplify) or split it"
+    )
+
+
+def _check_fit_points(count: float, why: str) -> None:
+    from comfort_planner.errors import SizeError
+
+    if not count <= MAX_FIT_POINTS:
+        raise SizeError(
+            f"{why} needs {count:.3g} fit points, more than the maximum {MAX_FIT_POINTS}; "
+            "use a larger rounding_m or max_deviation_m, or split the polyline"
+        )
 
 
 def _distinct(pts: np.ndarray) -> np.ndarray:
@@ -296,6 +358,20 @@ def _u_at(t: _Tables, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, j
 
 
+def _geometry_at(t: _Tables, u: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """x, y, θ, κ, dκ/ds (stacked) at spline parameters ``u`` of table pieces ``j``."""
+    p, d1, d2, d3 = t.g(u), t.d1(u), t.d2(u), t.d3(u)
+    speed, cross = _frame(d1, d2)
+    kappa = cross / speed**3
+    # dκ/du of cross/|g'|³, then dκ/ds = (dκ/du)/|g'|.
+    dot12 = d1[0] * d2[0] + d1[1] * d2[1]
+    cross13 = d1[0] * d3[1] - d1[1] * d3[0]
+    dkappa = (cross13 / speed**3 - 3.0 * cross * dot12 / speed**5) / speed
+    th_ref = t.theta[j]
+    theta = th_ref + _wrap(np.arctan2(d1[1], d1[0]) - th_ref)
+    return np.stack([p[0], p[1], theta, kappa, dkappa])
+
+
 # ----------------------------------------------------------------------------- path
 
 
@@ -394,18 +470,8 @@ class PolylinePath:
         return evaluate_in_chunks(s, self.length, self._evaluate_flat, _CHUNK)
 
     def _evaluate_flat(self, s: np.ndarray) -> np.ndarray:
-        t = self._tables
-        u, j = _u_at(t, s)
-        p, d1, d2, d3 = t.g(u), t.d1(u), t.d2(u), t.d3(u)
-        speed, cross = _frame(d1, d2)
-        kappa = cross / speed**3
-        # dκ/du of cross/|g'|³, then dκ/ds = (dκ/du)/|g'|.
-        dot12 = d1[0] * d2[0] + d1[1] * d2[1]
-        cross13 = d1[0] * d3[1] - d1[1] * d3[0]
-        dkappa = (cross13 / speed**3 - 3.0 * cross * dot12 / speed**5) / speed
-        th_ref = t.theta[j]
-        theta = th_ref + _wrap(np.arctan2(d1[1], d1[0]) - th_ref)
-        return np.stack([p[0], p[1], theta, kappa, dkappa])
+        u, j = _u_at(self._tables, s)
+        return _geometry_at(self._tables, u, j)
 
     def with_segments(
         self, segment_at: Sequence[float] | np.ndarray | None, names: Sequence[str] | None = None
@@ -526,7 +592,10 @@ def path_from_polyline(
     Parameters
     ----------
     xy : array_like of shape (n, 2) or shapely.LineString
-        Vertices in travel order, m (a LineString's z, if any, is ignored).
+        Vertices in travel order, m (a LineString's z, if any, is ignored): real
+        numbers (numpy integer or float arrays, lists, tuples), at most
+        :data:`MAX_POLYLINE_VERTICES` vertices within ±2²³ m
+        (:data:`~comfort_planner.io.sizing.MAX_ABS_COORDINATE_M`).
     smoothing : float
         r.m.s. distance allowed between the (rounded) points and the curve, m (≥ 0). 0
         interpolates them; about the noise level for a noisy polyline.
@@ -535,8 +604,10 @@ def path_from_polyline(
         that rounds corners before the fit; 0 = none (interpolate); ``None`` (default)
         = chosen automatically as above. See the module notes.
     max_deviation_m : float
-        Largest allowed Hausdorff distance between the path and the polyline, m (> 0;
-        ``math.inf`` turns the check off).
+        Largest allowed Hausdorff distance between the path and the polyline, m (at
+        least :data:`MIN_DEVIATION_M` and ``8 × length / MAX_DEVIATION_POINTS``;
+        ``math.inf`` turns the check off). The distance is measured on both lines
+        densified every ``max_deviation_m / 8`` and over-estimated by at most half that.
     segment_at : sequence of float, optional
         Arc lengths along the *smooth* path (m), strictly increasing inside
         ``(0, length)``, where segments end; default a single segment. To split at
@@ -551,9 +622,19 @@ def path_from_polyline(
 
     Raises
     ------
+    TypeError
+        ``xy`` that is not real numbers (a string, complex values, ``None``), or
+        ``smoothing``, ``rounding_m``, ``max_deviation_m`` that are not real numbers
+        (the message names the parameter and the accepted types).
+    comfort_planner.errors.SizeError
+        More than :data:`MAX_POLYLINE_VERTICES` vertices, coordinates beyond ±2²³ m, a
+        ``rounding_m`` that needs more than :data:`MAX_FIT_POINTS` fit points, or a
+        ``max_deviation_m`` too fine for the polyline's length (checked before any
+        array of that size is made).
     PolylineError
         Not an (n, 2) array or LineString, non-finite vertices, fewer than 2 distinct
-        vertices, a negative or non-finite ``smoothing`` or ``rounding_m``, a fit that
+        vertices, a negative or non-finite ``smoothing`` or ``rounding_m``, a
+        ``max_deviation_m`` below :data:`MIN_DEVIATION_M`, a fit that
         fails or has a (near-)cusp, ``segment_at`` / ``names`` that do not fit the path,
         or a result farther than ``max_deviation_m`` from the polyline or longer than
         :data:`MAX_LENGTH_RATIO` × it.
@@ -563,11 +644,37 @@ def path_from_polyline(
     RuntimeWarning
         If FITPACK reports that the smoothing condition could not be met exactly.
     """
+    import numbers
+
+    from comfort_planner.errors import SizeError
+
     smoothing = _metres("smoothing", smoothing)
-    if not (isinstance(max_deviation_m, (int, float)) and max_deviation_m > 0.0):
-        raise PolylineError(f"max_deviation_m must be a positive number, got {max_deviation_m!r}")
+    if isinstance(max_deviation_m, bool) or not isinstance(max_deviation_m, numbers.Real):
+        raise TypeError(
+            "max_deviation_m must be a real number of metres (or math.inf), got "
+            f"{type(max_deviation_m).__name__}"
+        )
+    max_deviation_m = float(max_deviation_m)
+    if not max_deviation_m >= MIN_DEVIATION_M:
+        raise PolylineError(
+            f"max_deviation_m must be at least {MIN_DEVIATION_M:g} m (or math.inf), got "
+            f"{max_deviation_m!r}"
+        )
+    if rounding_m is not None:
+        rounding_m = _metres("rounding_m", rounding_m)
     polyline = _distinct(_vertices(xy))
     poly_len = float(np.sum(np.hypot(*np.diff(polyline, axis=0).T)))
+    if math.isfinite(max_deviation_m):
+        spacing = max_deviation_m / 8.0
+        if poly_len / spacing > MAX_DEVIATION_POINTS:
+            raise SizeError(
+                f"max_deviation_m = {max_deviation_m:g} m is too fine for a {poly_len:.6g} m "
+                f"polyline: the deviation is measured every {spacing:g} m, more than "
+                f"{MAX_DEVIATION_POINTS} points; use max_deviation_m >= "
+                f"{8.0 * poly_len / MAX_DEVIATION_POINTS:.3g} m"
+            )
+    else:
+        spacing = max(poly_len / 4000.0, 0.01)
 
     def within(path: PolylinePath) -> bool:
         return (
@@ -576,10 +683,10 @@ def path_from_polyline(
         )
 
     def build(sigma: float) -> PolylinePath:
-        return _build(polyline, poly_len, smoothing, sigma, segment_at, names)
+        return _build(polyline, poly_len, smoothing, sigma, segment_at, names, spacing)
 
     if rounding_m is not None:
-        path = build(_metres("rounding_m", rounding_m))
+        path = build(rounding_m)
         if not within(path):
             raise PolylineError(_stray(path, poly_len, max_deviation_m))
         return path
@@ -618,16 +725,46 @@ def _stray(path: PolylinePath, poly_len: float, bound: float) -> str:
     )
 
 
-def _deviation(curve: np.ndarray, polyline: np.ndarray) -> float:
-    """Hausdorff distance (m) between dense curve samples and the polyline, both ways."""
-    line = shapely.LineString(polyline)
-    curve_line = shapely.LineString(curve)
-    to_poly = shapely.distance(shapely.points(curve), line)
-    # The polyline densified so its corners and legs are all compared with the curve.
-    seg = shapely.segmentize(line, max(line.length / 4000.0, 0.01))
-    dense = shapely.get_coordinates(seg)
-    to_curve = shapely.distance(shapely.points(dense), curve_line)
-    return float(max(np.max(to_poly), np.max(to_curve)))
+def _deviation(curve: np.ndarray, polyline: np.ndarray, spacing: float) -> float:
+    """Hausdorff distance (m) between the curve samples and the polyline, both ways,
+    over-estimated by at most ``spacing / 2``.
+
+    Both lines are densified to vertices at most ``spacing`` apart; each point's distance
+    to the other line is taken to the segments beside its nearest vertex there (a k-d
+    tree, :class:`scipy.spatial.cKDTree`): never less than the true distance, and at most
+    ``spacing / 2`` more (a vertex of the nearest segment lies within that of the foot of
+    the perpendicular). O((m + n) log(m + n)) for m and n points. (``shapely.distance``
+    of every point to the whole line is O(m·n): 25 s for 10⁴ vertices.)
+    """
+    a, b = _densified(curve, spacing), _densified(polyline, spacing)
+    return max(_to_line(a, b), _to_line(b, a))
+
+
+def _densified(line: np.ndarray, spacing: float) -> np.ndarray:
+    """``line`` with vertices inserted so that none are more than ``spacing`` apart."""
+    seg = np.hypot(*np.diff(line, axis=0).T)
+    parts = np.maximum(np.ceil(seg / spacing).astype(np.int64), 1)
+    start = np.repeat(line[:-1], parts, axis=0)
+    step = np.repeat(np.diff(line, axis=0) / parts[:, None], parts, axis=0)
+    k = np.arange(int(parts.sum())) - np.repeat(np.cumsum(parts) - parts, parts)
+    return np.vstack([start + step * k[:, None], line[-1:]])
+
+
+def _to_line(points: np.ndarray, line: np.ndarray) -> float:
+    """Largest distance (m) from ``points`` to the polyline ``line`` through the segments
+    beside each point's nearest vertex (an upper bound, see :func:`_deviation`)."""
+    from scipy.spatial import cKDTree
+
+    _, i = cKDTree(line).query(points)
+    best = np.full(points.shape[0], np.inf)
+    for j in (i - 1, i):
+        j = np.clip(j, 0, line.shape[0] - 2)
+        p0, d = line[j], line[j + 1] - line[j]
+        length2 = np.einsum("ij,ij->i", d, d)
+        w = np.einsum("ij,ij->i", points - p0, d) / np.where(length2 > 0.0, length2, 1.0)
+        foot = p0 + d * np.clip(w, 0.0, 1.0)[:, None]
+        best = np.minimum(best, np.hypot(*(points - foot).T))
+    return float(best.max())
 
 
 def _build(
@@ -637,10 +774,13 @@ def _build(
     rounding_m: float,
     segment_at,
     names,
+    spacing: float,
 ) -> PolylinePath:
-    """The smooth path for one choice of σ (see :func:`path_from_polyline`)."""
+    """The smooth path for one choice of σ (see :func:`path_from_polyline`); the
+    deviation is measured on lines densified every ``spacing`` m."""
     pts = polyline
     if rounding_m > 0.0:
+        _check_fit_points(4.0 * poly_len / rounding_m, f"rounding_m = {rounding_m:g} m")
         pts = _round_corners(pts, rounding_m)
     elif pts.shape[0] <= _DEGREE:
         pts = _densify(pts)
@@ -689,20 +829,36 @@ def _build(
         polyline_length_m=poly_len,
         _tables=tables,
     )
-    geo = path.evaluate(_exact_s(tables, u_dense))
+    # The dense samples' geometry straight from their spline parameters (no s → u
+    # inversion: u is known).
+    piece = np.clip(np.searchsorted(tables.u, u_dense, side="right") - 1, 0, tables.u.size - 2)
+    x, y, _, kappa, dkappa = _geometry_at(tables, u_dense, piece)
     return dataclasses.replace(
         path,
-        max_abs_kappa=float(np.abs(geo.kappa).max()),
-        max_abs_dkappa=float(np.abs(geo.dkappa).max()),
-        deviation_m=_deviation(np.column_stack([geo.x, geo.y]), polyline),
+        max_abs_kappa=float(np.abs(kappa).max()),
+        max_abs_dkappa=float(np.abs(dkappa).max()),
+        deviation_m=_deviation(np.column_stack([x, y]), polyline, spacing),
     )
 
 
-def _metres(name: str, value: Any) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not (ok and math.isfinite(value) and value >= 0.0):
-        raise PolylineError(f"{name} must be a finite number of metres >= 0, got {value!r}")
-    return float(value)
+def _metres(name: str, value: Any, positive: bool = False) -> float:
+    """A real number of metres (Python or numpy; TypeError otherwise), finite and ≥ 0
+    (> 0 if ``positive``; PolylineError otherwise)."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(
+            f"{name} must be a real number of metres (int, float or numpy scalar), got "
+            f"{type(value).__name__}"
+        )
+    value = float(value)
+    ok = value > 0.0 if positive else value >= 0.0
+    if not (math.isfinite(value) and ok):
+        raise PolylineError(
+            f"{name} must be a finite number of metres {'> 0' if positive else '>= 0'}, "
+            f"got {value!r}"
+        )
+    return value
 
 
 def _check_cusp(g: BSpline) -> None:
