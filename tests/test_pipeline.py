@@ -35,6 +35,7 @@ def test_status_exit_codes_follow_the_contract():
         Status.COLLISION: EXIT_COLLISION,
         Status.LIMITS_VIOLATED: EXIT_LIMITS,
         Status.TRACKING_FAILED: EXIT_LIMITS,
+        Status.WORKER_LOST: EXIT_PLANNER,
     }
     assert (EXIT_OK, EXIT_INPUT, EXIT_PLANNER, EXIT_COLLISION, EXIT_LIMITS) == (0, 2, 3, 4, 5)
     assert worst_status([]) is Status.OK

@@ -85,6 +85,9 @@ class Status(Enum):
     #: The closed-loop run (or one of its trials) is outside its thresholds
     #: (:class:`smc.verdict.TrackThresholds`: settling, error after settling, tracked a_w).
     TRACKING_FAILED = "tracking_failed"
+    #: A campaign case whose worker process died every time it was run
+    #: (:data:`comfort_planner.app.campaign.run.MAX_ATTEMPTS` submissions).
+    WORKER_LOST = "worker_lost"
 
     @property
     def exit_code(self) -> int:
@@ -105,11 +108,13 @@ _EXIT_CODES = {
     Status.LIMITS_VIOLATED: EXIT_LIMITS,
     Status.COLLISION: EXIT_COLLISION,
     Status.TRACKING_FAILED: EXIT_LIMITS,
+    Status.WORKER_LOST: EXIT_PLANNER,
 }
 
 # Most severe first: what a set of cases reports when several fail differently.
 _SEVERITY = (
     Status.BAD_INPUT,
+    Status.WORKER_LOST,
     Status.PLANNER_FAILED,
     Status.COLLISION,
     Status.LIMITS_VIOLATED,

@@ -13,11 +13,12 @@ from pathlib import Path
 
 from comfort_planner.app.campaign.spec import COLUMNS, Spec
 from comfort_planner.app.campaign.summary import summary_figure
-from comfort_planner.errors import SpecError
+from comfort_planner.errors import OutputError, SpecError
 
 __all__ = [
     "read_results",
     "compact_parts",
+    "check_writable",
 ]
 
 
@@ -48,15 +49,32 @@ def read_results(out: str | os.PathLike) -> list[dict]:
     parts = sorted(Path(out, "parts").glob("part-*.parquet"))
     seen: set[str] = set()
     rows: list[dict] = []
+    schema = _schema()
     for p in parts:
         if not p.is_file():  # a FIFO or device named like a part is never opened
             raise SpecError(f"{p}: not a regular file; remove it from {Path(out, 'parts')}")
         try:
-            table = pq.read_table(p, schema=_schema())
+            found = pq.read_schema(p)
+            if not found.equals(schema, check_metadata=False):
+                names = {f.name for f in found}
+                missing = [f.name for f in schema if f.name not in names]
+                why = (
+                    f"its columns lack {', '.join(missing[:3])}"
+                    if missing
+                    else "its columns differ in name, order or type"
+                )
+                raise SpecError(
+                    f"{p}: not a results part of this campaign ({why}); remove it or use "
+                    "another --out"
+                )
+            table = pq.read_table(p, schema=schema)
         except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+            if isinstance(exc, SpecError):
+                raise
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else None
             raise SpecError(
-                f"{p}: not a results part of this campaign ({type(exc).__name__}); "
-                "remove it or use another --out"
+                f"{p}: not a readable results part of this campaign "
+                f"({reason or type(exc).__name__}); remove it or use another --out"
             ) from None
         for row in table.to_pylist():
             if row["case_id"] not in seen:
@@ -90,16 +108,13 @@ def compact_parts(out: str | os.PathLike, rows: list[dict] | None = None) -> Non
     """
     import pyarrow.parquet as pq
 
-    from comfort_planner.io.outputs import AtomicOutputs
-
     parts_dir = Path(out, "parts")
     old = sorted(parts_dir.glob("part-*.parquet"))
     rows = read_results(out) if rows is None else rows
     table = _table(rows)
     stamp = _run_stamp()
     dest = parts_dir / f"part-{stamp}-compact.parquet"
-    with AtomicOutputs() as outs:
-        outs.add(dest, lambda f: pq.write_table(table, f))
+    _write(dest, lambda f: pq.write_table(table, f))
     for p in old:
         if p != dest:
             p.unlink()
@@ -132,13 +147,10 @@ class _Committer:
             return
         import pyarrow.parquet as pq
 
-        from comfort_planner.io.outputs import AtomicOutputs
-
         table = _table(self.pending)
         self.seq += 1
         dest = self.parts / f"part-{self.stamp}-{self.seq:06d}.parquet"
-        with AtomicOutputs() as outs:
-            outs.add(dest, lambda f: pq.write_table(table, f))
+        _write(dest, lambda f: pq.write_table(table, f))
         self.committed += len(self.pending)
         self.pending = []
         self.last = time.monotonic()
@@ -151,7 +163,73 @@ def _write_results(out: Path, rows: list[dict], spec: Spec) -> None:
     from comfort_planner.io.outputs import AtomicOutputs
 
     table = _table(rows)
-    with AtomicOutputs() as outs:
-        outs.add(out / "results.parquet", lambda f: pq.write_table(table, f))
-        outs.add(out / "results.csv", lambda f: pacsv.write_csv(table, f))
-        outs.add(out / "summary.png", lambda f: summary_figure(rows, f))
+    outputs = [
+        (out / "results.parquet", lambda f: pq.write_table(table, f)),
+        (out / "results.csv", lambda f: pacsv.write_csv(table, f)),
+        (out / "summary.png", lambda f: summary_figure(rows, f)),
+    ]
+    outs = AtomicOutputs()
+    try:
+        for dest, writer in outputs:
+            _named(dest, lambda d=dest, w=writer: outs.add(d, w))
+        _named(out, outs.commit)
+    finally:
+        outs.discard()
+
+
+def _write(dest: Path, writer) -> None:
+    """Write one file atomically; an OS error (a full disk, no permission) names it."""
+    from comfort_planner.io.outputs import AtomicOutputs
+
+    outs = AtomicOutputs()
+    try:
+        _named(dest, lambda: outs.add(dest, writer))
+        _named(dest, outs.commit)
+    finally:
+        outs.discard()
+
+
+def _named(dest: Path, action) -> None:
+    """Run ``action``; an ``OSError`` (pyarrow's "Error writing bytes … [errno 28]" names
+    no file; a temporary file's name means nothing to the user) becomes an
+    :class:`OutputError` naming ``dest``."""
+    try:
+        action()
+    except OutputError:
+        raise
+    except OSError as exc:
+        reason = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+        raise OutputError(f"{dest}: {reason}") from None
+
+
+def check_writable(out: Path) -> None:
+    """Refuse, before any case runs, an output folder where no file can be created.
+
+    Creating (and removing) a file in ``out`` and ``out/parts`` is the only test that
+    holds for root too, for whom permission bits do not apply but a read-only mount or
+    a full disk does.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The campaign's output folder (created if missing).
+
+    Raises
+    ------
+    comfort_planner.errors.OutputError
+        Naming the folder and the reason.
+    """
+    for folder in (out, out / "parts"):
+        probe = folder / f".write-test-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            try:
+                os.write(fd, b"\0" * 4096)  # a full disk refuses data, not always a name
+            finally:
+                os.close(fd)
+                probe.unlink()
+        except OSError as exc:
+            raise OutputError(
+                f"{folder}: cannot create files there ({exc.strerror or exc})"
+            ) from None

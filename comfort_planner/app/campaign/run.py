@@ -2,6 +2,27 @@
 
 :func:`run_campaign` skips the cases already recorded in the folder, submits the rest,
 commits rows as they finish and writes the merged results and ``summary.png``.
+
+What a dying worker cannot take with it
+---------------------------------------
+* Every input a case needs (its route's text, the obstacle map, the markers) reaches
+  the workers as the result of a task that returns it (:func:`_same`), not as
+  scattered data: the task's arguments stay with the scheduler, so a result lost with
+  its worker is computed again — scattered data is gone with the last worker holding
+  it, and every case depending on it was cancelled ("already forgotten").
+* A case whose worker dies is rescheduled by Dask (up to its ``allowed-failures``, 3);
+  if it still ends in an error (``KilledWorker``, a cancelled input, a lost
+  connection), the client submits it again, up to :data:`MAX_ATTEMPTS` times in all;
+  then it is recorded as a ``worker_lost`` row with the reason. Every case of the spec
+  ends as exactly one row: a committed case is never committed again.
+* With no worker in the cluster for :data:`NO_WORKER_TIMEOUT_S`, the run stops; the
+  cases not finished are reported as lost and a rerun resumes them.
+* The output folder is checked before any case runs by creating a file in it (a
+  read-only or full file system is refused up front, for root too); a write that fails
+  later (a full disk) names its file.
+* Ctrl-C: the embedded cluster's workers ignore SIGINT (the terminal sends it to the
+  whole process group; their tracebacks would flood the terminal), the client cancels
+  what is pending and closes the cluster, what finished is committed.
 """
 
 from __future__ import annotations
@@ -9,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import os
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +40,7 @@ from comfort_planner.app.campaign.results import (
     COMPACT_PARTS,
     _Committer,
     _write_results,
+    check_writable,
     compact_parts,
     read_results,
 )
@@ -40,7 +63,22 @@ from comfort_planner.errors import SpecError
 __all__ = [
     "CampaignOutcome",
     "run_campaign",
+    "MAX_ATTEMPTS",
+    "NO_WORKER_TIMEOUT_S",
 ]
+
+#: Submissions of one case from the client (each one rescheduled by Dask itself up to
+#: its ``distributed.scheduler.allowed-failures`` times when a worker dies running it)
+#: before the case is recorded as a ``worker_lost`` row.
+MAX_ATTEMPTS = 3
+#: With no worker in the cluster for this long (s), the run stops; the unfinished cases
+#: are lost for this run and resumed by the next.
+NO_WORKER_TIMEOUT_S = 120.0
+
+
+def _same(value):
+    """The task that holds a case input (see the module notes): returns its argument."""
+    return value
 
 
 def _execute(params: _Params, route, obstacles, markers=None) -> dict:
@@ -218,6 +256,7 @@ def run_campaign(
     ids = [c.case_id for c in cases]
     if out.exists() and not out.is_dir():
         raise SpecError(f"{out}: exists and is not a folder")
+    check_writable(out)  # creates it; a read-only or full file system: refused, nothing run
     lock = None
     if out.is_dir():
         lock = _Lock(out)
@@ -312,22 +351,45 @@ def _connect(workers: int | None, scheduler: str | None):
             raise SpecError(f"the Dask scheduler at {scheduler} has no workers") from exc
         return client, None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",  # scheduler, workers and their HTTP endpoints: this machine only
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.CRITICAL,
-    )
+    with _sigint_ignored():  # inherited by the worker processes started now
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",  # scheduler, workers and their HTTP endpoints: this machine only
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.CRITICAL,
+            preload=["comfort_planner.app.campaign.worker"],  # and by those restarted later
+        )
     return Client(cluster), cluster
 
 
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this process while the block runs (main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _close(client, cluster) -> None:
+    import logging
+
+    # Closing after Ctrl-C or a lost worker: whatever Dask would log about it is noise.
+    for name in [n for n in logging.root.manager.loggerDict if n.startswith("distributed")]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     with contextlib.suppress(Exception):
         client.close(timeout=10)
     if cluster is not None:
-        with contextlib.suppress(Exception):
+        with contextlib.suppress(Exception), _sigint_ignored():
             cluster.close(timeout=10)
 
 
@@ -345,53 +407,114 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
 
     from comfort_planner.verification.obstacles import load_obstacles
 
-    # Each route's text (and the obstacle map) goes to the workers once; tasks refer to it.
+    # Each input goes to the cluster once, as a task's argument (see the module notes).
+    token = uuid.uuid4().hex[:8]
+
+    def hold(value, name):
+        return client.submit(_same, value, key=f"input-{name}-{token}", pure=False)
+
     routes = {}
     for c in todo:
         if c.route.label not in routes:
-            routes[c.route.label] = _route_arg(c.route)
-    labels = list(routes)
-    scattered = client.scatter([routes[k] for k in labels], broadcast=True, hash=False)
-    route_futures = dict(zip(labels, scattered, strict=True))
+            routes[c.route.label] = hold(_route_arg(c.route), f"route-{len(routes)}")
     obstacles = None
     if spec.obstacles is not None:
-        obstacles = client.scatter(load_obstacles(spec.obstacles), broadcast=True, hash=False)
+        obstacles = hold(load_obstacles(spec.obstacles), "obstacles")
     markers = _markers(spec)
     if markers is not None:
-        markers = client.scatter([markers], broadcast=True, hash=False)[0]  # one object
-    futures = [
-        client.submit(
+        markers = hold(markers, "markers")
+    attempts: dict[str, int] = {}
+
+    def submit(case):
+        n = attempts[case.case_id] = attempts.get(case.case_id, 0) + 1
+        fut = client.submit(
             _execute,
-            c.params(),
-            route_futures[c.route.label],
+            case.params(),
+            routes[case.route.label],
             obstacles,
             markers,
-            key=f"case-{c.case_id}",
+            key=f"case-{case.case_id}-{n}-{token}",
             pure=False,
         )
-        for c in todo
-    ]
-    ran = 0
-    done = skipped
+        pending[fut] = case
+        return fut
+
+    pending: dict = {}
+    ac = as_completed([submit(c) for c in todo])
+    ran, done = 0, skipped
     if progress is not None:
         progress(done, total, failed)
+    watch = _Watchdog(client)
     try:
-        for fut in as_completed(futures):
-            try:
-                row = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: left for a rerun
-                if not lost_reasons:
-                    lost_reasons.append(f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+        while pending:
+            batch = ac.next_batch(block=False)
+            if not batch:
+                if watch.idle_too_long():
+                    if not lost_reasons:
+                        idle = f"no worker in the cluster for {NO_WORKER_TIMEOUT_S:g} s"
+                        lost_reasons.append(idle)
+                    break
+                time.sleep(0.05)
                 continue
-            finally:
-                fut.release()
-            if committer.add(row):
-                ran += 1
-                done += 1
-                failed += row["status"] != Status.OK.value
-                if progress is not None:
-                    progress(done, total, failed)
+            for fut in batch:
+                case = pending.pop(fut)
+                row = None
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker, cancelled input, ...
+                    reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+                    if attempts[case.case_id] < MAX_ATTEMPTS:
+                        ac.add(submit(case))
+                    else:
+                        row = _lost_row(case.params(), attempts[case.case_id], reason)
+                finally:
+                    fut.release()
+                if row is not None and committer.add(row):
+                    ran += 1
+                    done += 1
+                    failed += row["status"] != Status.OK.value
+                    if progress is not None:
+                        progress(done, total, failed)
     except BaseException:
-        client.cancel(futures)
+        with contextlib.suppress(Exception):
+            client.cancel(list(pending))
         raise
+    with contextlib.suppress(Exception):
+        client.cancel(list(pending))
     return ran, failed
+
+
+def _lost_row(params: _Params, attempts: int, reason: str) -> dict:
+    """The row of a case whose worker died every time it ran."""
+    row = _base_row(params)
+    row["status"] = Status.WORKER_LOST.value
+    row["error"] = (
+        f"{params.route}: the worker running it died on each of {attempts} submissions "
+        f"(last: {reason[:300]})"
+    )
+    row["worker"] = ""
+    return row
+
+
+class _Watchdog:
+    """Notices a cluster left without workers for :data:`NO_WORKER_TIMEOUT_S`."""
+
+    def __init__(self, client, every_s: float = 2.0):
+        self.client, self.every_s = client, every_s
+        self.checked = time.monotonic()
+        self.since: float | None = None
+
+    def idle_too_long(self) -> bool:
+        now = time.monotonic()
+        if now - self.checked < self.every_s:
+            return False
+        self.checked = now
+        try:
+            workers = len(self.client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - a scheduler that does not answer has no workers
+            workers = 0
+        if workers:
+            self.since = None
+            return False
+        self.since = now if self.since is None else self.since
+        return now - self.since >= NO_WORKER_TIMEOUT_S

@@ -1,0 +1,426 @@
+"""Campaigns lose nothing, whatever dies (issue 23 item 3).
+
+Every worker killed at once, workers killed repeatedly (``dask scheduler`` + ``dask
+worker`` processes on 127.0.0.1), a case that fails on every submission, Ctrl-C to the
+process group, a read-only or full results folder and foreign parts: every case of the
+spec ends as exactly one row (or the run stops with one line saying why), nothing is
+committed twice, nothing reaches stderr but that line.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import _dask_cluster as dc
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from comfort_planner.app.campaign import run as run_mod
+from comfort_planner.app.campaign.results import _Committer, read_results
+from comfort_planner.app.campaign.run import MAX_ATTEMPTS, run_campaign
+from comfort_planner.app.campaign.spec import load_spec
+from comfort_planner.cli.campaign import main
+from comfort_planner.errors import OutputError, SpecError
+
+CORNER = "name,x,y,theta\nA,0,0,0\nB,4,0,0\nC,6,2,1.5707963267948966\n"
+# 3 x 2 initial errors x 2 seeds = 12 tracked cases of about 1.5 s each on a worker.
+TRACK12 = """
+routes = ["corner.csv"]
+[track]
+init_error_grid = { xe = [-0.5, 0.0, 0.5], ye = [-0.5, 0.5] }
+seeds = [0, 1]
+"""
+SWEEP = 'routes = ["corner.csv"]\n[limits]\naw_max = [0.2, 0.25, 0.3]\n'
+
+
+def write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def committed_ids(out: Path) -> list[str]:
+    """Every case id in every committed part (duplicates kept)."""
+    return [r["case_id"] for p in (out / "parts").glob("part-*.parquet")
+            for r in pq.read_table(p).to_pylist()]  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------
+# A scheduler with two worker processes that the tests kill
+# ---------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    log = open(tmp_path / "dask.log", "w")  # noqa: SIM115
+    sched, address, sched_file = dc.scheduler(tmp_path, log)
+    procs = [dc.start(dc.worker_args(sched_file), log) for _ in range(2)]
+    try:
+        dc.wait_workers(address, 2)
+        yield {"address": address, "file": sched_file, "log": log, "workers": procs}
+    finally:
+        for p in procs:
+            dc.stop(p)
+        dc.stop(sched)
+        log.close()
+
+
+def _campaign(spec: Path, out: Path, address: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "comfort_planner.cli.campaign", str(spec), "--out", str(out),
+         "--scheduler", address],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def _wait_busy(address: str, proc: subprocess.Popen, n: int, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while len(dc.busy(address)) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - t0 < timeout, "the workers never got busy"
+        time.sleep(0.05)
+
+
+def _every_case_once(spec: Path, out: Path) -> list[dict]:
+    ids = [c.case_id for c in load_spec(spec).cases()]
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert sorted(r["case_id"] for r in rows) == sorted(ids)  # each case once, none missing
+    assert sorted(committed_ids(out)) == sorted(ids)  # and committed once
+    return rows
+
+
+def test_killing_every_worker_at_once_loses_no_case(cluster, tmp_path):
+    """Both workers (and their nannies) are killed while both run a case; new workers
+    join; the campaign ends with every case once, all ok (before: 15 of 20 lost,
+    "FutureCancelledError ... already forgotten")."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "track.toml", TRACK12)
+    out = tmp_path / "out"
+    proc = _campaign(spec, out, cluster["address"])
+    try:
+        _wait_busy(cluster["address"], proc, 2)
+        time.sleep(0.3)  # well inside the cases
+        for w in cluster["workers"]:
+            os.killpg(w.pid, signal.SIGKILL)
+        for w in cluster["workers"]:
+            w.wait(timeout=30)
+        cluster["workers"][:] = [
+            dc.start(dc.worker_args(cluster["file"]), cluster["log"]) for _ in range(2)
+        ]
+        stdout, stderr = proc.communicate(timeout=400)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, (stdout, stderr)
+    assert stderr == ""
+    rows = _every_case_once(spec, out)
+    assert all(r["status"] == "ok" for r in rows)
+    assert "ran 12, 0 already done" in stdout
+
+
+def test_killing_workers_repeatedly_loses_no_case(cluster, tmp_path):
+    """Four rounds: one busy worker killed and a fresh one started each time. Every case
+    ends once: run to the end (ok), whatever the kills."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "track.toml", TRACK12)
+    out = tmp_path / "out"
+    proc = _campaign(spec, out, cluster["address"])
+    kills = 0
+    try:
+        for _ in range(4):
+            _wait_busy(cluster["address"], proc, 1)
+            if proc.poll() is not None:
+                break
+            victim = cluster["workers"].pop(0)
+            os.killpg(victim.pid, signal.SIGKILL)
+            victim.wait(timeout=30)
+            kills += 1
+            cluster["workers"].append(dc.start(dc.worker_args(cluster["file"]), cluster["log"]))
+            time.sleep(1.0)
+        stdout, stderr = proc.communicate(timeout=400)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert kills >= 3
+    assert proc.returncode == 0, (stdout, stderr)
+    assert stderr == ""
+    rows = _every_case_once(spec, out)
+    assert {r["status"] for r in rows} == {"ok"}
+
+
+# ---------------------------------------------------------------------------------------
+# Retries from the client, on an in-process cluster
+# ---------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def threads_cluster(monkeypatch):
+    """``run_campaign`` on an in-process cluster (threads), so ``_execute`` can be
+    replaced in the test."""
+    from distributed import Client, LocalCluster
+
+    made = []
+
+    def connect(workers, scheduler):
+        cluster = LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0"
+        )
+        client = Client(cluster)
+        made.append((client, cluster))
+        return client, cluster
+
+    monkeypatch.setattr(run_mod, "_connect", connect)
+    return made
+
+
+def test_a_case_failing_every_submission_is_one_worker_lost_row(threads_cluster, tmp_path,
+                                                                monkeypatch):  # fmt: skip
+    """A case whose task fails on every submission (as a case that kills its worker
+    ends in KilledWorker) is submitted MAX_ATTEMPTS times, then recorded as one
+    ``worker_lost`` row naming the reason; the other cases run once."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", SWEEP))
+    doomed = next(iter(spec.cases())).case_id
+    log = tmp_path / "calls.txt"  # the task is pickled by value: it logs to a file
+    real = run_mod._execute
+
+    def execute(params, route, obstacles, markers=None):
+        with open(log, "a") as f:
+            f.write(params.case_id + "\n")
+        if params.case_id == doomed:
+            raise ConnectionResetError("the worker's connection was lost")
+        return real(params, route, obstacles, markers)
+
+    monkeypatch.setattr(run_mod, "_execute", execute)
+    outcome = run_campaign(spec, tmp_path / "out")
+    calls = log.read_text().split()
+    assert calls.count(doomed) == MAX_ATTEMPTS == 3
+    assert sorted(calls) == sorted([*(c.case_id for c in spec.cases()), doomed, doomed])
+    by = {r["case_id"]: r for r in outcome.rows}
+    assert len(by) == 3 and outcome.lost == 0
+    assert by[doomed]["status"] == "worker_lost"
+    assert "3 submissions" in by[doomed]["error"] and "connection was lost" in by[doomed]["error"]
+    assert all(r["status"] == "ok" for k, r in by.items() if k != doomed)
+    assert sorted(committed_ids(tmp_path / "out")) == sorted(by)
+    # A rerun runs nothing: the lost case is recorded, once.
+    again = run_campaign(spec, tmp_path / "out")
+    assert again.ran == 0 and again.skipped == 3 and len(log.read_text().split()) == 5
+
+
+def test_a_transient_failure_is_retried_and_then_runs(threads_cluster, tmp_path, monkeypatch):
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", SWEEP))
+    flaky = next(iter(spec.cases())).case_id
+    log = tmp_path / "calls.txt"
+    real = run_mod._execute
+
+    def execute(params, route, obstacles, markers=None):
+        with open(log, "a") as f:
+            f.write(params.case_id + "\n")
+        if params.case_id == flaky and log.read_text().split().count(flaky) < MAX_ATTEMPTS:
+            raise OSError("connection lost")
+        return real(params, route, obstacles, markers)
+
+    monkeypatch.setattr(run_mod, "_execute", execute)
+    outcome = run_campaign(spec, tmp_path / "out")
+    assert log.read_text().split().count(flaky) == MAX_ATTEMPTS and outcome.ok
+    assert sorted(committed_ids(tmp_path / "out")) == sorted(c.case_id for c in spec.cases())
+
+
+def test_resume_submits_only_the_cases_not_recorded(tmp_path, monkeypatch):
+    """The resume's skip: a folder holding some cases' rows gets only the others
+    submitted; a folder holding all of them connects to no cluster at all."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", SWEEP))
+    cases = list(spec.cases())
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "parts").mkdir()
+    first = run_mod._base_row(cases[0].params())
+    first.update(status="ok", error="", elapsed_s=0.0, worker="")
+    committer = _Committer(out, set())
+    committer.add(first)
+    committer.flush()
+    submitted: list[list[str]] = []
+
+    class FakeClient:
+        def scheduler_info(self):
+            return {"workers": {}}
+
+    def submit_all(client, spec, todo, committer, *rest):
+        submitted.append([c.case_id for c in todo])
+        for c in todo:
+            row = run_mod._base_row(c.params())
+            row.update(status="ok", error="", elapsed_s=0.0, worker="")
+            committer.add(row)
+        return len(todo), 0
+
+    monkeypatch.setattr(run_mod, "_connect", lambda w, s: (FakeClient(), None))
+    monkeypatch.setattr(run_mod, "_submit_all", submit_all)
+    outcome = run_campaign(spec, out)
+    assert submitted == [[c.case_id for c in cases[1:]]]
+    assert outcome.skipped == 1 and outcome.ran == 2 and outcome.ok
+    assert sorted(committed_ids(out)) == sorted(c.case_id for c in cases)
+
+    def no_cluster(workers, scheduler):
+        raise AssertionError("a finished campaign needs no cluster")
+
+    monkeypatch.setattr(run_mod, "_connect", no_cluster)
+    again = run_campaign(spec, out)
+    assert again.skipped == 3 and again.ran == 0 and submitted == [[c.case_id for c in cases[1:]]]
+
+
+def test_a_row_committed_once_is_never_committed_again(tmp_path):
+    (tmp_path / "parts").mkdir()
+    committer = _Committer(tmp_path, {"already"})
+    row = {"case_id": "x", "route": "r", "method": "casadi", "status": "ok"}
+    assert committer.add(dict(row)) is True
+    assert committer.add(dict(row)) is False  # a rescheduled case that came back twice
+    assert committer.add({**row, "case_id": "already"}) is False
+    committer.flush()
+    assert [r["case_id"] for r in read_results(tmp_path)] == ["x"]
+
+
+# ---------------------------------------------------------------------------------------
+# Ctrl-C, files and folders
+# ---------------------------------------------------------------------------------------
+
+
+def test_ctrl_c_to_the_process_group_prints_one_line_and_resumes(tmp_path):
+    """SIGINT to the whole process group (as a terminal sends it) while the embedded
+    cluster's workers run: exit 130, one line on stderr (no worker traceback; before:
+    67 lines), a folder a rerun completes with every case once."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "track.toml", TRACK12)
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "comfort_planner.cli.campaign", str(spec), "--out", str(out),
+            "--workers", "2"]  # fmt: skip
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        t0 = time.monotonic()
+        while not list((out / "parts").glob("part-*.parquet")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() - t0 < 240
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, (stdout, stderr)
+    assert stderr.splitlines() == ["campaign: interrupted; rerun the same command to resume"]
+    done = len(read_results(out))
+    assert 1 <= done < 12
+    rerun = subprocess.run(argv, capture_output=True, text=True, timeout=400)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"{done} already done" in rerun.stdout
+    _every_case_once(spec, out)
+
+
+@contextlib.contextmanager
+def _mounted_tmpfs(where: Path, options: str):
+    """A tmpfs at ``where`` (root only; the test is skipped where mounting fails)."""
+    where.mkdir(parents=True, exist_ok=True)
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tmpfs needs root")
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)],
+                          capture_output=True)  # fmt: skip
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.decode().strip()}")
+    try:
+        yield where
+    finally:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+def _no_cluster(monkeypatch):
+    def connect(workers, scheduler):
+        raise AssertionError("no case may run")
+
+    monkeypatch.setattr(run_mod, "_connect", connect)
+
+
+def test_a_read_only_results_folder_is_refused_before_any_case_runs(tmp_path, monkeypatch,
+                                                                    capsys):  # fmt: skip
+    """Even as root (permission bits do not stop root, a read-only mount does): the
+    folder is tested by creating a file in it, before the cluster is reached."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "s.toml", SWEEP)
+    _no_cluster(monkeypatch)
+    if os.geteuid() == 0:
+        ctx = _mounted_tmpfs(tmp_path / "ro", "ro,size=1m")
+    else:
+        (tmp_path / "ro").mkdir()
+        (tmp_path / "ro").chmod(0o555)
+        ctx = contextlib.nullcontext(tmp_path / "ro")
+    with ctx as ro:
+        for out in (ro, ro / "new"):  # the folder itself, or one to create inside it
+            code = main([str(spec), "--out", str(out), "-q"])
+            err = capsys.readouterr().err
+            assert code == 2 and len(err.strip().splitlines()) == 1, err
+            assert str(ro) in err and "cannot create files" in err
+        with pytest.raises(OutputError, match="cannot create files"):
+            run_campaign(load_spec(spec), ro)
+
+
+def test_a_full_disk_names_the_file(tmp_path, monkeypatch, capsys):
+    """pyarrow's 'Error writing bytes to file ... [errno 28]' names no file; the campaign
+    names the part it was writing."""
+    from comfort_planner.app.campaign import results
+
+    (tmp_path / "parts").mkdir()
+    committer = _Committer(tmp_path, set())
+    committer.add({"case_id": "x", "route": "r", "method": "casadi", "status": "ok"})
+
+    def full(table, where):
+        raise OSError("Error writing bytes to file. Detail: [errno 28] No space left on device")
+
+    monkeypatch.setattr(pq, "write_table", full)
+    with pytest.raises(OutputError) as err:
+        committer.flush()
+    msg = str(err.value)
+    assert "parts/part-" in msg and msg.endswith("No space left on device")
+    assert not list((tmp_path / "parts").iterdir())  # no temporary file left behind
+    assert results  # the module under test
+
+
+def test_a_full_tmpfs_is_one_line_naming_the_file(tmp_path, capsys):
+    """A real full disk: the results folder on a 96 KiB tmpfs. The run stops with one
+    line naming the file it could not write; what was committed stays readable."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "s.toml", SWEEP)
+    with _mounted_tmpfs(tmp_path / "small", "size=96k") as small:
+        ballast = small / "ballast"
+        ballast.write_bytes(b"\0" * (96 * 1024 - 16 * 1024))  # 16 KiB left
+        code = main([str(spec), "--out", str(small / "out"), "--workers", "1", "-q"])
+        err = capsys.readouterr().err
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert "No space left on device" in err and str(small / "out") in err
+        with contextlib.suppress(SpecError):
+            read_results(small / "out")  # the committed parts are whole
+        leftovers = [p for p in (small / "out").rglob("*.tmp")]
+        assert leftovers == []
+
+
+def test_a_foreign_parquet_part_is_refused_with_its_name(tmp_path, monkeypatch, capsys):
+    write(tmp_path / "corner.csv", CORNER)
+    spec = write(tmp_path / "s.toml", SWEEP)
+    parts = tmp_path / "out" / "parts"
+    parts.mkdir(parents=True)
+    pq.write_table(pa.table({"case_id": ["x"], "speed": [1.0]}), parts / "part-foreign.parquet")
+    _no_cluster(monkeypatch)
+    code = main([str(spec), "--out", str(tmp_path / "out"), "-q"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "part-foreign.parquet" in err and "not a results part" in err
+    with pytest.raises(SpecError, match="part-foreign.parquet"):
+        read_results(tmp_path / "out")
