@@ -387,9 +387,10 @@ def segments_from_waypoints(
     """Segments between the waypoints the trajectory passes, in order.
 
     The trajectory must start within ``tol_m`` of the first waypoint, end within
-    ``tol_m`` of the last, and pass every interior waypoint within ``tol_m``, in order;
-    the row closest to waypoint k (on the first approach after waypoint k - 1) starts
-    segment k.
+    ``tol_m`` of the last, and pass every interior waypoint within ``tol_m``, in order,
+    the distance taken to the chords joining consecutive rows (at a coarse step no row
+    need come close); the first row at or after the point of the chord closest to
+    waypoint k (on the first approach after waypoint k - 1) starts segment k.
 
     Parameters
     ----------
@@ -439,16 +440,34 @@ def segments_from_waypoints(
     n = len(x)
     check(0, slice(0, 1), "does not start at")
     check(len(xy) - 1, slice(n - 1, n), "does not end at")
+    # Interior waypoints are passed by the motion between samples: the distance is taken
+    # to each chord joining two samples (at a coarse step no sample need come close).
+    x0, y0, dx, dy = x[:-1], y[:-1], np.diff(x), np.diff(y)
+    length2 = dx * dx + dy * dy
     starts = [0]
     for k in range(1, len(xy) - 1):
         lo = starts[-1]
-        d = check(k, slice(lo, n), "does not pass")
-        first = int(np.flatnonzero(d <= tol_m)[0])
+        w = ((xy[k, 0] - x0[lo:]) * dx[lo:] + (xy[k, 1] - y0[lo:]) * dy[lo:]) / np.where(
+            length2[lo:] > 0.0, length2[lo:], 1.0
+        )
+        w = np.clip(w, 0.0, 1.0)
+        d = np.hypot(x0[lo:] + w * dx[lo:] - xy[k, 0], y0[lo:] + w * dy[lo:] - xy[k, 1])
+        near = np.flatnonzero(d <= tol_m)
+        if not near.size:
+            i = int(np.argmin(d))
+            raise TrajectoryCSVError(
+                table.source,
+                f"the trajectory does not pass waypoint {labels[k]} ({xy[k, 0]:g}, "
+                f"{xy[k, 1]:g}) m within {tol_m:g} m (closest {d[i]:.3g} m at t = "
+                f"{t[lo + i] + w[i] * (t[lo + i + 1] - t[lo + i]):.6g} s)",
+            )
+        first = int(near[0])
         last = first
         while last + 1 < d.size and d[last + 1] <= tol_m:
             last += 1
-        i = first + int(np.argmin(d[first : last + 1]))
-        start = lo + max(i, 1)
+        j = first + int(np.argmin(d[first : last + 1]))  # the chord closest to it
+        # The segment starts at the first sample at or after the closest point.
+        start = max(lo + j + (1 if w[j] > 0.0 else 0), lo + 1)
         if start >= n - 1:  # every segment needs rows of its own, the last one too
             raise TrajectoryCSVError(
                 table.source,
