@@ -381,3 +381,21 @@ def test_gyro_call_order_and_combinations_are_checked():
     late.predict(np.array([0.05]), np.array([0.05]))
     with pytest.raises(RuntimeError, match="before the first predict"):
         late.observe(0.05, np.array([[0.05, 0.0, 0.0]]), rng)
+
+
+def test_the_gate_accepts_exactly_the_detections_within_the_chi_square_quantile():
+    """Detections ever further from the marker, one filter each: accepted exactly while
+    d² ≤ χ²₂(0.999) = 13.8, and several lie between the gate and ten times it (a gate
+    ×10 would accept them; issue 23 item 4)."""
+    gate = EKFParameters().gate
+    d2s, accepted = [], []
+    for lateral in np.linspace(0.0, 0.5, 26):
+        ekf, _, marker, _ = _chair_before_marker(err_long=0.0, err_lat=0.0)
+        assert ekf.params.gate == gate
+        ekf.update(_reading(0.05, [[marker.y + lateral]], age=0.02))
+        d2s.append(float(ekf.log.d2[0]))
+        accepted.append(bool(ekf.log.accepted[0]))
+    d2s, accepted = np.array(d2s), np.array(accepted)
+    assert np.array_equal(accepted, d2s <= gate)
+    assert accepted.sum() >= 5 and ((d2s > gate) & (d2s < 10 * gate)).sum() >= 5
+    assert np.all(np.diff(d2s) > 0)  # the further, the less likely

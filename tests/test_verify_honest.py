@@ -376,17 +376,17 @@ def test_segment_aw_counts_each_piece_once_and_the_boundary_pieces_at_most():
     wholly (at their smaller end value) or not at all, whichever gives the smaller a_w."""
     t = np.arange(10.0)
     seg = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2, 2])
-    sq = np.array([1.0, 1.0, 1.0, 9.0, 4.0, 4.0, 4.0, 0.0, 0.0, 0.0])
-    piece = 0.5 * (sq[1:] + sq[:-1])
-    low = np.minimum(sq[1:], sq[:-1])
+    sq = np.array([2.0, 1.0, 5.0, 9.0, 4.0, 6.0, 6.0, 0.0, 0.0, 0.0])
+    piece = 0.5 * (sq[1:] + sq[:-1])  # 1.5, 3, 7, 6.5, 5, 6, 3, 0, 0
+    low = np.minimum(sq[1:], sq[:-1])  # 1, 1, 5, 4, 4, 6, 0, 0, 0
     got = dict(checks._segment_aw(t, seg, piece, low, 1.0))
-    # segment 0: own mean 1; with piece 2 (low 1): still 1.
-    assert got[0] == pytest.approx(1.0)
-    # segment 1: own (6.5 + 4)/2 = 5.25; with piece 2 (low 1): 11.5/3; with piece 5
-    # (low 4): 14.5/3; both: 15.5/4 = 3.875 -> the smallest is 11.5/3 = 3.833.
-    assert got[1] == pytest.approx(math.sqrt(11.5 / 3))
-    # segment 2: own (2 + 0 + 0)/3; with piece 5 (low 4): 6/4 -> 2/3.
-    assert got[2] == pytest.approx(math.sqrt(2.0 / 3.0))
+    # segment 0: own pieces 0, 1: 4.5 / 2; with piece 2 (low 5): 9.5 / 3 -> 2.25.
+    assert got[0] == pytest.approx(1.5)
+    # segment 1: own pieces 3, 4: 11.5 / 2; with piece 2 (low 5): 16.5 / 3; with piece 5
+    # (low 6): 17.5 / 3; both: 22.5 / 4 -> the smallest is 16.5 / 3 = 5.5.
+    assert got[1] == pytest.approx(math.sqrt(5.5))
+    # segment 2: own pieces 6, 7, 8: 3 / 3; with piece 5 (low 6): 9 / 4 -> 1.
+    assert got[2] == pytest.approx(1.0)
     # One sample in a segment: only the boundary pieces give it a window.
     seg1 = np.array([0, 0, 0, 0, 0, 1, 2, 2, 2, 2])
     got1 = dict(checks._segment_aw(t, seg1, piece, low, 1.0))

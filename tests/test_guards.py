@@ -1,0 +1,150 @@
+"""Tests that catch a broken guard (issue 23 item 4).
+
+Each test here fails when one of the hand mutations that used to survive is applied:
+CasADi's own certification disabled, the sizing coordinate limit ×10, the tracker
+verdict's error bound ×10 and its a_w tolerance ×10 (the verdict is called on a
+synthetic run, at the documented defaults, so the thresholds are all that is tested).
+The others live with their subject: the campaign resume's skip
+(``test_campaign_resilience.py``), the rest-at-start tolerance ×10 and the per-segment
+window off by one (``test_verify_honest.py``), the EKF gate ×10 (``test_smc_ekf.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from comfort_planner.errors import PlanningError, SizeError
+from comfort_planner.io import sizing
+from comfort_planner.limits import Limits
+from comfort_planner.paths.smooth import smooth_path_from_poses
+from comfort_planner.timing.casadi import CasadiTiming
+from comfort_planner.verification import checks
+from smc.track import TrackResult
+from smc.verdict import TrackThresholds
+
+# --------------------------------------------------------------------------- CasADi
+
+
+@pytest.fixture(scope="module")
+def short_path():
+    return smooth_path_from_poses([[0.0, 0.0], [3.0, 0.0]], [0.0, 0.0])
+
+
+def _failing(monkeypatch):
+    """The independent verification answers "peak speed exceeded" for any trajectory."""
+    bad = checks.Verification((checks.Check("peak speed", 9.0, 1.5, False, "AB", 1.0),))
+    monkeypatch.setattr(checks, "_verify", lambda *a, **k: bad)
+    checks._VERDICTS.clear()
+
+
+def test_casadi_certifies_its_own_result(short_path, monkeypatch):
+    """``CasadiTiming.parameterize`` itself (not only time_parameterize) refuses a
+    trajectory the independent verification fails: ``if certify:`` → ``if False:`` in
+    timing/casadi.py makes this test fail."""
+    _failing(monkeypatch)
+    with pytest.raises(PlanningError) as err:
+        CasadiTiming().parameterize(short_path, Limits())
+    assert err.value.status == "limits" and "peak speed 9 > 1.5" in str(err.value)
+    flagged = CasadiTiming(certify=False).parameterize(short_path, Limits())
+    assert flagged.info["verified"] is False
+    monkeypatch.undo()
+    checks._VERDICTS.clear()
+    good = CasadiTiming().parameterize(short_path, Limits())
+    assert good.info["verified"] is True
+
+
+def test_time_parameterize_certify_false_is_honoured_by_casadi(short_path, monkeypatch):
+    """``certify=False`` used to raise with the default CasADi method (its own
+    certification ran anyway): now flagged, not refused."""
+    from comfort_planner import time_parameterize
+
+    _failing(monkeypatch)
+    with pytest.raises(PlanningError):
+        time_parameterize(short_path, Limits())
+    traj = time_parameterize(short_path, Limits(), certify=False)
+    assert traj.info["certified"] is False and traj.info["verified"] is False
+    method = CasadiTiming()
+    time_parameterize(short_path, Limits(), method, certify=False)
+    assert method.certify is True  # the caller's object is left as it was
+
+
+# --------------------------------------------------------------------------- sizing
+
+
+def test_the_coordinate_limit_is_2_to_the_23_metres_exactly():
+    """×10 (or ÷10) on MAX_ABS_COORDINATE_M makes this fail: the bound is where the float
+    spacing passes 1e-9 m."""
+    edge = 2.0**23
+    assert sizing.MAX_ABS_COORDINATE_M == edge
+    sizing.check_coordinates([edge, -edge, 0.0])  # inclusive
+    assert np.spacing(np.nextafter(edge, 0.0)) < sizing.COORDINATE_RESOLUTION_M
+    assert np.spacing(edge) > sizing.COORDINATE_RESOLUTION_M
+    for beyond in (np.nextafter(edge, math.inf), 1.5 * edge, -3.0 * edge, 1e300):
+        with pytest.raises(SizeError, match="too large"):
+            sizing.check_coordinates([0.0, beyond])
+    with pytest.raises(SizeError):
+        sizing.check_coordinates([0.0, math.nan])
+
+
+def test_plan_refuses_a_route_beyond_the_coordinate_limit(tmp_path, capsys):
+    from comfort_planner.cli.plan import main
+
+    for offset, code in ((8.0e6, 0), (1.2 * 2.0**23, 2)):
+        f = tmp_path / "far.csv"
+        f.write_text(f"name,x,y,theta\nA,{offset!r},0,0\nB,{offset + 3.0!r},0,0\n")
+        assert main([str(f)]) == code
+        err = capsys.readouterr().err
+        assert (code == 0) == (err == ""), err
+
+
+# --------------------------------------------------------------------------- verdict
+
+
+def _run(error_after_settling: float, tracked_aw: float) -> SimpleNamespace:
+    """A tracked run (as ``TrackResult.verdict`` reads it): settles at 2 s, then its
+    largest |ye| is ``error_after_settling`` m; its tracked a_w is ``tracked_aw``."""
+    t = np.arange(0.0, 20.0, 0.05)
+    xe = np.where(t < 2.0, 0.3 * (1 - t / 2.0), 0.0)
+    ye = np.where(t < 2.0, 0.3 * (1 - t / 2.0), 0.0)
+    ye[(t > 10.0) & (t < 10.2)] = error_after_settling  # an excursion after settling
+    return SimpleNamespace(
+        simulation=SimpleNamespace(t=t, xe=xe[None, :], ye=ye[None, :]),
+        options=SimpleNamespace(
+            settle_threshold=0.05, thresholds=TrackThresholds(), k_factor=1.4, init_error=(1,)
+        ),
+        table_metrics=SimpleNamespace(a_w=tracked_aw),
+    )
+
+
+def test_the_verdict_error_bound_is_6_5_cm():
+    """Default thresholds: an excursion of 7 cm after settling is outside (×10 on the
+    bound would pass it), 6 cm is inside."""
+    th = TrackThresholds()
+    assert th.error_after_settling_m == 0.065
+    bad = TrackResult.verdict(_run(0.07, 0.2))
+    assert not bad.ok and bad.reasons == ("error after settling 0.0700 m above 0.065 m",)
+    assert TrackResult.verdict(_run(0.06, 0.2)).ok
+
+
+def test_the_verdict_aw_tolerance_is_10_percent():
+    """Default thresholds: a tracked a_w 11 % over 0.31 is outside (×10 on the tolerance
+    would pass it), 9 % over is inside."""
+    th = TrackThresholds()
+    assert th.aw_max == 0.31 and th.aw_tolerance == 0.10
+    bad = TrackResult.verdict(_run(0.0, 0.31 * 1.11))
+    assert not bad.ok and len(bad.reasons) == 1 and "tracked a_w 0.344" in bad.reasons[0]
+    assert "0.31 m/s² + 10 % = 0.341" in bad.reasons[0]
+    assert TrackResult.verdict(_run(0.0, 0.31 * 1.09)).ok
+
+
+def test_the_verdict_settling_time_bound():
+    th = TrackThresholds()
+    assert th.settle_time_s == 15.0
+    late = _run(0.0, 0.2)
+    late.simulation.xe[0, :] = np.where(late.simulation.t < 16.0, 0.3, 0.0)
+    res = TrackResult.verdict(late)
+    assert not res.ok and "later than 15 s" in res.reasons[0]
