@@ -501,6 +501,10 @@ class MarkerEKF:
         self.reset(np.zeros((1, 3)))
 
     # ---------------------------------------------------------------- protocol
+    def _within_gate(self, d2: np.ndarray) -> np.ndarray:
+        """Detections whose squared Mahalanobis distance passes the gate, χ²₂(p)."""
+        return d2 <= self._gate
+
     def reset(self, pose0: np.ndarray) -> None:
         """Start from ``pose0`` (B, 3) with covariance diag(initial_std²).
 
@@ -833,7 +837,7 @@ class MarkerEKF:
                     P_use = self._P + (alpha - 1.0)[:, None, None] * self._Q
                 Hb, nut, Rb = H[rows, bst], nu[rows, bst], R[rows, bst]
                 Sb, d2t = _mahalanobis(Hb, Rb, nut, P_use)
-                acc = todo & (d2t <= self._gate)
+                acc = todo & self._within_gate(d2t)
                 used[rows[acc], bst[acc]] = True
                 K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)  # P Hᵀ S⁻¹
                 x_new = self._x + (K @ nut[..., None])[..., 0]
@@ -938,7 +942,7 @@ class MarkerEKF:
         d2t = d2[rows, bst]
         # likelihood ratio of the two detections under the same prior: exp((d²_old − d²)/2)
         margin = 2.0 * math.log(self.params.retract_ratio)
-        ok = cand & (bst == self._snap_marker) & (d2t <= self._gate)
+        ok = cand & (bst == self._snap_marker) & self._within_gate(d2t)
         # neither decisively better: both dropped, the state is the replayed prior
         amb = ok & (np.abs(d2t - self._snap_d2) <= margin)
         ok &= d2t < self._snap_d2 - margin
@@ -969,7 +973,7 @@ class MarkerEKF:
         _, d2m = _mahalanobis(H, R, nu, p_max[:, None])
         d2m = np.where(used, np.inf, d2m)
         # a detection outside the gate is associated against the widest prior
-        bst = np.where(hi & (d2t > self._gate), np.argmin(d2m, axis=1), bst)
+        bst = np.where(hi & ~self._within_gate(d2t), np.argmin(d2m, axis=1), bst)
         Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
         lo, up = np.zeros(bst.shape), np.full(bst.shape, math.log(amax))
         for _ in range(30):  # bisection on log α (d² decreases monotonically with α)

@@ -405,8 +405,7 @@ class CasadiTiming:
             "start": start.as_dict(),
             "end": None if end is None else end.as_dict(),
         }
-        certify = self.certify and aw_prior == (0.0, 0.0)
-        info["verified"] = certify
+        info["verified"] = self._certifies(aw_prior)
         traj = Trajectory(
             path=path,
             profile=profile,
@@ -417,11 +416,20 @@ class CasadiTiming:
             start=start,
             end=end,
         )
-        if certify:
-            from comfort_planner.verification.checks import certify as certify_or_raise
-
-            certify_or_raise(traj)
+        if info["verified"]:
+            self._certify(traj)
         return traj
+
+    def _certifies(self, aw_prior: tuple[float, float]) -> bool:
+        """Whether the result is certified here: asked for, and not a re-planned tail
+        (whose first segment's a_w holds only with the part already driven)."""
+        return self.certify and aw_prior == (0.0, 0.0)
+
+    def _certify(self, traj: Trajectory) -> None:
+        """The independent verification of the result, or :class:`PlanningError`."""
+        from comfort_planner.verification.checks import certify as certify_or_raise
+
+        certify_or_raise(traj)
 
 
 def _shrunk(limits: Limits, margin: float) -> Limits:

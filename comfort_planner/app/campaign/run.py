@@ -261,9 +261,8 @@ def run_campaign(
     if out.is_dir():
         lock = _Lock(out)
     try:
-        done_rows = read_results(out) if out.is_dir() else []
+        done_rows, todo = _resume(cases, out)
         done = {r["case_id"] for r in done_rows}
-        todo = [c for c in cases if c.case_id not in done]
         skipped = len(cases) - len(todo)
         ran, lost, interrupted, n_workers = 0, 0, False, 0
         lost_reasons: list[str] = []
@@ -325,6 +324,14 @@ def run_campaign(
     finally:
         if lock is not None:
             lock.release()
+
+
+def _resume(cases: list, out: Path) -> tuple[list[dict], list]:
+    """The rows already committed in ``out`` and the cases of ``cases`` not among them
+    (in spec order): a resumed campaign runs only those."""
+    done_rows = read_results(out) if out.is_dir() else []
+    done = {r["case_id"] for r in done_rows}
+    return done_rows, [c for c in cases if c.case_id not in done]
 
 
 def _connect(workers: int | None, scheduler: str | None):

@@ -1,0 +1,165 @@
+"""Mutation testing of the functions that hold the toolkit's promises, with mutmut.
+
+    pip install -e '.[mutation]'
+    python benchmarks/mutation.py            # every promise below (~1-2 h CPU on 2 cores)
+    python benchmarks/mutation.py sizing     # one of them
+    python benchmarks/mutation.py --report   # the table of the last run, no new run
+
+mutmut (``[tool.mutmut]`` in pyproject.toml: the files, and the test files that may kill
+their mutants) copies the source to ``mutants/``, mutates one function at a time
+(operators, numbers, comparisons, arguments, strings) and runs the tests that call that
+function; a mutant is *killed* when one of them fails or times out. Only the functions
+listed in :data:`PROMISES` are mutated — the guards, checks and verdicts — not the
+whole modules. Mutants listed in :data:`EQUIVALENT` change nothing observable (each
+with the reason); they are left out of the score. Prints one row per promise: mutants,
+killed, survived, equivalent, score = killed / (mutants − equivalent), and the
+surviving ones by name (``mutmut show NAME`` prints the diff).
+
+Not part of the test suite (it runs the selected tests once per mutant).
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Promise -> the functions that hold it, as mutmut names them
+#: (``module.x_function`` or ``module.xǁClassǁmethod``).
+PROMISES: dict[str, tuple[str, ...]] = {
+    "verification": (
+        "comfort_planner.verification.checks.x_verify_samples",
+        "comfort_planner.verification.checks.x__judge",
+        "comfort_planner.verification.checks.x__unresolved",
+        "comfort_planner.verification.checks.x__segment_labels",
+        "comfort_planner.verification.checks.x__real_array",
+        "comfort_planner.verification.checks.x__pair",
+        "comfort_planner.verification.checks.x__end_windows",
+        "comfort_planner.verification.checks.x__heading_check",
+        "comfort_planner.verification.checks.x__segment_aw",
+        "comfort_planner.verification.checks.x__divided_difference",
+        "comfort_planner.verification.checks.x__recompute",
+        "comfort_planner.verification.checks.x_verify",
+        "comfort_planner.verification.checks.x_certify",
+    ),
+    "sizing": (
+        "comfort_planner.io.sizing.x_check_coordinates",
+        "comfort_planner.io.sizing.x_check_grid",
+        "comfort_planner.io.sizing.x_check_samples",
+        "comfort_planner.io.sizing.x_check_trip",
+        "comfort_planner.io.sizing.x_check_vertices",
+        "comfort_planner.io.sizing.x_check_nesting",
+    ),
+    "inputs": (
+        "comfort_planner.io.inputs.x_read_input_text",
+        "comfort_planner.io.inputs.x_parse_number",
+    ),
+    "casadi certification": (
+        "comfort_planner.timing.casadi.xǁCasadiTimingǁ_certifies",
+        "comfort_planner.timing.casadi.xǁCasadiTimingǁ_certify",
+    ),
+    "tracker verdict": (
+        "smc.verdict.xǁTrackThresholdsǁ__post_init__",
+        "smc.track.xǁTrackResultǁverdict",
+    ),
+    "campaign resume": (
+        "comfort_planner.app.campaign.run.x__resume",
+        "comfort_planner.app.campaign.results.xǁ_Committerǁadd",
+    ),
+    "EKF gate": ("smc.ekf.xǁMarkerEKFǁ_within_gate",),
+}
+
+#: Mutants that change nothing a caller can observe, with the reason (left out of the
+#: score). Filled from the surviving mutants of a full run, each read by hand.
+EQUIVALENT: dict[str, str] = {}
+
+
+def _patterns(names: list[str]) -> list[str]:
+    return [f"{f}__mutmut_*" for name in names for f in PROMISES[name]]
+
+
+def _statuses() -> dict[str, int | None]:
+    """Exit code of every mutant mutmut has run (``mutants/**/*.meta``)."""
+    out: dict[str, int | None] = {}
+    for meta in (ROOT / "mutants").rglob("*.meta"):
+        data = json.loads(meta.read_text())
+        out.update(data.get("exit_code_by_key", {}))
+    return out
+
+
+def _status(code: int | None) -> str:
+    """mutmut's own reading of a mutant's exit code, folded into killed (a test failed,
+    timed out or crashed), survived, no tests (no selected test calls it) and not run."""
+    from mutmut.stats import status_by_exit_code
+
+    status = status_by_exit_code[code]
+    if status in ("killed", "timeout", "segfault", "caught by type check"):
+        return "killed"
+    if status in ("survived", "no tests"):
+        return status
+    return "not run"  # not checked, skipped, interrupted, suspicious: run it again
+
+
+def report(names: list[str]) -> int:
+    statuses = _statuses()
+    rows = []
+    survivors = []
+    for name in names:
+        keys = [k for k in statuses if any(fnmatch.fnmatchcase(k, p) for p in _patterns([name]))]
+        counts = {"killed": 0, "survived": 0, "no tests": 0, "not run": 0, "equivalent": 0}
+        for k in keys:
+            s = _status(statuses[k])
+            if s == "survived" and k in EQUIVALENT:
+                s = "equivalent"
+            counts[s] += 1
+            if s in ("survived", "no tests"):
+                survivors.append(f"{s:9s} {k}")
+        judged = len(keys) - counts["equivalent"] - counts["not run"]
+        score = 100.0 * counts["killed"] / judged if judged else float("nan")
+        rows.append((name, len(keys), counts, score))
+    print("| promise | mutants | killed | survived | no tests | equivalent | score |")
+    print("|---|---|---|---|---|---|---|")
+    for name, n, c, score in rows:
+        print(f"| {name} | {n} | {c['killed']} | {c['survived']} | {c['no tests']} | "
+              f"{c['equivalent']} | {score:.1f} % |")  # fmt: skip
+    total = sum(r[1] for r in rows)
+    killed = sum(r[2]["killed"] for r in rows)
+    equivalent = sum(r[2]["equivalent"] for r in rows)
+    not_run = sum(r[2]["not run"] for r in rows)
+    judged = total - equivalent - not_run
+    print(f"| all | {total} | {killed} | | | {equivalent} | "
+          f"{100.0 * killed / judged if judged else float('nan'):.1f} % |")  # fmt: skip
+    if survivors:
+        print("\nnot killed (mutmut show NAME for the diff):")
+        print("\n".join(f"  {s}" for s in sorted(survivors)))
+    if EQUIVALENT:
+        print("\nequivalent (left out of the score):")
+        for k, why in sorted(EQUIVALENT.items()):
+            print(f"  {k}: {why}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("promise", nargs="*", choices=list(PROMISES), help="default: all")
+    ap.add_argument("--report", action="store_true", help="only print the last run's table")
+    ap.add_argument("--max-children", type=int, default=2, help="mutants run at once")
+    args = ap.parse_args(argv)
+    names = list(args.promise) or list(PROMISES)
+    if not args.report:
+        mutmut = Path(sys.executable).with_name("mutmut")
+        cmd = [str(mutmut), "run", "--max-children", str(args.max_children), *_patterns(names)]
+        done = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL)
+        if done.returncode != 0:
+            print(f"mutmut exited {done.returncode}", file=sys.stderr)
+            return done.returncode
+    return report(names)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
