@@ -39,11 +39,15 @@ PROMISES: dict[str, tuple[str, ...]] = {
         "comfort_planner.verification.checks.x__segment_labels",
         "comfort_planner.verification.checks.x__real_array",
         "comfort_planner.verification.checks.x__pair",
+        "comfort_planner.verification.checks.xǁ_Bookǁadd",
+        "comfort_planner.verification.checks.xǁ_Bookǁplace",
+        "comfort_planner.verification.checks.x__peak_checks",
         "comfort_planner.verification.checks.x__end_windows",
+        "comfort_planner.verification.checks.x__boundary_checks",
+        "comfort_planner.verification.checks.x__interior_checks",
         "comfort_planner.verification.checks.x__heading_check",
         "comfort_planner.verification.checks.x__segment_aw",
         "comfort_planner.verification.checks.x__divided_difference",
-        "comfort_planner.verification.checks.x__recompute",
         "comfort_planner.verification.checks.x_verify",
         "comfort_planner.verification.checks.x_certify",
     ),
@@ -146,17 +150,23 @@ def report(names: list[str]) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("promise", nargs="*", choices=list(PROMISES), help="default: all")
+    ap.add_argument("promise", nargs="*", help=f"default: all of {', '.join(PROMISES)}")
     ap.add_argument("--report", action="store_true", help="only print the last run's table")
     ap.add_argument("--max-children", type=int, default=2, help="mutants run at once")
     args = ap.parse_args(argv)
+    unknown = [p for p in args.promise if p not in PROMISES]
+    if unknown:
+        ap.error(f"unknown promise {unknown[0]!r}; known: {', '.join(PROMISES)}")
     names = list(args.promise) or list(PROMISES)
     if not args.report:
         mutmut = Path(sys.executable).with_name("mutmut")
         cmd = [str(mutmut), "run", "--max-children", str(args.max_children), *_patterns(names)]
-        done = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL)
+        log = ROOT / "mutants" / "mutmut-run.log"
+        log.parent.mkdir(exist_ok=True)
+        with open(log, "w") as f:  # mutmut's own progress and errors
+            done = subprocess.run(cmd, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
         if done.returncode != 0:
-            print(f"mutmut exited {done.returncode}", file=sys.stderr)
+            print(f"mutmut exited {done.returncode}; see {log}", file=sys.stderr)
             return done.returncode
     return report(names)
 

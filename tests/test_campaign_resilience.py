@@ -162,15 +162,15 @@ def test_killing_workers_repeatedly_loses_no_case(cluster, tmp_path):
 
 @pytest.fixture
 def threads_cluster(monkeypatch):
-    """``run_campaign`` on an in-process cluster (threads), so ``_execute`` can be
-    replaced in the test."""
+    """``run_campaign`` on an in-process cluster, so ``_execute`` can be replaced in the
+    test; one thread (the CasADi solver cache is not shared between threads)."""
     from distributed import Client, LocalCluster
 
     made = []
 
     def connect(workers, scheduler):
         cluster = LocalCluster(
-            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0"
+            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
         )
         client = Client(cluster)
         made.append((client, cluster))

@@ -727,19 +727,47 @@ def _judge(t, x, y, seg, names, limits, theta, rtol, check_jerk, start, end, sto
         t, x, y, seg = (a[keep] for a in full[:4])
         theta = None if full[4] is None else full[4][keep]
         bad, kin, err, rel_x, rel_y = _unresolved(t, x, y, limits, check_jerk)
-    veh = limits.vehicle
+    book = _Book(t, seg, names, rtol)
+    _peak_checks(book, kin, err, limits, check_jerk)
+    first, last = _end_windows(t, float(np.median(np.diff(t))))
+    _boundary_checks(book, SPEED_AT_START, A_T_AT_START, first, start, rel_x, rel_y, err,
+                     limits.jerk_max)  # fmt: skip
+    if end[0] is not None:
+        _boundary_checks(book, SPEED_AT_END, A_T_AT_END, last, end, rel_x, rel_y, err,
+                         limits.jerk_max)  # fmt: skip
+    if theta is not None:
+        _heading_check(book.add, t, rel_x, rel_y, theta, err)
+    # Per-segment a_w (eq. 15) from the trapezoid of a_t² + a_n² between samples.
     h = np.diff(t)
-    typical = float(np.median(h))
-    jerk_max = limits.jerk_max
-    checks: list[Check] = []
+    sq = kin.a_t**2 + kin.a_n**2
+    piece = 0.5 * (sq[1:] + sq[:-1]) * h  # piece j spans samples j, j + 1
+    low = np.minimum(sq[1:], sq[:-1]) * h  # the least a part of piece j can contribute
+    for k, value in _segment_aw(t, seg, piece, low, limits.k_factor):
+        ok = value <= limits.aw_max * (1 + rtol) + 1e-6
+        book.checks.append(
+            Check(f"a_w {names[k]}", value, float(limits.aw_max), bool(ok), names[k])
+        )
+    _interior_checks(book, rel_x, rel_y, err, stops, limits.jerk_max)
+    return Verification(tuple(book.checks), stride=stride)
 
-    def place(i):
+
+class _Book:
+    """The checks of one verification as they are reached, and how each is judged."""
+
+    def __init__(self, t: np.ndarray, seg: np.ndarray, names, rtol: float) -> None:
+        self.t, self.seg, self.names, self.rtol = t, seg, names, rtol
+        self.checks: list[Check] = []
+
+    def place(self, i):
+        """Segment name and time of sample ``i`` (``None, None`` for no place)."""
         if i is None:
             return None, None
-        return names[int(seg[i])], float(t[i])
+        return self.names[int(self.seg[i])], float(self.t[i])
 
-    def add(name, values, limit, atol=1e-6, noise=0.0, where=None):
-        """The peak of ``values`` less its rounding bound, against ``limit``."""
+    def add(self, name, values, limit, atol=1e-6, noise=0.0, where=None) -> None:
+        """The peak of ``values`` less its rounding bound ``noise``, against ``limit``:
+        held when ``peak <= limit (1 + rtol) + atol`` (``atol`` per value, or one).
+        ``where`` maps the values' indices to samples (default: the same)."""
         values = np.asarray(values, dtype=float) - noise
         atol = np.broadcast_to(np.asarray(atol, dtype=float), values.shape)
         i = int(np.argmax(values - atol)) if values.ndim else None
@@ -749,93 +777,79 @@ def _judge(t, x, y, seg, names, limits, theta, rtol, check_jerk, start, end, sto
             value, slack = float(values[i]), float(atol[i])
             i = int(where[i]) if where is not None else i
         value = max(value, 0.0)
-        segment, time = place(i)
-        ok = value <= limit * (1 + rtol) + slack
-        checks.append(Check(name, value, float(limit), bool(ok), segment, time))
+        segment, time = self.place(i)
+        ok = value <= limit * (1 + self.rtol) + slack
+        self.checks.append(Check(name, value, float(limit), bool(ok), segment, time))
 
-    add("peak speed", kin.v, limits.v_max, noise=err.v)
-    add("peak |a_t|", np.abs(kin.a_t), limits.a_max, noise=err.a_t)
-    add("peak |a_n|", np.abs(kin.a_n), limits.a_max, noise=err.a_n)
-    if check_jerk:
-        add(PEAK_TANGENTIAL_JERK, np.abs(kin.jerk_t), jerk_max, noise=err.jerk_t)
-        add("peak lateral jerk", np.abs(kin.jerk_n), jerk_max, noise=err.jerk_n)
+
+def _peak_checks(book: _Book, kin: Kinematics, err: _Rounding, limits: Limits, jerk: bool):
+    """Peak speed, accelerations, jerks and wheel speed against their limits."""
+    veh = limits.vehicle
+    book.add("peak speed", kin.v, limits.v_max, noise=err.v)
+    book.add("peak |a_t|", np.abs(kin.a_t), limits.a_max, noise=err.a_t)
+    book.add("peak |a_n|", np.abs(kin.a_n), limits.a_max, noise=err.a_n)
+    if jerk:
+        book.add(PEAK_TANGENTIAL_JERK, np.abs(kin.jerk_t), limits.jerk_max, noise=err.jerk_t)
+        book.add("peak lateral jerk", np.abs(kin.jerk_n), limits.jerk_max, noise=err.jerk_n)
     w_r, w_l = veh.wheel_speeds(kin.v, kin.omega)
     w_err = (err.v + 0.5 * veh.track_m * err.omega) / veh.wheel_radius_m
-    add("peak wheel speed", np.maximum(np.abs(w_r), np.abs(w_l)), veh.wheel_speed_max, noise=w_err)
+    wheel = np.maximum(np.abs(w_r), np.abs(w_l))
+    book.add("peak wheel speed", wheel, veh.wheel_speed_max, noise=w_err)
 
-    # Boundary states (boundary.py). Over [t0, t0 + H] a motion that starts with (v0, a0)
-    # and keeps |jerk| <= jerk_max has a mean speed v0 + a0·H/2 within jerk_max·H²/6 and a
-    # second divided difference (a hat-kernel mean of a) within jerk_max·(t1 + t2 − 2 t0)/3
-    # of a0; the same backwards at the end. Rest (v = a = 0) is the case v0 = a0 = 0.
-    dist = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(rel_x), np.diff(rel_y)))])
-    cum_err = np.concatenate([[0.0], np.cumsum(err.chord)])
-    first, last = _end_windows(t, typical)
 
-    def boundary(label_v, label_a, idx, state):
-        i0, i1, i2 = idx
-        v_state, a_state = state
-        span1 = abs(t[i1] - t[i0])
-        sign = 1.0 if i1 > i0 else -1.0  # forward in time at the start, backward at the end
-        v_mean = abs(dist[i1] - dist[i0]) / span1
-        v_noise = abs(cum_err[i1] - cum_err[i0]) / span1
-        expected = v_state + sign * a_state * span1 / 2.0
-        v_tol = 1e-3 + jerk_max * span1**2 / 6.0
-        add(label_v, abs(v_mean - expected), v_tol, atol=0.0, noise=v_noise, where=i0)
-        ts, ds = t[[i0, i1, i2]], dist[[i0, i1, i2]]
-        acc = (
-            2.0
-            * ((ds[2] - ds[1]) / (ts[2] - ts[1]) - (ds[1] - ds[0]) / (ts[1] - ts[0]))
-            / (ts[2] - ts[0])
-        )
-        a_noise = (
-            2.0
-            * (
-                abs(cum_err[i2] - cum_err[i1]) / abs(ts[2] - ts[1])
-                + abs(cum_err[i1] - cum_err[i0]) / abs(ts[1] - ts[0])
-            )
-            / abs(ts[2] - ts[0])
-        )
-        a_tol = 2e-2 + jerk_max * (abs(ts[1] - ts[0]) + abs(ts[2] - ts[0])) / 3.0
-        add(label_a, abs(acc - a_state), a_tol, atol=0.0, noise=a_noise, where=i0)
+def _boundary_checks(book, label_v, label_a, idx, state, rel_x, rel_y, err, jerk_max) -> None:
+    """Speed and acceleration at one end of the record against the expected ``state``.
 
-    boundary(SPEED_AT_START, A_T_AT_START, first, start)
-    if end[0] is not None:
-        boundary(SPEED_AT_END, A_T_AT_END, last, end)
-    if theta is not None:
-        _heading_check(add, t, rel_x, rel_y, theta, err)
+    Over [t0, t0 + H] a motion that starts with (v0, a0) and keeps |jerk| ≤ jerk_max
+    has a mean speed v0 + a0·H/2 within jerk_max·H²/6, and a second divided difference
+    (a hat-kernel mean of a) within jerk_max·(t1 + t2 − 2 t0)/3 of a0; the same backwards
+    from the end (``idx`` runs backwards in time there). Rest is v0 = a0 = 0.
+    """
+    t = book.t
+    i0, i1, i2 = idx
+    v_state, a_state = state
+    chord = np.hypot(np.diff(rel_x), np.diff(rel_y))
 
-    # Per-segment a_w (eq. 15) from the trapezoid of a_t² + a_n² between samples.
-    sq = kin.a_t**2 + kin.a_n**2
-    piece = 0.5 * (sq[1:] + sq[:-1]) * h  # piece j spans samples j, j + 1
-    low = np.minimum(sq[1:], sq[:-1]) * h  # the least a part of piece j can contribute
-    for k, value in _segment_aw(t, seg, piece, low, limits.k_factor):
-        ok = value <= limits.aw_max * (1 + rtol) + 1e-6
-        checks.append(Check(f"a_w {names[k]}", value, float(limits.aw_max), bool(ok), names[k]))
+    def between(i, j):  # distance travelled and its rounding bound between samples i, j
+        lo, hi = min(i, j), max(i, j)
+        return float(np.sum(chord[lo:hi])), float(np.sum(err.chord[lo:hi]))
 
-    # Interior waypoints: the mean speed over the step across each segment boundary.
+    span1 = abs(t[i1] - t[i0])
+    d1, e1 = between(i0, i1)
+    sign = 1.0 if i1 > i0 else -1.0  # forward in time at the start, backward at the end
+    expected = v_state + sign * a_state * span1 / 2.0
+    v_tol = 1e-3 + jerk_max * span1**2 / 6.0
+    book.add(label_v, abs(d1 / span1 - expected), v_tol, atol=0.0, noise=e1 / span1, where=i0)
+    span2 = abs(t[i2] - t[i1])
+    d2, e2 = between(i1, i2)
+    width = abs(t[i2] - t[i0])
+    acc = sign * 2.0 * (d2 / span2 - d1 / span1) / width
+    a_noise = 2.0 * (e2 / span2 + e1 / span1) / width
+    a_tol = 2e-2 + jerk_max * (span1 + width) / 3.0
+    book.add(label_a, abs(acc - a_state), a_tol, atol=0.0, noise=a_noise, where=i0)
+
+
+def _interior_checks(book: _Book, rel_x, rel_y, err: _Rounding, stops, jerk_max: float) -> None:
+    """The mean speed over the step across each segment boundary: at most the rest
+    offset at a stop waypoint (``speed at stops``), at least 1 mm/s elsewhere."""
+    t, seg = book.t, book.seg
+    h = np.diff(t)
     cross = np.flatnonzero(seg[1:] != seg[:-1])  # step j: from sample j to j + 1
     v_cross = np.hypot(np.diff(rel_x), np.diff(rel_y))[cross] / h[cross]
     v_cross_err = err.chord[cross] / h[cross]
     at_stop = np.isin(seg[cross + 1], list(stops)) if stops else np.zeros(cross.size, bool)
     if at_stop.any():
         tol = 1e-3 + jerk_max * float(np.max(h[cross[at_stop]])) ** 2 / 6.0
-        add(
-            "speed at stops",
-            v_cross[at_stop],
-            tol,
-            atol=0.0,
-            noise=v_cross_err[at_stop],
-            where=cross[at_stop] + 1,
-        )
+        book.add("speed at stops", v_cross[at_stop], tol, atol=0.0,
+                 noise=v_cross_err[at_stop], where=cross[at_stop] + 1)  # fmt: skip
     moving = ~at_stop
     if moving.any():
         speeds = v_cross[moving] + v_cross_err[moving]  # the most the samples allow
         j = int(np.argmin(speeds))
         i = int(cross[moving][j]) + 1
         v_min = float(speeds[j])
-        segment, time = place(i)
-        checks.append(Check(MIN_INTERIOR_SPEED, v_min, 1e-3, v_min >= 1e-3, segment, time))
-    return Verification(tuple(checks), stride=stride)
+        segment, time = book.place(i)
+        book.checks.append(Check(MIN_INTERIOR_SPEED, v_min, 1e-3, v_min >= 1e-3, segment, time))
 
 
 def _heading_check(add, t, rel_x, rel_y, theta, err) -> None:
