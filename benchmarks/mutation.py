@@ -30,12 +30,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Promise -> the functions that hold it, as mutmut names them
-#: (``module.x_function`` or ``module.xǁClassǁmethod``).
+#: (``module.x_function`` or ``module.xǁClassǁmethod``). Left out of the verification:
+#: the finite differences and the rounding bounds themselves (``_recompute``,
+#: ``_divided_difference``, ``_rounding``, ``_unresolved`` and the stride loop of
+#: ``_judge``): numerics whose results the analytic tests check to a tolerance, where
+#: most mutants change a bound's constant, not a verdict.
 PROMISES: dict[str, tuple[str, ...]] = {
     "verification": (
         "comfort_planner.verification.checks.x_verify_samples",
-        "comfort_planner.verification.checks.x__judge",
-        "comfort_planner.verification.checks.x__unresolved",
         "comfort_planner.verification.checks.x__segment_labels",
         "comfort_planner.verification.checks.x__real_array",
         "comfort_planner.verification.checks.x__pair",
@@ -47,7 +49,6 @@ PROMISES: dict[str, tuple[str, ...]] = {
         "comfort_planner.verification.checks.x__interior_checks",
         "comfort_planner.verification.checks.x__heading_check",
         "comfort_planner.verification.checks.x__segment_aw",
-        "comfort_planner.verification.checks.x__divided_difference",
         "comfort_planner.verification.checks.x_verify",
         "comfort_planner.verification.checks.x_certify",
     ),

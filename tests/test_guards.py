@@ -148,3 +148,90 @@ def test_the_verdict_settling_time_bound():
     late.simulation.xe[0, :] = np.where(late.simulation.t < 16.0, 0.3, 0.0)
     res = TrackResult.verdict(late)
     assert not res.ok and "later than 15 s" in res.reasons[0]
+
+
+def test_the_verdict_settling_is_measured_from_the_runs_start():
+    """The first sample inside the band (strictly below it) sets the settling time,
+    counted from the run's own first instant (a re-planned run starts at t0 > 0); a
+    settling time equal to the bound passes."""
+    run = _run(0.0, 0.2)
+    t0 = 100.0
+    run.simulation.t = run.simulation.t + t0
+    band = run.options.settle_threshold
+    xe = np.full(run.simulation.t.size, 0.2)
+    k = 300  # 15.0 s after the start
+    xe[k - 1] = band  # on the band: not inside it
+    xe[k:] = 0.0
+    run.simulation.xe = xe[None, :]
+    run.simulation.ye = np.zeros_like(xe)[None, :]
+    assert run.simulation.t[k] - t0 == pytest.approx(15.0)
+    res = TrackResult.verdict(run, TrackThresholds(settle_time_s=15.0))
+    assert res.ok, res.reasons  # 15.0 s is within "no later than 15 s"
+    late = TrackResult.verdict(run, TrackThresholds(settle_time_s=14.9))
+    assert late.reasons == ("settles at 15.00 s (error below 0.05 m), later than 14.9 s",)
+    xe[k + 1 :] = 0.2  # inside for one sample only: still settles at 15 s
+    xe[k + 1] = 0.01
+    assert TrackResult.verdict(
+        run, TrackThresholds(settle_time_s=15.0, error_after_settling_m=0.3)
+    ).ok
+
+
+def test_the_verdict_of_a_run_that_never_settles_names_its_final_error():
+    run = _run(0.0, 0.2)
+    xe = np.linspace(0.3, 0.123, run.simulation.t.size)
+    run.simulation.xe, run.simulation.ye = xe[None, :], np.zeros_like(xe)[None, :]
+    res = TrackResult.verdict(run)
+    assert res.reasons == ("never settles (final error 0.123 m, threshold 0.05 m)",)
+
+
+# --------------------------------------------------------------------------- io sizing
+
+
+def test_nesting_is_refused_one_level_beyond_the_maximum():
+    deepest = "[" * sizing.MAX_NESTING + "]" * sizing.MAX_NESTING
+    sizing.check_nesting(deepest, "map.json")  # exactly the maximum: accepted
+    for opening in "[{(":
+        text = opening * (sizing.MAX_NESTING + 1)
+        with pytest.raises(SizeError) as err:
+            sizing.check_nesting(text, "map.json")
+        assert str(err.value) == (
+            f"map.json: nested more than {sizing.MAX_NESTING} levels deep; flatten the "
+            "geometry collections"
+        )
+    mixed = "[{(" * (sizing.MAX_NESTING // 3) + ")}]" * (sizing.MAX_NESTING // 3)
+    sizing.check_nesting(mixed * 5, "map.wkt")  # depth comes back down: siblings
+    sizing.check_nesting("x[a]" * 100 + "X" * 50, "map.wkt")
+
+
+def test_obstacle_vertices_are_refused_one_beyond_the_maximum():
+    sizing.check_vertices(sizing.MAX_OBSTACLE_VERTICES, "map.wkt")
+    with pytest.raises(SizeError, match=r"map\.wkt: 200001 obstacle vertices, more than"):
+        sizing.check_vertices(sizing.MAX_OBSTACLE_VERTICES + 1, "map.wkt")
+
+
+def test_the_verdict_bounds_are_inclusive():
+    """An error after settling of exactly the bound, a tracked a_w of exactly
+    aw_max·(1 + tolerance): both inside (the thresholds say "at most")."""
+    th = TrackThresholds(error_after_settling_m=0.0625, aw_max=0.25, aw_tolerance=0.5)
+    assert TrackResult.verdict(_run(0.0625, 0.375), th).ok
+    assert not TrackResult.verdict(_run(0.0625, 0.375 * (1 + 1e-12)), th).ok
+    assert not TrackResult.verdict(_run(0.0625 * (1 + 1e-12), 0.375), th).ok
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"settle_time_s": 0.0}, "settle_time_s must be a positive number, got 0.0"),
+        ({"settle_time_s": math.inf}, "settle_time_s must be a positive number, got inf"),
+        ({"error_after_settling_m": -1.0}, "error_after_settling_m must be a positive number"),
+        ({"aw_max": 0.0}, "aw_max must be a positive number or None, got 0.0"),
+        ({"aw_max": math.nan}, "aw_max must be a positive number or None, got nan"),
+        ({"aw_tolerance": math.inf}, "aw_tolerance must be >= 0, got inf"),
+        ({"aw_tolerance": -0.1}, "aw_tolerance must be >= 0, got -0.1"),
+    ],
+)
+def test_thresholds_refuse_what_would_make_the_verdict_meaningless(kwargs, message):
+    with pytest.raises(ValueError) as err:
+        TrackThresholds(**kwargs)
+    assert str(err.value).startswith(message)
+    assert TrackThresholds(aw_max=None, aw_tolerance=0.0).aw_max is None

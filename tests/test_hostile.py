@@ -18,14 +18,13 @@ import warnings
 import numpy as np
 import pytest
 from _hostile import CSV_FAMILIES, EXPECT, hostile_trajectory_csv
+from _planned import bundled_plan
 
-import comfort_planner as cp
 from comfort_planner.cli.plan import main as plan_main
 from comfort_planner.cli.verify import main as verify_main
 from comfort_planner.limits import Limits
 from comfort_planner.trajectory.csv_io import read_trajectory_csv
 from comfort_planner.verification.checks import verify_samples
-from waypoints import bundled, load_route
 from waypoints.generate import HOSTILE_FAMILIES, hostile_family_csv
 
 
@@ -84,7 +83,7 @@ def test_hostile_routes_plan_or_are_refused_and_every_plan_rechecks(family, seed
 
 @pytest.fixture(scope="module")
 def planned_table():
-    traj = cp.plan(load_route(bundled("path1.csv")))
+    traj = bundled_plan("path1.csv")
     tables = {}
     for dt in (0.01, 0.1):
         smp = traj.sample(dt)

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 import shapely
+from _planned import poses_plan
 
 import comfort_planner as cp
 from comfort_planner.errors import PolylineError, SampleError, SizeError
@@ -26,8 +27,8 @@ def path():
 
 
 @pytest.fixture(scope="module")
-def traj(path):
-    return cp.time_parameterize(path, Limits())
+def traj():
+    return poses_plan(((0.0, 0.0), (3.0, 0.0), (5.0, 1.0)), (0.0, 0.0, 0.5))
 
 
 # --------------------------------------------------------------------------- Limits

@@ -306,6 +306,9 @@ def test_a_verdict_is_reached_once_per_trajectory(curved_traj, monkeypatch):
     calls = []
     real = ver._verify
     monkeypatch.setattr(ver, "_verify", lambda *a: calls.append(a[1:]) or real(*a))
+    curved_traj = time_parameterize(curved_traj.path, Limits())  # its own verdict, here
+    assert calls  # the certification's
+    calls.clear()
     first = verify(curved_traj)
     assert verify(curved_traj) is first and calls == []  # time_parameterize's, adopted
     assert verify(curved_traj, dt=0.02) is not first and calls == [(0.02, 0.02)]

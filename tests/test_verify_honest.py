@@ -14,6 +14,7 @@ import warnings
 
 import numpy as np
 import pytest
+from _planned import bundled_plan
 
 import comfort_planner as cp
 from comfort_planner.cli.verify import main
@@ -22,14 +23,14 @@ from comfort_planner.limits import Limits
 from comfort_planner.trajectory.csv_io import read_trajectory_csv, write_samples_csv
 from comfort_planner.verification import checks
 from comfort_planner.verification.checks import verify_samples
-from waypoints import bundled, load_route
+from waypoints import bundled
 
 AL = str(bundled("AL.csv"))
 
 
 @pytest.fixture(scope="module")
 def al_traj():
-    return cp.plan(load_route(AL))
+    return bundled_plan("AL.csv")
 
 
 def run(argv, capsys):
