@@ -110,6 +110,20 @@ def _status(code: int | None) -> str:
     return "not run"  # not checked, skipped, interrupted, suspicious: run it again
 
 
+def _forget_survivors(names: list[str]) -> None:
+    """Mark the surviving (and untested) mutants of ``names`` as not run yet."""
+    patterns = _patterns(names)
+    for meta in (ROOT / "mutants").rglob("*.meta"):
+        data = json.loads(meta.read_text())
+        codes = data.get("exit_code_by_key", {})
+        for key, code in codes.items():
+            if _status(code) in ("survived", "no tests") and any(
+                fnmatch.fnmatchcase(key, p) for p in patterns
+            ):
+                codes[key] = None
+        meta.write_text(json.dumps(data, indent=4))
+
+
 def report(names: list[str]) -> int:
     statuses = _statuses()
     rows = []
@@ -154,11 +168,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("promise", nargs="*", help=f"default: all of {', '.join(PROMISES)}")
     ap.add_argument("--report", action="store_true", help="only print the last run's table")
     ap.add_argument("--max-children", type=int, default=2, help="mutants run at once")
+    ap.add_argument(
+        "--retest-survivors",
+        action="store_true",
+        help="forget the results of the mutants not killed and run them again (after adding tests)",
+    )
     args = ap.parse_args(argv)
     unknown = [p for p in args.promise if p not in PROMISES]
     if unknown:
         ap.error(f"unknown promise {unknown[0]!r}; known: {', '.join(PROMISES)}")
     names = list(args.promise) or list(PROMISES)
+    if args.retest_survivors:
+        _forget_survivors(names)
     if not args.report:
         mutmut = Path(sys.executable).with_name("mutmut")
         cmd = [str(mutmut), "run", "--max-children", str(args.max_children), *_patterns(names)]

@@ -178,7 +178,8 @@ def test_the_verdict_settling_is_measured_from_the_runs_start():
 
 def test_the_verdict_of_a_run_that_never_settles_names_its_final_error():
     run = _run(0.0, 0.2)
-    xe = np.linspace(0.3, 0.123, run.simulation.t.size)
+    xe = np.linspace(0.3, 0.2, run.simulation.t.size)
+    xe[-1] = 0.123  # the final error, not the one before it
     run.simulation.xe, run.simulation.ye = xe[None, :], np.zeros_like(xe)[None, :]
     res = TrackResult.verdict(run)
     assert res.reasons == ("never settles (final error 0.123 m, threshold 0.05 m)",)
@@ -201,6 +202,14 @@ def test_nesting_is_refused_one_level_beyond_the_maximum():
     mixed = "[{(" * (sizing.MAX_NESTING // 3) + ")}]" * (sizing.MAX_NESTING // 3)
     sizing.check_nesting(mixed * 5, "map.wkt")  # depth comes back down: siblings
     sizing.check_nesting("x[a]" * 100 + "X" * 50, "map.wkt")
+    # Only brackets count: letters between them neither open nor close a level.
+    with pytest.raises(SizeError):
+        sizing.check_nesting("[X" * (sizing.MAX_NESTING + 1), "map.wkt")
+    # A closing bracket takes one level off, no more, no less.
+    deep = "[" * 20 + "]" + "[" * (sizing.MAX_NESTING - 18)  # 33 levels at the end
+    with pytest.raises(SizeError):
+        sizing.check_nesting(deep, "map.wkt")
+    sizing.check_nesting("[" * 20 + "]" + "[" * (sizing.MAX_NESTING - 19), "map.wkt")  # 32
 
 
 def test_obstacle_vertices_are_refused_one_beyond_the_maximum():

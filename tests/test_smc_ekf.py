@@ -399,3 +399,11 @@ def test_the_gate_accepts_exactly_the_detections_within_the_chi_square_quantile(
     assert np.array_equal(accepted, d2s <= gate)
     assert accepted.sum() >= 5 and ((d2s > gate) & (d2s < 10 * gate)).sum() >= 5
     assert np.all(np.diff(d2s) > 0)  # the further, the less likely
+
+
+def test_the_gate_is_inclusive():
+    """Applied only if d² ≤ χ²₂(p): a detection exactly on the gate passes."""
+    ekf, _, _, _ = _chair_before_marker()
+    gate = ekf.params.gate
+    inside = ekf._within_gate(np.array([0.0, gate, np.nextafter(gate, np.inf), np.inf]))
+    assert inside.tolist() == [True, True, False, False]
