@@ -424,3 +424,28 @@ def test_a_foreign_parquet_part_is_refused_with_its_name(tmp_path, monkeypatch, 
     assert "part-foreign.parquet" in err and "not a results part" in err
     with pytest.raises(SpecError, match="part-foreign.parquet"):
         read_results(tmp_path / "out")
+
+
+def test_rows_are_committed_every_n_rows_or_every_second(tmp_path, monkeypatch):
+    (tmp_path / "parts").mkdir()
+
+    def row(i):
+        return {"case_id": f"c{i}", "route": "r", "method": "casadi", "status": "ok"}
+
+    def parts():
+        return len(list((tmp_path / "parts").glob("part-*.parquet")))
+
+    by_count = _Committer(tmp_path, set(), every_s=1e9, every_n=3)
+    by_count.add(row(0))
+    by_count.add(row(1))
+    assert parts() == 0 and by_count.committed == 0
+    by_count.add(row(2))  # the third row: a part
+    assert parts() == 1 and by_count.committed == 3
+    clock = [1000.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    by_time = _Committer(tmp_path, set(), every_s=1.0, every_n=10**6)
+    by_time.add(row(10))
+    assert parts() == 1
+    clock[0] += 1.0  # exactly a second later: a part
+    by_time.add(row(11))
+    assert parts() == 2 and by_time.committed == 2

@@ -244,3 +244,62 @@ def test_thresholds_refuse_what_would_make_the_verdict_meaningless(kwargs, messa
         TrackThresholds(**kwargs)
     assert str(err.value).startswith(message)
     assert TrackThresholds(aw_max=None, aw_tolerance=0.0).aw_max is None
+
+
+def test_grid_sizing_boundaries_and_messages():
+    top = sizing.MAX_GRID_INTERVALS
+    assert sizing.check_grid(0.0, 0.25) == 1  # never fewer than one interval
+    assert sizing.check_grid(1.0, 0.25) == 4
+    assert sizing.check_grid(1.1, 0.25) == 5  # rounded up
+    assert sizing.check_grid(top * 0.25, 0.25) == top  # exactly the maximum: accepted
+    with pytest.raises(SizeError) as err:
+        sizing.check_grid(top * 0.25 + 1e-6, 0.25)
+    assert str(err.value) == (
+        f"the route is {top * 0.25 + 1e-6:.6g} m long: at --ds 0.25 m the grid would have "
+        f"{(top * 0.25 + 1e-6) / 0.25:.3g} intervals, more than the maximum {top}; use --ds "
+        "0.26 or more, or split the route"
+    )
+    for length, ds in ((-1.0, 0.25), (math.inf, 0.25), (math.nan, 0.25), (1.0, 0.0),
+                       (1.0, -0.1), (1.0, math.inf), (1.0, math.nan)):  # fmt: skip
+        with pytest.raises(SizeError, match=r"cannot size a grid of .* m at ds = .* m"):
+            sizing.check_grid(length, ds)
+
+
+def test_sample_sizing_boundaries_and_hints():
+    top = sizing.MAX_SAMPLES
+    assert sizing.check_samples(0.0, 0.01) == 2  # the first and the final instant
+    assert sizing.check_samples(1.0, 0.25) == 6
+    assert sizing.check_samples(top * 0.5, 0.5) == top + 2  # exactly the maximum
+    with pytest.raises(SizeError) as err:
+        sizing.check_samples(3.0e4, 0.02, "the plan")
+    assert str(err.value) == (
+        "the plan lasts 30000 s: at 0.02 s steps that is 1.5e+06 samples, more than the "
+        "maximum 1000000; use --dt 0.03 or more, or a shorter route"
+    )
+    with pytest.raises(SizeError, match="shorten the route or its dwells$"):
+        sizing.check_samples(2.0e6, 0.5)  # beyond what --dt 1 allows
+    with pytest.raises(SizeError, match="shorten the route or its dwells$"):
+        sizing.check_samples(2.0e4, 0.01)  # the verification's own 10 ms
+    with pytest.raises(SizeError, match=r"use --dt 1 or more"):
+        sizing.check_samples(top * 1.0, 0.5)  # needs exactly 1 s: still a --dt
+    for duration, dt in ((-1.0, 0.01), (math.inf, 0.01), (math.nan, 0.01), (1.0, 0.0),
+                         (1.0, -0.01)):  # fmt: skip
+        with pytest.raises(SizeError, match=r"cannot sample the trajectory of .* s at dt = "):
+            sizing.check_samples(duration, dt)
+
+
+def test_trip_sizing_checks_both_steps_and_names_the_speed():
+    top = sizing.MAX_SAMPLES
+    sizing.check_trip(top * 0.01, 1.0, 0.01)  # exactly the maximum at 10 ms
+    sizing.check_trip(1000.0, 1.0, 1e-3)  # 1e6 samples at 1 ms: accepted
+    with pytest.raises(SizeError) as err:
+        sizing.check_trip(2000.0, 1.0, 1e-3)  # 2e6 at 1 ms, 2e5 at 10 ms
+    assert str(err.value) == (
+        "at --v-max 1 m/s the 2000 m route lasts at least 2e+03 s, 2e+06 samples at 0.001 s, "
+        "more than the maximum 1000000; raise --v-max to 2 m/s or more, or shorten the route"
+    )
+    with pytest.raises(SizeError) as err:  # fine at --dt 0.5, not at the 10 ms checks
+        sizing.check_trip(2.0e4, 1.0, 0.5)
+    assert "2e+06 samples at 0.01 s" in str(err.value) and "raise --v-max to 2 m/s" in str(
+        err.value
+    )

@@ -291,3 +291,40 @@ def test_polyline_cost_grows_like_n_log_n():
     cpu(200)  # warm up
     small, large = min(cpu(1000) for _ in range(2)), min(cpu(10000) for _ in range(2))
     assert large < 20.0 * max(small, 0.01), (small, large)
+
+
+def test_verify_of_samples_uses_their_segments_heading_and_rtol(traj):
+    smp = traj.sample(0.01)
+    res = cp.verify(smp, limits=traj.limits)
+    assert {c.name for c in res.checks} >= {"a_w segment 0", "a_w segment 1"}
+    import dataclasses
+
+    turned = dataclasses.replace(smp, theta=smp.theta + 0.5)
+    assert not cp.verify(turned, limits=traj.limits).get("heading vs travel direction").ok
+    peak = res.get("peak speed").value
+    slow = Limits(v_max=peak / 1.1)
+    assert not cp.verify(smp, limits=slow).get("peak speed").ok
+    assert cp.verify(smp, limits=slow, rtol=0.2).get("peak speed").ok
+    assert cp.verify(smp).get("peak speed").limit == Limits().v_max  # default limits
+    arr = np.column_stack([smp.t, smp.x, smp.y])
+    assert not cp.verify(arr, limits=slow).get("peak speed").ok
+    assert cp.verify(arr, limits=slow, rtol=0.2).get("peak speed").ok
+
+
+def test_verify_and_certify_forward_rtol(traj):
+    import dataclasses
+
+    from comfort_planner.errors import PlanningError
+    from comfort_planner.verification.checks import certify
+
+    peak = cp.verify(traj).get("peak speed").value
+    slow = dataclasses.replace(traj, limits=Limits(v_max=peak / 1.1))
+    with pytest.raises(PlanningError, match="peak speed"):
+        certify(slow)
+    assert certify(slow, rtol=0.2).ok
+    with pytest.raises(TypeError, match="rtol must be a real number, got str"):
+        cp.verify(traj, rtol="0.1")
+    with pytest.raises(
+        TypeError, match="limits must be a comfort_planner.Limits or None, got dict"
+    ):
+        cp.verify(traj, limits={})
