@@ -33,6 +33,7 @@ from comfort_planner.errors import (
     PathError,
     PlanningError,
     PolylineError,
+    SampleError,
     SegmentError,
     SizeError,
 )
@@ -70,7 +71,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from comfort_planner.trajectory.profile import TimeProfile
     from comfort_planner.trajectory.states import REST, PathState, Stop
     from comfort_planner.trajectory.trajectory import CSV_COLUMNS, Trajectory, TrajectorySamples
-    from comfort_planner.verification.checks import Verification, verify
+    from comfort_planner.verification.checks import Verification, verify, verify_samples
 
 #: Public name -> the module that defines it (imported on first access).
 _LAZY: dict[str, str] = {
@@ -107,7 +108,9 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(
         ("CSV_COLUMNS", "Trajectory", "TrajectorySamples"), "comfort_planner.trajectory.trajectory"
     ),
-    **dict.fromkeys(("Verification", "verify"), "comfort_planner.verification.checks"),
+    **dict.fromkeys(
+        ("Verification", "verify", "verify_samples"), "comfort_planner.verification.checks"
+    ),
 }
 
 __all__ = [
@@ -119,6 +122,7 @@ __all__ = [
     "PathContractError",
     "PolylineError",
     "SegmentError",
+    "SampleError",
     "SizeError",
     # imported on first use (_LAZY):
     "Case",
@@ -165,6 +169,7 @@ __all__ = [
     "TrajectorySamples",
     "Verification",
     "verify",
+    "verify_samples",
 ]
 
 

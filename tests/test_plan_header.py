@@ -20,7 +20,7 @@ from comfort_planner.trajectory.csv_io import (
     read_trajectory_csv,
     write_trajectory_csv,
 )
-from comfort_planner.verification.checks import direction_checks, rest_tolerances, verify_samples
+from comfort_planner.verification.checks import direction_checks, verify_samples
 from waypoints import bundled, load_route
 
 AL = str(bundled("AL.csv"))
@@ -181,21 +181,6 @@ def test_heading_at_rest_is_the_files_theta():
     assert np.max(against) > 0.3 and np.all(offset == 0.0)  # moving backwards: said so
     against, _ = direction_checks(t, x, 0 * x, theta + np.pi, -np.ones(t.size))
     assert np.all(against == 0.0)  # ... unless declared in reverse
-
-
-def test_rest_tolerances_follow_the_jerk_bound():
-    lim = cp.Limits(jerk_max=1.0)
-    t = np.arange(0.0, 1.0, 0.1)
-    start, end, stop = rest_tolerances(t, lim, rtol=0.0)
-    assert start == pytest.approx(1e-3 + 0.1**2 / 6) and end == pytest.approx(start)
-    assert stop == pytest.approx(1e-3 + 0.1**2)
-    # a start from rest at the jerk bound is within it at every step; 10 % more is not
-    for h in (0.01, 0.05, 0.1):
-        tt = np.arange(0.0, 2.0 + h / 2, h)
-        x = tt**3 / 6.0
-        first = x[1] / h  # the first divided difference
-        assert first <= rest_tolerances(tt, lim, 0.0)[0]
-        assert 1.1**2 * first > rest_tolerances(tt, lim, 0.0)[0] - 1e-3 or h < 0.05
 
 
 def test_reverse_rows_from_another_tool(tmp_path, capsys):

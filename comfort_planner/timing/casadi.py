@@ -496,8 +496,7 @@ class CasadiTiming:
             ]
         if segment_aw_max is not None:
             info["segment_aw_max"] = [float(b) for b in seg_aw]
-        certify = self.certify and aw_prior == (0.0, 0.0)
-        info["verified"] = certify
+        info["verified"] = self._certifies(aw_prior)
         traj = Trajectory(
             path=path,
             profile=profile,
@@ -508,26 +507,26 @@ class CasadiTiming:
             start=start,
             end=end,
         )
-        if certify:
-            from comfort_planner.verification.checks import certify as certify_or_raise
-
-            certify_or_raise(traj)
+        if info["verified"]:
+            self._certify(traj)
         return traj
+
+    def _certifies(self, aw_prior: tuple[float, float]) -> bool:
+        """Whether the result is certified here: asked for, and not a re-planned tail
+        (whose first segment's a_w holds only with the part already driven)."""
+        return self.certify and aw_prior == (0.0, 0.0)
+
+    def _certify(self, traj: Trajectory) -> None:
+        """The independent verification of the result, or :class:`PlanningError`."""
+        from comfort_planner.verification.checks import certify as certify_or_raise
+
+        certify_or_raise(traj)
 
 
 def _shrunk(limits: Limits, margin: float) -> Limits:
-    """``limits`` with every bound tightened by the relative ``margin``."""
-    shrink = 1.0 - margin
-    return Limits(
-        aw_max=limits.aw_max * shrink,
-        v_max=limits.v_max * shrink,
-        a_max=limits.a_max * shrink,
-        jerk_max=limits.jerk_max * shrink,
-        k_factor=limits.k_factor,
-        vehicle=limits.vehicle,
-        v_max_reverse=limits.v_max_reverse,
-        a_max_reverse=limits.a_max_reverse,
-    )
+    """``limits`` with every bound tightened by the relative ``margin`` (below the
+    documented minima if need be: a planner's inner bound, see :meth:`Limits.tightened`)."""
+    return limits.tightened(margin)
 
 
 def _solve(

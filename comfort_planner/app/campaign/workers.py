@@ -21,16 +21,24 @@ own ``LocalCluster`` (the variable unset, the profiler off), and
 :class:`CampaignWorkerPlugin`, registered on every cluster the campaign runs on (its own
 or one given by address, whose workers were started by someone else), calls
 :func:`relax_malloc_trim` on every worker, present and future, and stops its profiler.
+
+The module is also the embedded cluster's Dask *preload*: the terminal sends Ctrl-C
+(SIGINT) to the whole process group; the campaign's process handles it (cancels, commits,
+closes the cluster), a worker that took it too would die printing a traceback, so
+:func:`dask_setup` makes each worker ignore SIGINT as it starts (also one the nanny
+restarts after a crash); the cluster's own shutdown stops it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
+import signal
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-__all__ = ["CampaignWorkerPlugin", "local_cluster_config", "relax_malloc_trim"]
+__all__ = ["CampaignWorkerPlugin", "dask_setup", "local_cluster_config", "relax_malloc_trim"]
 
 #: glibc's ``mallopt`` parameters (``<malloc.h>``).
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
@@ -100,3 +108,15 @@ class CampaignWorkerPlugin(WorkerPlugin):
             callback = worker.periodic_callbacks.get(key)
             if callback is not None:
                 callback.stop()
+
+
+def dask_setup(worker) -> None:
+    """Called by Dask in each worker process as it starts (preload): ignore SIGINT there.
+
+    Parameters
+    ----------
+    worker : distributed.Worker
+        The starting worker (unused).
+    """
+    with contextlib.suppress(ValueError):  # not the main thread: inherited SIG_IGN holds
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
