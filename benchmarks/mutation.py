@@ -48,6 +48,7 @@ PROMISES: dict[str, tuple[str, ...]] = {
         "comfort_planner.verification.checks.x__boundary_checks",
         "comfort_planner.verification.checks.x__interior_checks",
         "comfort_planner.verification.checks.x__heading_check",
+        "comfort_planner.verification.checks.x__direction_arrays",
         "comfort_planner.verification.checks.x__segment_aw",
         "comfort_planner.verification.checks.x_verify",
         "comfort_planner.verification.checks.x_certify",
@@ -70,6 +71,10 @@ PROMISES: dict[str, tuple[str, ...]] = {
     ),
     "tracker verdict": (
         "smc.verdict.xǁTrackThresholdsǁ__post_init__",
+        "smc.verdict.xǁTrackThresholdsǁresolved_aw_max",
+        "smc.verdict.x_settle_index",
+        "smc.verdict.x_judge_run",
+        "smc.verdict.x__segment_check",
         "smc.track.xǁTrackResultǁverdict",
     ),
     "campaign resume": (

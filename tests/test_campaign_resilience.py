@@ -96,9 +96,21 @@ def _every_case_once(spec: Path, out: Path) -> list[dict]:
     return rows
 
 
+#: What a tracked case of TRACK12 may end as: run to the end, judged. Since the verdict
+#: judges the chair's true a_w against the plan's own bound, about half of these
+#: open-loop plans end "tracking_failed" (tracked a_w 0.310-0.311 > 0.31): an outcome,
+#: not a loss. A case lost with its worker would be "worker_lost" (or missing).
+RUN_TO_THE_END = {"ok", "tracking_failed"}
+
+
+def _exit_for(rows: list[dict]) -> int:
+    """The campaign's exit code for these rows (5 when a case ends outside its limits)."""
+    return 0 if all(r["status"] == "ok" for r in rows) else 5
+
+
 def test_killing_every_worker_at_once_loses_no_case(cluster, tmp_path):
     """Both workers (and their nannies) are killed while both run a case; new workers
-    join; the campaign ends with every case once, all ok (before: 15 of 20 lost,
+    join; the campaign ends with every case once, run to the end (before: 15 of 20 lost,
     "FutureCancelledError ... already forgotten")."""
     write(tmp_path / "corner.csv", CORNER)
     spec = write(tmp_path / "track.toml", TRACK12)
@@ -118,16 +130,16 @@ def test_killing_every_worker_at_once_loses_no_case(cluster, tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0, (stdout, stderr)
     assert stderr == ""
     rows = _every_case_once(spec, out)
-    assert all(r["status"] == "ok" for r in rows)
+    assert {r["status"] for r in rows} <= RUN_TO_THE_END, rows
+    assert proc.returncode == _exit_for(rows), (stdout, stderr)
     assert "ran 12, 0 already done" in stdout
 
 
 def test_killing_workers_repeatedly_loses_no_case(cluster, tmp_path):
     """Four rounds: one busy worker killed and a fresh one started each time. Every case
-    ends once: run to the end (ok), whatever the kills."""
+    ends once: run to the end, whatever the kills."""
     write(tmp_path / "corner.csv", CORNER)
     spec = write(tmp_path / "track.toml", TRACK12)
     out = tmp_path / "out"
@@ -149,10 +161,10 @@ def test_killing_workers_repeatedly_loses_no_case(cluster, tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert kills >= 3
-    assert proc.returncode == 0, (stdout, stderr)
     assert stderr == ""
     rows = _every_case_once(spec, out)
-    assert {r["status"] for r in rows} == {"ok"}
+    assert {r["status"] for r in rows} <= RUN_TO_THE_END, rows
+    assert proc.returncode == _exit_for(rows), (stdout, stderr)
 
 
 # ---------------------------------------------------------------------------------------
@@ -321,9 +333,10 @@ def test_ctrl_c_to_the_process_group_prints_one_line_and_resumes(tmp_path):
     done = len(read_results(out))
     assert 1 <= done < 12
     rerun = subprocess.run(argv, capture_output=True, text=True, timeout=400)
-    assert rerun.returncode == 0, rerun.stderr
     assert f"{done} already done" in rerun.stdout
-    _every_case_once(spec, out)
+    rows = _every_case_once(spec, out)
+    assert {r["status"] for r in rows} <= RUN_TO_THE_END, rows
+    assert rerun.returncode == _exit_for(rows), rerun.stderr
 
 
 @contextlib.contextmanager

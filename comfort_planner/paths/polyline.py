@@ -716,6 +716,19 @@ def path_from_polyline(
     polyline = _distinct(_vertices(xy))
     if start_direction not in (1, -1) or isinstance(start_direction, bool):
         raise PolylineError(f"start_direction must be +1 or -1, got {start_direction!r}")
+    # The deviation is measured on both lines densified every ``spacing`` m: sized first.
+    poly_len = float(np.sum(np.hypot(*np.diff(polyline, axis=0).T)))
+    if math.isfinite(max_deviation_m):
+        spacing = max_deviation_m / 8.0
+        if poly_len / spacing > MAX_DEVIATION_POINTS:
+            raise SizeError(
+                f"max_deviation_m = {max_deviation_m:g} m is too fine for a {poly_len:.6g} m "
+                f"polyline: the deviation is measured every {spacing:g} m, more than "
+                f"{MAX_DEVIATION_POINTS} points; use max_deviation_m >= "
+                f"{8.0 * poly_len / MAX_DEVIATION_POINTS:.3g} m"
+            )
+    else:
+        spacing = max(poly_len / 4000.0, 0.01)
     cusp_at, cusp_turn = find_cusps(polyline)
     if cusp_at.size:
         if not allow_reverse:
@@ -733,19 +746,8 @@ def path_from_polyline(
             dict(smoothing=smoothing, rounding_m=rounding_m, max_deviation_m=max_deviation_m),
             segment_at,
             names,
+            spacing,
         )
-    poly_len = float(np.sum(np.hypot(*np.diff(polyline, axis=0).T)))
-    if math.isfinite(max_deviation_m):
-        spacing = max_deviation_m / 8.0
-        if poly_len / spacing > MAX_DEVIATION_POINTS:
-            raise SizeError(
-                f"max_deviation_m = {max_deviation_m:g} m is too fine for a {poly_len:.6g} m "
-                f"polyline: the deviation is measured every {spacing:g} m, more than "
-                f"{MAX_DEVIATION_POINTS} points; use max_deviation_m >= "
-                f"{8.0 * poly_len / MAX_DEVIATION_POINTS:.3g} m"
-            )
-    else:
-        spacing = max(poly_len / 4000.0, 0.01)
 
     def within(path: PolylinePath) -> bool:
         return (
@@ -1136,8 +1138,9 @@ def _cusp_segments(length, cusps, first_direction, segment_at, names):
     return bounds, labels, dirs
 
 
-def _cusp_path(polyline, cusp_at, start_direction, options, segment_at, names):
-    """The :class:`CuspPolylinePath` of a polyline with cusps at vertices ``cusp_at``."""
+def _cusp_path(polyline, cusp_at, start_direction, options, segment_at, names, spacing):
+    """The :class:`CuspPolylinePath` of a polyline with cusps at vertices ``cusp_at``
+    (its deviation measured on lines densified every ``spacing`` m, :func:`_deviation`)."""
     cuts = [0, *cusp_at.tolist(), polyline.shape[0] - 1]
     legs = [polyline[a : b + 1] for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
     tangents = []
@@ -1192,7 +1195,7 @@ def _cusp_path(polyline, cusp_at, start_direction, options, segment_at, names):
     poly_len = float(np.sum(np.hypot(*np.diff(polyline, axis=0).T)))
     n = max(int(math.ceil(chain.length / 0.005)), 8)
     g = chain.evaluate(np.linspace(0.0, chain.length, n + 1))
-    deviation = _deviation(np.column_stack([g.x, g.y]), polyline)
+    deviation = _deviation(np.column_stack([g.x, g.y]), polyline, spacing)
     bound = options["max_deviation_m"]
     if not deviation <= bound or chain.length > MAX_LENGTH_RATIO * poly_len * (1 + 1e-12):
         raise PolylineError(

@@ -65,8 +65,8 @@ def read_results(out: str | os.PathLike) -> list[dict]:
                     else "its columns differ in name, order or type"
                 )
                 raise SpecError(
-                    f"{p}: not a results part of this campaign ({why}); remove it or use "
-                    "another --out"
+                    f"{p}: not a results part of this campaign ({why}); remove it or "
+                    "write the campaign to another folder"
                 )
             table = pq.read_table(p, schema=schema)
         except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
@@ -75,7 +75,8 @@ def read_results(out: str | os.PathLike) -> list[dict]:
             reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else None
             raise SpecError(
                 f"{p}: not a readable results part of this campaign "
-                f"({reason or type(exc).__name__}); remove it or use another --out"
+                f"({reason or type(exc).__name__}); remove it or write the campaign to "
+                "another folder"
             ) from None
         for row in table.to_pylist():
             if row["case_id"] not in seen:
