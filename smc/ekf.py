@@ -221,13 +221,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from comfort_planner.limits import ROBCHAIR
 from smc.ekf_parameters import EKFParameters
 from smc.gyro import YawGyro, YawGyroSensor
+from smc.integrity import HeadingRateMonitor, IntegrityEvent, IntegrityParameters, NavState
 from smc.msr import FALSE_MARKER, MagneticRuler, MagneticRulerSensor, RulerReading
 from smc.odometry import arc_step, arc_step_jacobian
 from waypoints import Marker
@@ -473,6 +474,7 @@ class MarkerEKF:
         world: Sequence[Marker] | None = None,
         rng: np.random.Generator | None = None,
         gyro: YawGyro | None = None,
+        gyro_faults: tuple = (),
     ) -> None:
         if not track_m > 0.0:
             raise ValueError(f"track_m must be positive, got {track_m!r}")
@@ -484,6 +486,12 @@ class MarkerEKF:
         self.track_m = float(track_m)
         self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
+        # the floor's marker i is the map's marker _floor_to_map[i] (by name; -3 if the map
+        # has no such marker), so that the log's ground truth is a map index
+        names = {m.name: i for i, m in enumerate(self.markers)}
+        self._floor_to_map = np.array(
+            [names.get(m.name, -3) for m in self.sensor.markers] + [FALSE_MARKER], dtype=int
+        )
         self._noise = self.params.resolved()
         self._gate = self.params.gate
         self._adapt = self.params.adapt_level
@@ -494,7 +502,7 @@ class MarkerEKF:
                 "the wheel-scale states a radius error is learnt as gyro bias and scale"
             )
         self.gyro = gyro
-        self.gyro_sensor = None if gyro is None else YawGyroSensor(gyro)
+        self.gyro_sensor = None if gyro is None else YawGyroSensor(gyro, gyro_faults)
         # state: pose, then (δ_R, δ_L, δ_T) when calibrating, then the gyro's (b, s)
         self._n = 3 + 3 * self._cal + 2 * (gyro is not None)
         self._rng_given = rng
@@ -555,6 +563,41 @@ class MarkerEKF:
         self._retracted: set[int] = set()
         self.sensor.reset(pose0)
         self._events: list[tuple] = []
+        # ---- integrity (issue 24)
+        m = self._xy.shape[0]
+        ip = self.params.integrity
+        self._G = np.zeros((b, n, n))  # a unit gyro bias/scale change at the last fix, propagated
+        self._G0 = np.zeros((n, n))
+        if self.gyro is not None and ip is not None:
+            self._G0[n - 2, n - 2] = ip.gyro_bias_step**2
+            self._G0[n - 1, n - 1] = ip.gyro_scale_step**2
+            self._G[:] = self._G0
+        self._G2 = self._G.copy()  # the same for a change at the fix before (through its update)
+        self._ikh = np.broadcast_to(np.eye(n), (b, n, n)).copy()
+        self._mon = None
+        if self.gyro is not None and ip is not None:
+            self._mon = HeadingRateMonitor(
+                b, noise_density=self.gyro.noise_density, track_m=self.track_m,
+                bias_prior=self._gyro_bias_prior(), bias_walk=self.gyro.bias_walk,
+                windows=ip.rate_windows, threshold=ip.rate_threshold, outlier_z=ip.rate_outlier_z,
+                lag=ip.rate_lag,
+            )  # fmt: skip
+        self._nav = np.zeros(b, dtype=int)
+        self._worst = np.zeros(b, dtype=int)
+        self._good = np.zeros(b, dtype=int)
+        self._misses = np.zeros(b, dtype=int)
+        self._excluded = np.zeros((b, m), dtype=bool)
+        self._exp_t = np.full((b, m), np.nan)
+        self._exp_ell = np.full((b, m), np.nan)
+        self._fixed_at = np.full((b, m), -np.inf)
+        self._nis: list[list[float]] = [[] for _ in range(b)]
+        self._nav_events: list[IntegrityEvent] = []
+        self._excluded_events: set[int] = set()
+        self._rate_alarms = np.zeros(b, dtype=int)
+        self._gyro_off = np.zeros(b, dtype=bool)
+        self._uncertain_noted = np.zeros(b, dtype=bool)
+        self._gyro_tests: list = []
+        self._excl_tests: list = []
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
         """Propagate state and covariance by the wheel travels (B,), m.
@@ -587,13 +630,39 @@ class MarkerEKF:
         t_prev = -np.inf if self._t_prev is None else self._t_prev
         with np.errstate(invalid="ignore"):  # -inf - -inf before the first fix: no snapshot
             age = t_prev - self._snap_t
-        live = np.isfinite(self._snap_t) & (age <= self.params.retract_window)
+        window = self.params.retract_window
+        if self.params.integrity is not None:
+            window = max(window, self.params.integrity.exclude_window)
+        live = np.isfinite(self._snap_t) & (age <= window)
         if live.any():
             self._travels.append((self._step, d_right.copy(), d_left.copy(), gyro, dt))
             keep = int(np.min(np.where(live, self._snap_step, self._step)))
             while self._travels and self._travels[0][0] <= keep:
                 self._travels.pop(0)
         self._propagate(d_right, d_left, gyro, dt)
+        if self._mon is not None:
+            fire, T, D, w = self._mon.step(d_right, d_left, gyro, dt)
+            if fire.any():
+                # bias-step model: widen the state by the propagated covariance of a gyro
+                # bias/scale change since the last fix, scaled so that its heading part
+                # matches the discrepancy the encoders see (since the fix if significant)
+                Ds, zs, _, _ = self._mon.since()
+                disc = np.where(np.abs(zs) > 2.0, Ds, D)
+                if self.params.integrity.rate_inflate:
+                    a = np.clip(disc**2 / np.maximum(self._G[:, 2, 2], 1e-12), 0.0, 4.0)
+                    self._P = np.where(fire[:, None, None], self._P + a[:, None, None] * self._G,
+                                       self._P)  # fmt: skip
+            lasting = self._mon.persistent(np.sign(D)) if fire.any() else fire
+            for b in np.flatnonzero(fire):
+                self._rate_alarms[b] += 1
+                level = (NavState.DEGRADED if lasting[b] and self.params.integrity.rate_degrades
+                         else NavState.OK)  # fmt: skip
+                self._note(b, level, "rate-inconsistent" if level else "rate-transient",
+                           f"gyro and encoder heading rates disagree: {D[b]:+.4f} rad over "
+                           f"{w[b]:.1f} s (T = {T[b]:.1f}, chi2_1 threshold {self._mon.thr:.1f}); "
+                           f"gyro bias/scale uncertainty widened (heading σ {abs(disc[b]):.3f} rad)")
+            if fire.any():
+                self._mon.restart(fire)
 
     def _propagate(self, d_right, d_left, gyro=None, dt=None) -> None:
         n, L, cal = self._n, self.track_m, self._cal
@@ -603,11 +672,12 @@ class MarkerEKF:
         else:
             d_r, d_l, lt = d_right, d_left, np.full(d_right.shape, L)
         ds = 0.5 * (d_r + d_l)
-        if gyro is None:
-            dth = (d_r - d_l) / lt
-        else:  # the gyro's heading: g = (1 + s) dθ + b dt + noise
+        # chairs whose gyro was found faulty take the heading from the wheels (issue 24)
+        enc = np.ones(ds.shape, dtype=bool) if gyro is None else self._gyro_off.copy()
+        dth = (d_r - d_l) / lt
+        if gyro is not None:  # the gyro's heading: g = (1 + s) dθ + b dt + noise
             scale = 1.0 + x[:, n - 1]
-            dth = (gyro - x[:, n - 2] * dt) / scale
+            dth = np.where(enc, dth, (gyro - x[:, n - 2] * dt) / scale)
         th = x[:, 2]
         b = th.shape[0]
         f = np.zeros((b, n, n))
@@ -617,12 +687,12 @@ class MarkerEKF:
             g = np.zeros((b, 2, n - 3))  # ∂(ds, dθ)/∂(δ_R, δ_L, δ_T, b, s)
             if cal:
                 g[:, 0, 0], g[:, 0, 1] = 0.5 * d_right, 0.5 * d_left
-                if gyro is None:
-                    g[:, 1, 0], g[:, 1, 1] = d_right / lt, -d_left / lt
-                    g[:, 1, 2] = -dth / (1 + x[:, 5])
+                g[:, 1, 0] = np.where(enc, d_right / lt, 0.0)
+                g[:, 1, 1] = np.where(enc, -d_left / lt, 0.0)
+                g[:, 1, 2] = np.where(enc, -dth / (1 + x[:, 5]), 0.0)
             if gyro is not None:
-                g[:, 1, -2] = -dt / scale
-                g[:, 1, -1] = -dth / scale
+                g[:, 1, -2] = np.where(enc, 0.0, -dt / scale)
+                g[:, 1, -1] = np.where(enc, 0.0, -dth / scale)
             f[:, :3, 3:] = w @ g
             f[:, 3:, 3:] = np.eye(n - 3)
         kw = self._noise.wheel_noise
@@ -630,14 +700,13 @@ class MarkerEKF:
         inv_l = 1.0 / lt
         su = np.empty(ds.shape + (2, 2))
         su[:, 0, 0] = 0.25 * (var_r + var_l)
-        if gyro is None:
-            su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
-            su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self._noise.heading_walk * np.abs(ds)
-            k_theta = self._noise.heading_noise
-        else:  # the heading no longer comes from the wheels: only the gyro's noise
-            su[:, 0, 1] = su[:, 1, 0] = 0.0
-            su[:, 1, 1] = self.gyro.noise_density**2 * dt / scale**2
-            k_theta = 0.0
+        su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
+        su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self._noise.heading_walk * np.abs(ds)
+        k_theta = np.full(ds.shape, self._noise.heading_noise)
+        if gyro is not None:  # the heading no longer comes from the wheels: only the gyro's noise
+            su[:, 0, 1] = su[:, 1, 0] = np.where(enc, su[:, 0, 1], 0.0)
+            su[:, 1, 1] = np.where(enc, su[:, 1, 1], self.gyro.noise_density**2 * dt / scale**2)
+            k_theta = np.where(enc, k_theta, 0.0)
         ft = np.swapaxes(f, 1, 2)
         q = w @ su @ np.swapaxes(w, 1, 2)
         q[:, 2, 2] += k_theta * np.abs(dth)
@@ -655,6 +724,9 @@ class MarkerEKF:
             P[:, 3:6, 3:6] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
         if gyro is not None:
             P[:, n - 2, n - 2] += self.gyro.bias_walk**2 * dt
+        if self.gyro is not None:
+            self._G = f @ self._G @ ft
+            self._G2 = f @ self._G2 @ ft
         xn, yn, tn = arc_step(x[:, 0], x[:, 1], th, ds, dth)
         self._x = x.copy()
         self._x[:, 0], self._x[:, 1], self._x[:, 2] = xn, yn, tn
@@ -723,6 +795,7 @@ class MarkerEKF:
         """Poses (B, 3) of ``chairs`` dead-reckoned from their last fix's prior through
         the wheel travels since (the state is left as it was)."""
         save = (self._x, self._P, self._Q, self._ds, self._dth)
+        save_g = self._G.copy()
         try:
             self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
             for k, d_r, d_l, g, dt in self._travels:
@@ -735,6 +808,7 @@ class MarkerEKF:
             return self._x[:, :3].copy()
         finally:
             self._x, self._P, self._Q, self._ds, self._dth = save
+            self._G = save_g
 
     @property
     def covariance(self) -> np.ndarray:
@@ -783,6 +857,10 @@ class MarkerEKF:
         self._t_prev = t
         if self.params.adapt_max > 1.0:
             self._watch_passes(t)
+        ip = self.params.integrity
+        if ip is not None:
+            self._watch_expected(t)
+            self._check_lost(t)
         if reading.valid.shape[1] == 0 or not reading.valid.any():
             return
         if dt is None or not dt > 0.0:
@@ -821,6 +899,7 @@ class MarkerEKF:
             d2b = np.full(valid.shape, np.inf)
             nub = np.zeros((valid.shape[0], 2))
             alph = np.ones(valid.shape)
+            ldb = np.zeros(valid.shape)
             for attempt in (0, 1):
                 H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
                 d2 = np.where(used, np.inf, d2)
@@ -833,6 +912,7 @@ class MarkerEKF:
                     P_use = self._P + (alpha - 1.0)[:, None, None] * self._Q
                 Hb, nut, Rb = H[rows, bst], nu[rows, bst], R[rows, bst]
                 Sb, d2t = _mahalanobis(Hb, Rb, nut, P_use)
+                ldb = np.where(todo, np.log(np.linalg.det(Sb)), ldb)
                 acc = todo & (d2t <= self._gate)
                 used[rows[acc], bst[acc]] = True
                 K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)  # P Hᵀ S⁻¹
@@ -843,6 +923,8 @@ class MarkerEKF:
                 self._x = np.where(acc[:, None], x_new, self._x)
                 self._P = np.where(acc[:, None, None], P_new, self._P)
                 self._Q = np.where(acc[:, None, None], 0.0, self._Q)
+                if ip is not None:
+                    self._ikh = np.where(acc[:, None, None], ikh, self._ikh)
                 self._armed &= ~acc
                 self._passed[rows[acc], bst[acc]] = np.nan
                 alph = np.where(todo, alpha, alph)
@@ -859,6 +941,8 @@ class MarkerEKF:
                 self._P[retry, :3, :3] += widen
                 todo = retry
             retract = np.zeros_like(valid)
+            h1 = np.zeros_like(valid)
+            excl = np.zeros_like(valid)
             cand = valid & ~accept & (t - self._snap_t <= p.retract_window) & (p.retract_window > 0)
             if cand.any():
                 retract, amb, bst, d2t, nut, prior_r = self._retract(
@@ -880,6 +964,55 @@ class MarkerEKF:
                     self._rejects = np.where(retract, 0, self._rejects)
                     for b in np.flatnonzero(retract):
                         self._retracted.add(int(self._snap_event[b]))
+            if ip is not None:
+                lat_j, age_j = lateral_all[rows, j], age_all[rows, j]
+                cand = valid & ~accept
+                if self._mon is not None and cand.any():
+                    h1, bst, d2t, nut, info = self._gyro_hypothesis(cand, lat_j, age_j, res, dt, used)
+                    if h1.any():
+                        used[rows[h1], bst[h1]] = True
+                        best = np.where(h1, bst, best)
+                        d2b = np.where(h1, d2t, d2b)
+                        nub = np.where(h1[:, None], nut, nub)
+                        accept |= h1
+                        self._rejects = np.where(h1, 0, self._rejects)
+                        self._mon.restart(h1)
+                        if ip.gyro_exclude:
+                            self._gyro_off |= h1
+                        for b in np.flatnonzero(h1):
+                            glr, z, db, dsc = info[b]
+                            self._note(b, NavState.DEGRADED, "gyro-fault",
+                                       f"marker {self.markers[bst[b]].name} rejected, explained by a "
+                                       f"gyro change (GLR {glr:.1f} > {ip.gyro_threshold:.1f}, "
+                                       f"encoders agree z = {z:+.1f}): bias {db:+.2e} rad/s, "
+                                       f"scale {dsc:+.4f} re-estimated", int(bst[b]))  # fmt: skip
+                cand = (valid & ~h1 & ~retract & (~accept | (d2b > ip.consistent_level))
+                        & (t - self._snap_t <= ip.exclude_window) & (self._snap_marker >= 0))  # fmt: skip
+                if cand.any():
+                    excl, bst, d2t, nut, prior_x, T = self._exclusion(
+                        cand, lat_j, age_j, res, dt, used, d2b, ldb, accept, best
+                    )
+                    if excl.any():
+                        prior = tuple(
+                            np.where(excl.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
+                            for r, a in zip(prior_x, prior, strict=True)
+                        )
+                        for b in np.flatnonzero(excl & accept):  # undo this detection's plain use
+                            used[b, best[b]] = False
+                        used[rows[excl], bst[excl]] = True
+                        for b in np.flatnonzero(excl):
+                            bad = int(self._snap_marker[b])
+                            self._excluded[b, bad] = True
+                            self._excluded_events.add(int(self._snap_event[b]))
+                            self._note(b, NavState.DEGRADED, "marker-excluded",
+                                       f"marker {self.markers[bad].name} excluded: marker "
+                                       f"{self.markers[bst[b]].name} fits without its fix "
+                                       f"(T = {T[b]:.1f} > {ip.exclude_threshold:.1f})", bad)  # fmt: skip
+                        best = np.where(excl, bst, best)
+                        d2b = np.where(excl, d2t, d2b)
+                        nub = np.where(excl[:, None], nut, nub)
+                        accept |= excl
+                        self._rejects = np.where(excl, 0, self._rejects)
             for b in np.flatnonzero(valid):
                 if accept[b]:  # this fix's prior, to retract it if a later one fits better
                     self._snap_event[b] = len(self._events)
@@ -893,13 +1026,261 @@ class MarkerEKF:
                     self._snap_step[b] = self._step
                     for a, v in zip(self._snap, prior, strict=True):
                         a[b] = v[b]
+                    if ip is not None:
+                        self._after_fix(b, t, int(best[b]), float(d2b[b]), bool(h1[b] or excl[b]))
                 self._events.append(
                     (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
-                     bool(accept[b]), int(reading.truth[b, j[b]]), nub[b].copy(), before[b],
+                     bool(accept[b]), int(self._floor_to_map[reading.truth[b, j[b]]]),
+                     nub[b].copy(), before[b],
                      self._x[b, :3].copy(), float(alph[b]))
                 )  # fmt: skip
         if self._cal:
             self._cal_hist.append((t, self._x[:, 3:6].copy()))
+
+    # ---------------------------------------------------------------- integrity
+    def _note(self, b, level, code, reason, marker=-1):
+        level = NavState(level)
+        if level > self._nav[b]:
+            self._nav[b] = int(level)
+        if level > NavState.OK:
+            self._good[b] = 0
+        self._worst[b] = max(self._worst[b], self._nav[b])
+        self._nav_events.append(
+            IntegrityEvent(float(self._t_prev), int(b), NavState(int(self._nav[b])), code, reason,
+                           int(marker))
+        )  # fmt: skip
+
+    def _after_fix(self, b, t, marker, d2, repaired):
+        ip = self.params.integrity
+        ikh = self._ikh[b]
+        self._G2[b] = ikh @ self._G[b] @ ikh.T
+        self._G[b] = self._G0
+        self._ikh[b] = np.eye(self._n)
+        if self._mon is not None:
+            sel = np.zeros(self._x.shape[0], dtype=bool)
+            sel[b] = True
+            self._mon.mark(sel)
+        self._fixed_at[b, marker] = t
+        self._uncertain_noted[b] = False
+        self._exp_t[b, marker] = np.nan
+        self._misses[b] = 0
+        hist = self._nis[b]
+        hist.append(d2)
+        if len(hist) >= ip.nis_window:
+            nis = float(sum(hist[-ip.nis_window:]))
+            if nis > ip.nis_threshold:
+                self._note(b, NavState.DEGRADED, "nis",
+                           f"NIS of the last {ip.nis_window} fixes {nis:.1f} > "
+                           f"{ip.nis_threshold:.1f}", marker)  # fmt: skip
+                hist.clear()
+        if repaired or d2 > ip.consistent_level:
+            self._good[b] = 0
+            return
+        self._good[b] += 1
+        if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
+            self._nav[b] = int(NavState.OK)
+            self._note(b, NavState.OK, "recovered",
+                       f"{self._good[b]} consecutive consistent fixes (d² ≤ "
+                       f"{ip.consistent_level:.1f})", marker)  # fmt: skip
+
+    def _watch_expected(self, t):
+        """Map markers the estimate passed under the bar without a detection of them."""
+        ip = self.params.integrity
+        h, _, _ = _measure(self._x, self._xy, self.ruler.offset, 0.0, 0.0)
+        ell, lam = h[..., 0], h[..., 1]
+        crossed = ((self._exp_ell > 0.0) & (ell <= 0.0)
+                   & (np.abs(lam) <= self.ruler.half_length - 0.03) & ~self._excluded
+                   & (t - self._fixed_at > 2.0))  # fmt: skip
+        self._exp_t = np.where(crossed, t, self._exp_t)
+        self._exp_ell = ell
+        with np.errstate(invalid="ignore"):
+            late = t - self._exp_t > self.params.missed_after
+        for b, m in zip(*np.nonzero(late), strict=True):
+            self._misses[b] += 1
+            k = int(self._misses[b])
+            level = (NavState.LOST if k >= ip.lost_misses else
+                     NavState.DEGRADED if k >= ip.degraded_misses else NavState.OK)  # fmt: skip
+            self._note(b, level, "marker-not-detected",
+                       f"marker {self.markers[m].name} passed under the bar without a fix "
+                       f"({k} in a row)", int(m))  # fmt: skip
+        self._exp_t = np.where(late, np.nan, self._exp_t)
+
+    def _check_lost(self, t):
+        ip = self.params.integrity
+        # lateral uncertainty at the bar (what decides whether the next marker is seen)
+        th = self._x[:, 2]
+        nrm = np.stack([-np.sin(th), np.cos(th)], axis=1)
+        d = self.ruler.offset
+        lat = (np.einsum("bi,bij,bj->b", nrm, self._P[:, :2, :2], nrm)
+               + 2.0 * d * np.einsum("bi,bi->b", nrm, self._P[:, :2, 2])
+               + d * d * self._P[:, 2, 2])  # fmt: skip
+        sig = np.sqrt(np.maximum(lat, 0.0))
+        # beyond the bar the next marker may pass unseen: the accuracy is not assured
+        # (degraded); lost needs evidence (expected markers not detected, lost_misses)
+        # only once the filter has had the markers to learn its calibration (3 fixes): before,
+        # a wide prior (the radius difference's) is the design, not a degradation
+        settled = np.array([len(h) >= 3 for h in self._nis])
+        lost = ((ip.lost_sigma * sig > self.ruler.half_length) & ~self._uncertain_noted
+                & settled)  # fmt: skip
+        self._uncertain_noted |= lost
+        level = NavState.DEGRADED if ip.uncertain_degrades else NavState.OK
+        for b in np.flatnonzero(lost):
+            self._note(b, level, "uncertain",
+                       f"lateral position at the bar {ip.lost_sigma:g}σ = "
+                       f"{ip.lost_sigma * sig[b]:.2f} m beyond the ruler's half-length "
+                       f"{self.ruler.half_length:.2f} m")  # fmt: skip
+
+    def _gyro_hypothesis(self, cand, lateral, age, res, dt, used):
+        """Rejected detections tested against a gyro bias/scale change since the last fix
+        or the one before (a fitted factor a on the propagated change covariance G; GLR
+        against a = 0, plus the encoders' log-likelihood ratio)."""
+        best = None
+        for back, G in ((1, self._G), (2, self._G2)):
+            res_k = self._gyro_test(cand, lateral, age, res, dt, used, G, back)
+            if best is None:
+                best = res_k
+            else:
+                better = res_k[5] > best[5]
+                best = tuple(np.where(better.reshape((-1,) + (1,) * (a.ndim - 1)), a, o)
+                             for a, o in zip(res_k, best, strict=True))  # fmt: skip
+        ok, bst, d21, nub, dx, glr, z, P_new = best
+        n = self._n
+        self._x = np.where(ok[:, None], self._x + dx, self._x)
+        self._P = np.where(ok[:, None, None], P_new, self._P)
+        self._Q = np.where(ok[:, None, None], 0.0, self._Q)
+        self._gyro_tests.append((float(self._t_prev), cand.copy(), glr, z, dx[:, n - 2], ok))
+        info = {int(b): (float(glr[b]), float(z[b]), float(dx[b, n - 2]), float(dx[b, n - 1]))
+                for b in np.flatnonzero(ok)}  # fmt: skip
+        return ok, bst, d21, nub, info
+
+    def _gyro_test(self, cand, lateral, age, res, dt, used, G, back):
+        ip = self.params.integrity
+        bsz = self._x.shape[0]
+        rows = np.arange(bsz)
+        H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
+        amax = ip.gyro_max_factor
+        _, d2m = _mahalanobis(H, R, nu, (self._P + amax * G)[:, None])
+        d2m = np.where(used | self._excluded, np.inf, d2m)
+        bst = np.argmin(d2m, axis=1)
+        Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
+
+        def f(a):
+            Sa, d2a = _mahalanobis(Hb, Rb, nub, self._P + a[:, None, None] * G)
+            return d2a + np.log(np.linalg.det(Sa)), d2a
+
+        f0, _ = f(np.zeros(bsz))
+        lo, up = np.full(bsz, math.log(1e-4)), np.full(bsz, math.log(amax))
+        gr = (math.sqrt(5.0) - 1.0) / 2.0
+        c, d = up - gr * (up - lo), lo + gr * (up - lo)
+        fc, fd = f(np.exp(c))[0], f(np.exp(d))[0]
+        for _ in range(40):  # golden section on log a
+            left = fc < fd
+            up = np.where(left, d, up)
+            lo = np.where(left, lo, c)
+            c, d = up - gr * (up - lo), lo + gr * (up - lo)
+            fc, fd = f(np.exp(c))[0], f(np.exp(d))[0]
+        a_hat = np.exp(0.5 * (lo + up))
+        f1, d21 = f(a_hat)
+        glr = f0 - f1
+        P_use = self._P + a_hat[:, None, None] * G
+        Sb, _ = _mahalanobis(Hb, Rb, nub, P_use)
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)
+        dx = (K @ nub[..., None])[..., 0]
+        n = self._n
+        D, z, dT, sg = self._mon.since(back)
+        d_pred = dx[:, n - 2] * dT + dx[:, n - 1] * sg
+        # the encoders' evidence: under the gyro change their discrepancy since the fix is
+        # ≈ d_pred, otherwise ≈ 0 (variance V = (D/z)²): log-likelihood ratio term
+        zz = np.where(np.abs(z) > 1e-9, z, 1.0)
+        V = np.where(np.abs(z) > 1e-9, (D / zz) ** 2, np.inf)
+        enc = np.where(np.isfinite(V), (2.0 * D * d_pred - d_pred**2) / V, 0.0)
+        glr = glr + enc
+        agree = (z * d_pred > 0.0) & (np.abs(z) >= ip.gyro_agree_z)
+        ok = (cand & (glr > ip.gyro_threshold) & (d21 <= ip.consistent_level)
+              & (agree | (not ip.gyro_require_agree)))  # fmt: skip
+        ikh = np.eye(n) - K @ Hb
+        P_new = ikh @ P_use @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        score = np.where(ok, glr, -np.inf)
+        return ok, bst, d21, nub, dx, score, z, P_new
+
+    def _exclusion(self, cand, lateral, age, res, dt, used, d2_h0, ld_h0, accepted, own):
+        """Detections tested against the state without the last fix (replayed from its
+        prior): T = d²_fix + d²_now − d²_now|without; the last fix's marker is excluded
+        when T > χ²₂(1 − α) and the detection fits without it."""
+        ip = self.params.integrity
+        save = (self._x, self._P, self._Q, self._ds, self._dth)
+        save_g = self._G.copy()
+        self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
+        for k, d_r, d_l, g, dt_k in self._travels:
+            m = cand & (k > self._snap_step)
+            if not m.any():
+                continue
+            keep = (self._x, self._P, self._Q, self._ds, self._dth)
+            self._propagate(d_r, d_l, g, dt_k)
+            self._x = np.where(m[:, None], self._x, keep[0])
+            self._P = np.where(m[:, None, None], self._P, keep[1])
+            self._Q = np.where(m[:, None, None], self._Q, keep[2])
+            self._ds, self._dth = np.where(m, self._ds, keep[3]), np.where(m, self._dth, keep[4])
+        rows = np.arange(cand.shape[0])
+        H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
+        # this detection's own plain association is free again; the suspect marker is not
+        mask = used.copy()
+        mask[rows, own] &= ~accepted  # this detection's own plain association is free again
+        d2 = np.where(mask, np.inf, d2)
+        d2[rows, np.maximum(self._snap_marker, 0)] = np.inf
+        bst = np.argmin(d2, axis=1)
+        d2t = d2[rows, bst]
+        # GLR of "the last fix's marker is off by an unknown (dx, dy)": its own term drops
+        # out, the new detection's d² (capped at the gate: beyond it the detection may
+        # just be a false marker) and log-det are compared under both priors
+        ld1 = np.log(np.linalg.det(S[rows, bst]))
+        T = self._snap_d2 + np.minimum(d2_h0, self._gate) + ld_h0 - d2t - ld1
+        ok = cand & (T > ip.exclude_threshold) & (d2t <= ip.consistent_level)
+        prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
+        Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
+        x_new = self._x + (K @ nut[..., None])[..., 0]
+        ikh = np.eye(self._n) - K @ Hb
+        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        self._x = np.where(ok[:, None], x_new, save[0])
+        self._P = np.where(ok[:, None, None], P_new, save[1])
+        self._Q = np.where(ok[:, None, None], 0.0, save[2])
+        self._ds = np.where(ok, self._ds, save[3])
+        self._dth = np.where(ok, self._dth, save[4])
+        self._G = np.where(ok[:, None, None], self._G0, save_g)
+        self._excl_tests.append((float(self._t_prev), cand.copy(), T, d2t, ok))
+        return ok, bst, d2t, nut, prior, T
+
+    @property
+    def nav_state(self) -> np.ndarray:
+        """Current :class:`~smc.integrity.NavState` per chair (B,), as ints."""
+        return self._nav.copy()
+
+    @property
+    def integrity_events(self) -> tuple[IntegrityEvent, ...]:
+        """Every integrity decision since :meth:`reset`."""
+        return tuple(self._nav_events)
+
+    def integrity_summary(self, run: int = 0) -> dict | None:
+        """Plain-JSON integrity block of one chair: final and worst state, the first time
+        it degraded, excluded markers and every event."""
+        if self.params.integrity is None:
+            return None
+        ev = [e for e in self._nav_events if e.run == run]
+        first = next((e for e in ev if e.state > NavState.OK), None)
+        return {
+            "state": NavState(int(self._nav[run])).label,
+            "worst": NavState(int(self._worst[run])).label,
+            "degraded_at_s": None if first is None else first.t,
+            "first_reason": None if first is None else first.reason,
+            "excluded_markers": [self.markers[m].name for m in np.flatnonzero(self._excluded[run])],
+            "rate_alarms": int(self._rate_alarms[run]),
+            "slip_periods": None if self._mon is None else int(self._mon.outliers[run]),
+            "events": [e.as_dict() for e in ev],
+            "parameters": self.params.integrity.as_dict(),
+        }
 
     def _watch_passes(self, t: float) -> None:
         """Arm the inflation of chairs whose estimate passed a map marker under the bar
@@ -921,6 +1302,7 @@ class MarkerEKF:
         prior updated with this detection), and for them the marker, d², ν and the prior.
         """
         save = (self._x, self._P, self._Q, self._ds, self._dth)
+        save_g = self._G.copy()
         self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
         for k, d_r, d_l, g, dt_k in self._travels:
             m = cand & (k > self._snap_step)
@@ -958,6 +1340,7 @@ class MarkerEKF:
         self._Q = np.where(keep[:, None, None], Q_new, save[2])
         self._ds = np.where(keep, self._ds, save[3])
         self._dth = np.where(keep, self._dth, save[4])
+        self._G = np.where(keep[:, None, None], self._G0, save_g)
         return ok, amb, bst, d2t, nut, prior
 
     def _inflation(self, H, R, nu, used, bst, d2t, hi):
@@ -1003,6 +1386,8 @@ class MarkerEKF:
         z = np.stack([np.zeros_like(lateral), lateral], axis=1)
         nu = z[:, None, :] - h  # (B, M, 2)
         S, d2 = _mahalanobis(H, R, nu, self._P[:, None])
+        if self.params.integrity is not None:
+            d2 = np.where(self._excluded, np.inf, d2)  # markers found inconsistent (issue 24)
         return H, R, nu, S, d2
 
     # ---------------------------------------------------------------- bookkeeping
@@ -1073,4 +1458,5 @@ class MarkerEKF:
                 "estimated_bias_rad_s": float(self._x[run, -2]),
                 "estimated_scale": float(self._x[run, -1]),
             },
+            "integrity": self.integrity_summary(run),
         }

@@ -6,10 +6,12 @@ The derivation of the defaults is in the notes of :mod:`smc.ekf`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.stats import chi2
+
+from smc.integrity import IntegrityParameters
 
 __all__ = [
     "EKFParameters",
@@ -108,6 +110,11 @@ class EKFParameters:
         rad/s. ``None``: twice the gyro's ``bias_std`` — the margin a filter designed
         from a data sheet needs (see "Gyro-aided heading"); the report's ``gyro`` block
         gives the value used. Ignored without a gyro.
+    integrity : IntegrityParameters or None
+        The navigation-integrity monitor (:mod:`smc.integrity`): innovation tests that
+        re-estimate a gyro change, exclude an inconsistent marker and set the navigation
+        state ok / degraded / lost. ``None``: no monitor (the filter as before issue 24;
+        the report's ``integrity`` block is then ``null``).
     """
 
     wheel_noise: float | None = None
@@ -128,6 +135,7 @@ class EKFParameters:
     retract_ratio: float = 1.0
     fix_hold: float | None = None
     gyro_bias_std: float | None = None
+    integrity: IntegrityParameters | None = field(default_factory=IntegrityParameters)
 
     def __post_init__(self) -> None:
         # The None fields stay None (so dataclasses.replace(p, calibrate=False) gets the
@@ -246,4 +254,5 @@ class EKFParameters:
             "retract_ratio": self.retract_ratio,
             "fix_hold_s": r.fix_hold,
             "gyro_bias_std_rad_s": self.gyro_bias_std,
+            "integrity": None if self.integrity is None else self.integrity.as_dict(),
         }

@@ -95,8 +95,10 @@ class YawGyroSensor:
         The error model.
     """
 
-    def __init__(self, gyro: YawGyro) -> None:
+    def __init__(self, gyro: YawGyro, steps: tuple = ()) -> None:
         self.gyro = gyro
+        #: Injected faults (:class:`smc.faults.GyroBiasStep`, ``GyroScaleStep``), time order.
+        self.steps = tuple(sorted(steps, key=lambda f: f.t_s))
         self.reset(np.zeros((1, 3)))
 
     def reset(self, pose0: np.ndarray) -> None:
@@ -111,6 +113,8 @@ class YawGyroSensor:
         self._theta: np.ndarray | None = None
         self.bias: np.ndarray | None = None  #: true bias (B,), rad/s, once drawn
         self.scale: np.ndarray | None = None  #: true scale-factor error (B,), once drawn
+        self._clock = 0.0
+        self._next = 0
 
     def sense(
         self, true_pose: np.ndarray, dt: float | None, rng: np.random.Generator
@@ -135,6 +139,15 @@ class YawGyroSensor:
             return None
         turn = np.remainder(theta - self._theta + math.pi, 2.0 * math.pi) - math.pi
         self._theta = theta.copy()
+        # injected steps take effect from the first period that starts at or after t_s
+        while self._next < len(self.steps) and self._clock >= self.steps[self._next].t_s - 1e-9:
+            f = self.steps[self._next]
+            if hasattr(f, "rate"):
+                self.bias = self.bias + f.rate
+            else:
+                self.scale = self.scale + f.scale
+            self._next += 1
+        self._clock += dt
         noise = g.noise_density * math.sqrt(dt) * rng.standard_normal(theta.shape[0])
         out = (1.0 + self.scale) * turn + self.bias * dt + noise
         self.bias = self.bias + g.bias_walk * math.sqrt(dt) * rng.standard_normal(theta.shape[0])

@@ -279,3 +279,47 @@ def estimation_metrics(
         start_s=float(start),
         end_s=end,
     )
+
+
+def settling_report(result: SimulationResult, threshold: float = SETTLE_THRESHOLD_M,
+                    run: int = 0) -> dict:
+    """Settling judged on both poses (issue 24): for the controller's error (estimated
+    pose, as the paper's tables) and for the true pose against the reference.
+
+    Returns plain JSON: ``settle_time_s`` / ``settle_time_true_s`` (None if never), the
+    true error after the *estimate* settled (``true_error_after_settling_m``: max
+    ‖(xe, ye)‖ of the true pose from then on, and max |xe|, |ye|), the estimation error
+    at that instant (``estimate_error_at_settling_m``) and the true error after the true
+    pose settled.
+    """
+    t = result.t - result.t[0]
+    ts = settle_times(result, threshold)[run]
+    tt = settle_times(result, threshold, ErrorSource.TRUE)[run]
+    pe = position_error(result)[run]
+    te = np.hypot(result.xe_true[run], result.ye_true[run])
+    out = {
+        "threshold_m": float(threshold),
+        "settle_time_s": None if not np.isfinite(ts) else float(ts),
+        "settle_time_true_s": None if not np.isfinite(tt) else float(tt),
+    }
+    if np.isfinite(ts):
+        k = int(np.searchsorted(t, ts - 1e-9))
+        out["estimate_error_at_settling_m"] = float(pe[k])
+        out["true_error_after_settling_m"] = float(te[k:].max())
+        out["true_max_xe_after_settling_m"] = float(np.abs(result.xe_true[run, k:]).max())
+        out["true_max_ye_after_settling_m"] = float(np.abs(result.ye_true[run, k:]).max())
+    if np.isfinite(tt):
+        k = int(np.searchsorted(t, tt - 1e-9))
+        out["true_error_after_true_settling_m"] = float(te[k:].max())
+    # the verdict's definition: the first instant inside the band (the paper's Δt ≈ 10 s)
+    ee = np.hypot(result.xe[run], result.ye[run])
+    for key, err in (("entered", ee), ("entered_true", te)):
+        inside = np.flatnonzero(err < threshold)
+        if inside.size == 0:
+            out[f"{key}_s"] = None
+            continue
+        k = int(inside[0])
+        out[f"{key}_s"] = float(t[k])
+        out[f"{key}_true_error_after_m"] = float(te[k:].max())
+        out[f"{key}_estimate_error_m"] = float(pe[k])
+    return out

@@ -26,11 +26,12 @@ import numpy as np
 from smc.ekf import MarkerEKF
 from smc.ekf_parameters import EKFParameters
 from smc.gyro import YawGyro
+from smc.integrity import NavState
 from smc.msr import MagneticRuler
 from smc.plant import PlantParameters
 from smc.reference import Reference
 from smc.track import TrackOptions, TrackResult, track_batch
-from smc.verdict import TrackThresholds, TrackVerdict
+from smc.verdict import NavigationStatus, TrackThresholds, TrackVerdict
 from waypoints import Marker
 
 __all__ = [
@@ -79,6 +80,7 @@ class MarkerNavigation:
     params: EKFParameters = field(default_factory=EKFParameters)
     world: tuple[Marker, ...] | None = None
     gyro: YawGyro | None = None
+    gyro_faults: tuple = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "markers", tuple(self.markers))
@@ -98,6 +100,7 @@ class MarkerNavigation:
             track_m=plant.wheelchair.track_m,
             world=self.world,
             gyro=self.gyro,
+            gyro_faults=self.gyro_faults,
         )
 
 
@@ -221,6 +224,10 @@ def _row(result: TrackResult) -> dict:
         row["rejected"] = det["rejected"]
         row["false_rejected"] = det["false_rejected"]
         row["false_total"] = det["false_rejected"] + det["false_accepted"]
+    integ = nav.get("integrity")
+    if integ is not None:  # the navigation state (issue 24): worst, when it first degraded
+        row["navigation"] = integ["worst"]
+        row["degraded_at_s"] = integ["degraded_at_s"]
     return row
 
 
@@ -258,11 +265,13 @@ class TrialsResult:
         rows = self.rows()
         out = {}
         for key in rows[0]:
-            if key in ("seed", "run"):
+            if key in ("seed", "run", "navigation", "degraded_at_s"):
                 continue
             vals = [r[key] for r in rows]
             out[key] = int(sum(vals)) if key in _COUNT_COLUMNS else float(np.mean(vals))
         out["trials"] = len(rows)
+        if "navigation" in rows[0]:  # the worst state over the trials
+            out["navigation"] = max((r["navigation"] for r in rows), key=NavState.from_label)
         return out
 
     def verdict(self, thresholds: TrackThresholds | None = None) -> TrackVerdict:
@@ -280,7 +289,13 @@ class TrialsResult:
             for i, (r, v) in enumerate(zip(self.results, verdicts, strict=True))
             for why in v.reasons
         )
-        return TrackVerdict(ok=not reasons, reasons=reasons, thresholds=verdicts[0].thresholds)
+        nav = NavigationStatus.worst_of([v.navigation for v in verdicts])
+        if nav.worst is not NavState.OK:  # name the trial in the flag
+            i = next(i for i, v in enumerate(verdicts) if v.navigation is nav)
+            nav = dataclasses.replace(nav, reason=f"trial {i + 1}: {nav.reason}")
+        return TrackVerdict(
+            ok=not reasons, reasons=reasons, thresholds=verdicts[0].thresholds, navigation=nav
+        )
 
     def report(self) -> dict:
         """``{"trials": [report_i, …], "average": {...}, "verdict": {...}}`` (plain
@@ -308,7 +323,7 @@ class TrialsResult:
             f"{'max|Δp|':>8} {'true err':>8}"
         )
         if markers:
-            head += f" {'acc/rej':>8} {'false rej':>9}"
+            head += f" {'acc/rej':>8} {'false rej':>9} {'nav':>8}"
         units = (
             f"{'':>7} {'':>8} {'[m]':>7} {'[m]':>7} {'[m]':>7} {'[m]':>7} {'[rad]':>7} "
             f"{'[rad]':>7} {'[m/s²]':>6} {'[m/s²]':>6} {'[m/s²]':>6} {'[m/s²]':>6} "
@@ -325,6 +340,7 @@ class TrialsResult:
             if markers:
                 s += f" {str(r['accepted']) + '/' + str(r['rejected']):>8}"
                 s += f" {str(r['false_rejected']) + '/' + str(r['false_total']):>9}"
+                s += f" {r.get('navigation', ''):>8}"
             return s
 
         rows = self.rows()
@@ -335,7 +351,10 @@ class TrialsResult:
             "max|Δp|: max ‖true − estimated position‖; true err: max ‖(xe, ye)‖ of the true "
             "pose"
             + (
-                "; acc/rej: detections; false rej: false markers rejected/all" if markers else ""
+                "; acc/rej: detections; false rej: false markers rejected/all; nav: worst "
+                "navigation state (smc.integrity)"
+                if markers
+                else ""
             )  # fmt: skip
         )
         lines.append(f"verdict: {self.verdict().describe()}")

@@ -53,6 +53,7 @@ from scipy.signal import cont2discrete
 
 from comfort_planner.limits import ROBCHAIR, Wheelchair
 from smc.odometry import arc_step
+from smc.variation import castor_forces
 
 __all__ = [
     "MotorParameters",
@@ -238,6 +239,8 @@ class OdometryErrors:
     slip_burst_rate: float = 0.0
     slip_burst: float = 0.05
     slip_burst_duration: float = 0.5
+    #: Radius changes during the run (:class:`smc.faults.RadiusStep`), in time order.
+    radius_steps: tuple = ()
 
     def __post_init__(self) -> None:
         rel = (self.wheel_radius_right, self.wheel_radius_left, self.track_width)
@@ -293,6 +296,8 @@ class PlantParameters:
     encoder: EncoderParameters = field(default_factory=EncoderParameters)
     errors: OdometryErrors = field(default_factory=OdometryErrors)
     tc: float = 0.005
+    #: Per-trial random parts (:class:`smc.variation.TrialVariation`); None: none.
+    variation: object | None = None
 
     def __post_init__(self) -> None:
         if not self.tc > 0.0:
@@ -459,6 +464,9 @@ class WheelchairPlant:
         self._emf = mo.torque_constant * mo.gear_ratio * self._eps
         self._ri = mo.resistance * mo.current_limit
         self._rR, self._rL, self._L = params.true_geometry
+        var = params.variation
+        self._var = var if var is not None and var.active else None
+        self._vrng = rng.spawn(1)[0] if self._var is not None else None
         self.reset(np.zeros((self.batch, 3)))
 
     # ------------------------------------------------------------------ state
@@ -483,6 +491,39 @@ class WheelchairPlant:
         self._burst = np.zeros((self.batch, 2))  # remaining slip-burst time per wheel, s
         self._vg = np.zeros((self.batch, 2))  # ground speed of each wheel, m/s
         self._trac_slip = np.zeros((self.batch, 2), dtype=bool)
+        self._time = 0.0  # since reset, s (for the radius steps)
+        self._rR, self._rL, self._L = self.params.true_geometry
+        self._trial_scale = np.ones((self.batch, 2))
+        self._psi = None
+        self._ref_prev = np.zeros((self.batch, 2))
+        var = self._var
+        if var is not None:
+            r = self._vrng
+            b = self.batch
+            if var.start_position_std or var.start_heading_std:
+                # the chair is not exactly on the start mark (the estimator does not know)
+                d = r.standard_normal((b, 3)) * np.array(
+                    [var.start_position_std, var.start_position_std, var.start_heading_std]
+                )
+                c, s_ = np.cos(self._pose[:, 2]), np.sin(self._pose[:, 2])
+                self._pose[:, 0] += c * d[:, 0] - s_ * d[:, 1]
+                self._pose[:, 1] += s_ * d[:, 0] + c * d[:, 1]
+                self._pose[:, 2] += d[:, 2]
+            if var.radius_std:
+                self._trial_scale = 1.0 + var.radius_std * r.standard_normal((b, 2))
+            if var.castor is not None:
+                self._psi = r.uniform(-np.pi, np.pi, (b, 2))
+        self._rR = self._rR * self._trial_scale[:, 0]
+        self._rL = self._rL * self._trial_scale[:, 1]
+
+    def _apply_radius_steps(self) -> None:
+        R = self.params.wheelchair.wheel_radius_m
+        e = self.params.errors
+        fr, fl = 1.0 + e.wheel_radius_right, 1.0 + e.wheel_radius_left
+        for st in e.radius_steps:
+            if self._time >= st.t_s - 1e-12:
+                fr, fl = fr * (1.0 + st.right), fl * (1.0 + st.left)
+        self._rR, self._rL = R * fr * self._trial_scale[:, 0], R * fl * self._trial_scale[:, 1]
 
     @property
     def pose(self) -> np.ndarray:
@@ -554,8 +595,31 @@ class WheelchairPlant:
             The body and drive signals at the end of each cycle.
         """
         p = self.params
+        if p.errors.radius_steps:
+            self._apply_radius_steps()
+        self._time += steps * p.tc
         kp, vmax, G = self._kp, self._vmax, self._G
-        ref_counts = np.asarray(wheel_ref, dtype=float) * (p.tc * self._counts_per_rad)
+        wheel_ref = np.asarray(wheel_ref, dtype=float)
+        ref_counts = wheel_ref * (p.tc * self._counts_per_rad)
+        var = self._var
+        per_cycle = None
+        if var is not None and var.command_jitter > 0.0:
+            # the set-points arrive late by a uniform delay (quantised to Tc): until then
+            # the loops follow the previous ones
+            k = int(round(var.command_jitter / p.tc))
+            delay = self._vrng.integers(0, k + 1, self.batch)
+            prev_c = self._ref_prev * (p.tc * self._counts_per_rad)
+            cyc = np.arange(steps)[:, None, None]
+            per_cycle = np.where(cyc < delay[None, :, None], prev_c[None], ref_counts[None])
+        self._ref_prev = wheel_ref.copy()
+        extra = None
+        if var is not None and var.castor is not None:
+            v0, w0 = self.body_velocity()
+            self._psi, q = castor_forces(
+                var.castor, self._psi, v0, w0, steps * p.tc, p.body.mass,
+                p.wheelchair.wheel_radius_m, p.wheelchair.track_m,
+            )  # fmt: skip
+            extra = -q / self._tau_rr  # in the units of the friction input (τ = −τ_rr (tanh + n))
         full, views = self._buffers(steps)
         full[0] = self._S
         cnt, prev = self._cnt_buf, self._pi_prev.copy()
@@ -573,7 +637,7 @@ class WheelchairPlant:
         for j, (S, phi, err, integ, volt, w, th, nxt) in enumerate(views):
             np.floor(phi, out=cnt)
             np.subtract(cnt, prev, out=prev)  # count increment over the last cycle
-            np.subtract(ref_counts, prev, out=err)
+            np.subtract(ref_counts if per_cycle is None else per_cycle[j], prev, out=err)
             np.multiply(err, kp, out=uf)
             np.add(uf, integ, out=uf)
             np.minimum(uf, vmax, out=uf)
@@ -587,6 +651,8 @@ class WheelchairPlant:
             np.tanh(w, out=th)
             if noise is not None:  # floor roughness: τ = −τ_rr (tanh + n)
                 np.add(th, noise[j], out=th)
+            if extra is not None:  # castor forces on the wheels
+                np.add(th, extra, out=th)
             np.matmul(S, G, out=nxt)
             cnt, prev = prev, cnt
         self._cnt_buf = cnt
@@ -602,7 +668,7 @@ class WheelchairPlant:
         if np.isfinite(trac):
             # traction: the ground speed of each wheel changes by at most a_trac·Tc per
             # cycle; beyond it the tyre slips (the wheel turns, the chair does not follow)
-            radii = np.array([self._rR, self._rL])
+            radii = np.stack(np.broadcast_arrays(self._rR, self._rL), axis=-1)
             v_wheel = full[1:, :, 2:4] * (self._eps * radii)  # ground speed if no slip
             step_lim = trac * p.tc
             vg = self._vg

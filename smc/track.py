@@ -41,7 +41,7 @@ from smc.odometry import Estimator, Odometry
 from smc.plant import PlantParameters
 from smc.reference import Reference
 from smc.simulation import SimulationResult, check_steps, simulate
-from smc.verdict import TrackThresholds, TrackVerdict
+from smc.verdict import NavigationStatus, TrackThresholds, TrackVerdict
 
 __all__ = [
     "ControllerKind",
@@ -221,7 +221,9 @@ class TrackResult:
         -------
         TrackVerdict
             ``ok`` and one reason per failed check (settling, error after settling,
-            tracked a_w against the bound with its tolerance).
+            tracked a_w against the bound with its tolerance, and the navigation lost
+            when the integrity monitor says so); its ``navigation`` says whether the
+            navigation degraded (:mod:`smc.verdict`).
         """
         th = self.options.thresholds if thresholds is None else thresholds
         reasons = []
@@ -251,7 +253,17 @@ class TrackResult:
                     f"tracked a_w {aw:.3f} m/s² (k = {self.options.k_factor:g}) above the "
                     f"bound {th.aw_max:g} m/s² + {100 * th.aw_tolerance:g} % = {bound:.3f}"
                 )
-        return TrackVerdict(ok=not reasons, reasons=tuple(reasons), thresholds=th)
+        nav = self.navigation_status()
+        if nav.failure is not None:  # lost navigation is not a pass, whatever the errors say
+            reasons.append(nav.failure)
+        return TrackVerdict(
+            ok=not reasons, reasons=tuple(reasons), thresholds=th, navigation=nav
+        )
+
+    def navigation_status(self) -> NavigationStatus:
+        """The navigation integrity of this run (:class:`~smc.verdict.NavigationStatus`;
+        unmonitored without the marker EKF's integrity monitor)."""
+        return NavigationStatus.from_summary(self.navigation_summary().get("integrity"))
 
     def navigation_summary(self) -> dict:
         """Plain-JSON summary of the pose estimation (mode, marker detections)."""

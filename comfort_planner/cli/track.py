@@ -120,6 +120,14 @@ def _plant(args: argparse.Namespace, prog: str):
         raise UsageError(f"{prog}: {exc}") from None
 
 
+class _AppendFault(argparse.Action):
+    """``append`` that also works when ``plan`` marks the default as not given."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        cur = getattr(namespace, self.dest, None)
+        setattr(namespace, self.dest, [*(cur if isinstance(cur, list) else []), values])
+
+
 def add_tracking_options(p: argparse.ArgumentParser) -> None:
     """The closed-loop options shared by ``track`` and ``plan --track``.
 
@@ -277,6 +285,34 @@ def add_tracking_options(p: argparse.ArgumentParser) -> None:
         help="false marker detections (magnetic distortions) per metre travelled (0.05)",
     )
     p.add_argument(
+        "--integrity",
+        choices=("on", "off"),
+        default=None,
+        help="with --navigation markers: the navigation-integrity monitor (smc.integrity: "
+        "gyro re-estimate, marker exclusion, ok/degraded/lost in the report and verdict; "
+        "on, the default) or the filter without it (off)",
+    )
+    p.add_argument(
+        "--fault",
+        action=_AppendFault,
+        default=None,
+        metavar="KIND:ARGS",
+        help="inject a fault the filter is not told of (repeatable; smc.faults): "
+        "gyro-bias-step:T,RATE (RATE rad/s, or 0.5deg for deg/s), gyro-scale-step:T,DS, "
+        "displaced-marker:M4,DX,DY (m), missing-marker:M4, track-width:F, radius:R,L, "
+        "radius-step:T,R,L, slip-bursts:RATE,LOSS,DURATION; T s from the start, "
+        "relative errors as fractions (gyro and marker faults need --navigation markers, "
+        "gyro faults --gyro)",
+    )
+    p.add_argument(
+        "--trial-variation",
+        choices=("none", "plausible"),
+        default="none",
+        help="per-trial random start placement (2 cm, 1 deg), tyre radii (0.1 %%), "
+        "command jitter (5 ms) and castor orientation (smc.variation): none (default) or "
+        "plausible",
+    )
+    p.add_argument(
         "--miss-rate",
         type=number,
         default=None,
@@ -333,10 +369,15 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         for flag, value in (("--markers", args.markers), ("--false-rate", args.false_rate),
                             ("--miss-rate", args.miss_rate),
                             ("--ekf-calibrate", args.ekf_calibrate),
-                            ("--gyro", args.gyro)):  # fmt: skip
+                            ("--gyro", args.gyro),
+                            ("--integrity", getattr(args, "integrity", None))):  # fmt: skip
             if value is not None:
                 raise UsageError(f"{prog}: {flag} needs --navigation markers")
     plant = _plant(args, prog)
+    if getattr(args, "trial_variation", "none") == "plausible":
+        from smc.variation import TrialVariation
+
+        plant = dataclasses.replace(plant, variation=TrialVariation.plausible())
     if limits is not None:
         k_factor, aw_max, a_max = limits.k_factor, limits.aw_max, limits.a_max
     else:
@@ -368,7 +409,7 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
         smtt_gains=SMTTGains(accel_limit=a_max, yaw_rate_limit=args.yaw_rate_max),
     )
     if mode is NavigationMode.ODOMETRY:
-        return options
+        return _with_cli_faults(options, args, prog)
     ruler = MagneticRuler()
     try:
         if args.false_rate is not None:
@@ -395,13 +436,28 @@ def tracking_options(args: argparse.Namespace, prog: str = "track", route_path=N
     from smc.gyro import YawGyro
 
     params = EKFParameters(calibrate=args.ekf_calibrate != "off")
+    if getattr(args, "integrity", None) == "off":
+        params = dataclasses.replace(params, integrity=None)
     if args.gyro and not params.calibrate:
         raise UsageError(f"{prog}: --gyro needs the calibrating EKF (not --ekf-calibrate off)")
     gyro = YawGyro() if args.gyro else None
     options = with_navigation(options, mode, markers, ruler=ruler, params=params, gyro=gyro)
     if args.error_max is not None:  # given explicitly: it holds with markers too
         options = dataclasses.replace(options, thresholds=thresholds)
-    return options
+    return _with_cli_faults(options, args, prog)
+
+
+def _with_cli_faults(options, args: argparse.Namespace, prog: str):
+    """``options`` with the ``--fault`` values injected (:func:`smc.faults.with_faults`)."""
+    from smc.faults import parse_fault, with_faults
+
+    specs = getattr(args, "fault", None)
+    if not specs:
+        return options
+    try:
+        return with_faults(options, [parse_fault(t) for t in specs])
+    except ValueError as exc:
+        raise UsageError(f"{prog}: --fault: {exc}") from None
 
 
 def run_tracking(reference, options, trials: int = 1):
@@ -476,6 +532,9 @@ def tracking_text(result) -> str:
             f"false markers rejected), {d['missed_by_ruler']} missed by the ruler; "
             f"max |true - estimated position| {est.max_position:.3f} m"
         )
+        nav_status = result.navigation_status()
+        if nav_status.monitored:
+            text += f"\nnavigation integrity: {nav_status.flag or 'ok'}"
     return text
 
 
@@ -564,10 +623,9 @@ def run(args: argparse.Namespace) -> int:
     write_outputs("track", outputs)
     print(tracking_text(outcome))
     verdict = outcome.verdict()
-    if not verdict.ok:
+    if not verdict.clean:  # a degraded navigation is said, not passed over (exit 0)
         print(f"track: {args.trajectory}: {verdict.describe()}", file=sys.stderr)
-        return EXIT_LIMITS
-    return EXIT_OK
+    return EXIT_OK if verdict.ok else EXIT_LIMITS
 
 
 def main(argv: list[str] | None = None) -> int:
