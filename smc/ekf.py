@@ -566,13 +566,16 @@ class MarkerEKF:
         # ---- integrity (issue 24)
         m = self._xy.shape[0]
         ip = self.params.integrity
-        self._G = np.zeros((b, n, n))  # a unit gyro bias/scale change at the last fix, propagated
-        self._G0 = np.zeros((n, n))
+        # a gyro bias/scale change at the last fix propagated since: covariance g gᵀ of
+        # one bias step and one scale step (columns), and g2 for a change at the fix
+        # before (carried through that fix's update)
+        self._g = self._g2 = self._g0 = None
         if self.gyro is not None and ip is not None:
-            self._G0[n - 2, n - 2] = ip.gyro_bias_step**2
-            self._G0[n - 1, n - 1] = ip.gyro_scale_step**2
-            self._G[:] = self._G0
-        self._G2 = self._G.copy()  # the same for a change at the fix before (through its update)
+            self._g0 = np.zeros((n, 2))
+            self._g0[n - 2, 0] = ip.gyro_bias_step
+            self._g0[n - 1, 1] = ip.gyro_scale_step
+            self._g = np.broadcast_to(self._g0, (b, n, 2)).copy()
+            self._g2 = self._g.copy()
         self._ikh = np.broadcast_to(np.eye(n), (b, n, n)).copy()
         self._mon = None
         if self.gyro is not None and ip is not None:
@@ -588,13 +591,14 @@ class MarkerEKF:
         self._misses = np.zeros(b, dtype=int)
         self._excluded = np.zeros((b, m), dtype=bool)
         self._exp_t = np.full((b, m), np.nan)
+        self._near_t = np.full((b, m), -np.inf)  # last rejected detection near a map marker
+        self._near_d2 = np.full((b, m), np.inf)
         self._exp_ell = np.full((b, m), np.nan)
         self._fixed_at = np.full((b, m), -np.inf)
         self._nis: list[list[float]] = [[] for _ in range(b)]
         self._nav_events: list[IntegrityEvent] = []
         self._excluded_events: set[int] = set()
         self._rate_alarms = np.zeros(b, dtype=int)
-        self._gyro_off = np.zeros(b, dtype=bool)
         self._uncertain_noted = np.zeros(b, dtype=bool)
         self._gyro_tests: list = []
         self._excl_tests: list = []
@@ -642,25 +646,12 @@ class MarkerEKF:
         self._propagate(d_right, d_left, gyro, dt)
         if self._mon is not None:
             fire, T, D, w = self._mon.step(d_right, d_left, gyro, dt)
-            if fire.any():
-                # bias-step model: widen the state by the propagated covariance of a gyro
-                # bias/scale change since the last fix, scaled so that its heading part
-                # matches the discrepancy the encoders see (since the fix if significant)
-                Ds, zs, _, _ = self._mon.since()
-                disc = np.where(np.abs(zs) > 2.0, Ds, D)
-                if self.params.integrity.rate_inflate:
-                    a = np.clip(disc**2 / np.maximum(self._G[:, 2, 2], 1e-12), 0.0, 4.0)
-                    self._P = np.where(fire[:, None, None], self._P + a[:, None, None] * self._G,
-                                       self._P)  # fmt: skip
-            lasting = self._mon.persistent(np.sign(D)) if fire.any() else fire
+            # an event only: a slip burst looks the same (the markers decide, see update)
             for b in np.flatnonzero(fire):
                 self._rate_alarms[b] += 1
-                level = (NavState.DEGRADED if lasting[b] and self.params.integrity.rate_degrades
-                         else NavState.OK)  # fmt: skip
-                self._note(b, level, "rate-inconsistent" if level else "rate-transient",
+                self._note(b, NavState.OK, "rate-alarm",
                            f"gyro and encoder heading rates disagree: {D[b]:+.4f} rad over "
-                           f"{w[b]:.1f} s (T = {T[b]:.1f}, chi2_1 threshold {self._mon.thr:.1f}); "
-                           f"gyro bias/scale uncertainty widened (heading σ {abs(disc[b]):.3f} rad)")
+                           f"{w[b]:.1f} s (T = {T[b]:.1f} > chi2_1 {self._mon.thr:.1f})")  # fmt: skip
             if fire.any():
                 self._mon.restart(fire)
 
@@ -672,12 +663,11 @@ class MarkerEKF:
         else:
             d_r, d_l, lt = d_right, d_left, np.full(d_right.shape, L)
         ds = 0.5 * (d_r + d_l)
-        # chairs whose gyro was found faulty take the heading from the wheels (issue 24)
-        enc = np.ones(ds.shape, dtype=bool) if gyro is None else self._gyro_off.copy()
-        dth = (d_r - d_l) / lt
-        if gyro is not None:  # the gyro's heading: g = (1 + s) dθ + b dt + noise
+        if gyro is None:
+            dth = (d_r - d_l) / lt
+        else:  # the gyro's heading: g = (1 + s) dθ + b dt + noise
             scale = 1.0 + x[:, n - 1]
-            dth = np.where(enc, dth, (gyro - x[:, n - 2] * dt) / scale)
+            dth = (gyro - x[:, n - 2] * dt) / scale
         th = x[:, 2]
         b = th.shape[0]
         f = np.zeros((b, n, n))
@@ -687,12 +677,12 @@ class MarkerEKF:
             g = np.zeros((b, 2, n - 3))  # ∂(ds, dθ)/∂(δ_R, δ_L, δ_T, b, s)
             if cal:
                 g[:, 0, 0], g[:, 0, 1] = 0.5 * d_right, 0.5 * d_left
-                g[:, 1, 0] = np.where(enc, d_right / lt, 0.0)
-                g[:, 1, 1] = np.where(enc, -d_left / lt, 0.0)
-                g[:, 1, 2] = np.where(enc, -dth / (1 + x[:, 5]), 0.0)
+                if gyro is None:
+                    g[:, 1, 0], g[:, 1, 1] = d_right / lt, -d_left / lt
+                    g[:, 1, 2] = -dth / (1 + x[:, 5])
             if gyro is not None:
-                g[:, 1, -2] = np.where(enc, 0.0, -dt / scale)
-                g[:, 1, -1] = np.where(enc, 0.0, -dth / scale)
+                g[:, 1, -2] = -dt / scale
+                g[:, 1, -1] = -dth / scale
             f[:, :3, 3:] = w @ g
             f[:, 3:, 3:] = np.eye(n - 3)
         kw = self._noise.wheel_noise
@@ -700,13 +690,14 @@ class MarkerEKF:
         inv_l = 1.0 / lt
         su = np.empty(ds.shape + (2, 2))
         su[:, 0, 0] = 0.25 * (var_r + var_l)
-        su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
-        su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self._noise.heading_walk * np.abs(ds)
-        k_theta = np.full(ds.shape, self._noise.heading_noise)
-        if gyro is not None:  # the heading no longer comes from the wheels: only the gyro's noise
-            su[:, 0, 1] = su[:, 1, 0] = np.where(enc, su[:, 0, 1], 0.0)
-            su[:, 1, 1] = np.where(enc, su[:, 1, 1], self.gyro.noise_density**2 * dt / scale**2)
-            k_theta = np.where(enc, k_theta, 0.0)
+        if gyro is None:
+            su[:, 0, 1] = su[:, 1, 0] = 0.5 * inv_l * (var_r - var_l)
+            su[:, 1, 1] = inv_l**2 * (var_r + var_l) + self._noise.heading_walk * np.abs(ds)
+            k_theta = self._noise.heading_noise
+        else:  # the heading no longer comes from the wheels: only the gyro's noise
+            su[:, 0, 1] = su[:, 1, 0] = 0.0
+            su[:, 1, 1] = self.gyro.noise_density**2 * dt / scale**2
+            k_theta = 0.0
         ft = np.swapaxes(f, 1, 2)
         q = w @ su @ np.swapaxes(w, 1, 2)
         q[:, 2, 2] += k_theta * np.abs(dth)
@@ -724,9 +715,9 @@ class MarkerEKF:
             P[:, 3:6, 3:6] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
         if gyro is not None:
             P[:, n - 2, n - 2] += self.gyro.bias_walk**2 * dt
-        if self.gyro is not None:
-            self._G = f @ self._G @ ft
-            self._G2 = f @ self._G2 @ ft
+            if self._g is not None:  # the gyro-change columns (integrity)
+                self._g = f @ self._g
+                self._g2 = f @ self._g2
         xn, yn, tn = arc_step(x[:, 0], x[:, 1], th, ds, dth)
         self._x = x.copy()
         self._x[:, 0], self._x[:, 1], self._x[:, 2] = xn, yn, tn
@@ -794,8 +785,7 @@ class MarkerEKF:
     def _prior_replayed(self, chairs: np.ndarray) -> np.ndarray:
         """Poses (B, 3) of ``chairs`` dead-reckoned from their last fix's prior through
         the wheel travels since (the state is left as it was)."""
-        save = (self._x, self._P, self._Q, self._ds, self._dth)
-        save_g = self._G.copy()
+        save = (self._x, self._P, self._Q, self._ds, self._dth, self._g, self._g2)
         try:
             self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
             for k, d_r, d_l, g, dt in self._travels:
@@ -807,8 +797,7 @@ class MarkerEKF:
                 self._x = np.where(m[:, None], self._x, keep)
             return self._x[:, :3].copy()
         finally:
-            self._x, self._P, self._Q, self._ds, self._dth = save
-            self._G = save_g
+            self._x, self._P, self._Q, self._ds, self._dth, self._g, self._g2 = save
 
     @property
     def covariance(self) -> np.ndarray:
@@ -967,8 +956,24 @@ class MarkerEKF:
             if ip is not None:
                 lat_j, age_j = lateral_all[rows, j], age_all[rows, j]
                 cand = valid & ~accept
-                if self._mon is not None and cand.any():
-                    h1, bst, d2t, nut, info = self._gyro_hypothesis(cand, lat_j, age_j, res, dt, used)
+                # an accepted fix that fits badly is tested too, from its prior (issue 24)
+                sus = valid & accept & ~retract & (d2b > ip.gyro_test_level)
+                if self._mon is not None and (cand.any() or sus.any()):
+                    post, d2_plain = (self._x, self._P, self._Q), d2b.copy()
+                    if sus.any():
+                        self._x = np.where(sus[:, None], prior[0], self._x)
+                        self._P = np.where(sus[:, None, None], prior[1], self._P)
+                        self._Q = np.where(sus[:, None, None], prior[2], self._Q)
+                        used[rows[sus], best[sus]] = False
+                    h1, bst, d2t, nut, info = self._gyro_hypothesis(
+                        cand | sus, lat_j, age_j, res, dt, used
+                    )
+                    back = sus & ~h1  # the plain update stands
+                    if back.any():
+                        self._x = np.where(back[:, None], post[0], self._x)
+                        self._P = np.where(back[:, None, None], post[1], self._P)
+                        self._Q = np.where(back[:, None, None], post[2], self._Q)
+                        used[rows[back], best[back]] = True
                     if h1.any():
                         used[rows[h1], bst[h1]] = True
                         best = np.where(h1, bst, best)
@@ -977,12 +982,11 @@ class MarkerEKF:
                         accept |= h1
                         self._rejects = np.where(h1, 0, self._rejects)
                         self._mon.restart(h1)
-                        if ip.gyro_exclude:
-                            self._gyro_off |= h1
                         for b in np.flatnonzero(h1):
                             glr, z, db, dsc = info[b]
+                            how = f"fits badly (d² {d2_plain[b]:.1f})" if sus[b] else "rejected"
                             self._note(b, NavState.DEGRADED, "gyro-fault",
-                                       f"marker {self.markers[bst[b]].name} rejected, explained by a "
+                                       f"marker {self.markers[bst[b]].name} {how}, explained by a "
                                        f"gyro change (GLR {glr:.1f} > {ip.gyro_threshold:.1f}, "
                                        f"encoders agree z = {z:+.1f}): bias {db:+.2e} rad/s, "
                                        f"scale {dsc:+.4f} re-estimated", int(bst[b]))  # fmt: skip
@@ -1013,6 +1017,10 @@ class MarkerEKF:
                         nub = np.where(excl[:, None], nut, nub)
                         accept |= excl
                         self._rejects = np.where(excl, 0, self._rejects)
+            if ip is not None:  # a marker seen but refused: the map or the estimate is wrong
+                near = valid & ~accept & (np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance)
+                self._near_t[rows[near], best[near]] = t
+                self._near_d2[rows[near], best[near]] = d2b[near]
             for b in np.flatnonzero(valid):
                 if accept[b]:  # this fix's prior, to retract it if a later one fits better
                     self._snap_event[b] = len(self._events)
@@ -1052,9 +1060,9 @@ class MarkerEKF:
 
     def _after_fix(self, b, t, marker, d2, repaired):
         ip = self.params.integrity
-        ikh = self._ikh[b]
-        self._G2[b] = ikh @ self._G[b] @ ikh.T
-        self._G[b] = self._G0
+        if self._g is not None:
+            self._g2[b] = self._ikh[b] @ self._g[b]
+            self._g[b] = self._g0
         self._ikh[b] = np.eye(self._n)
         if self._mon is not None:
             sel = np.zeros(self._x.shape[0], dtype=bool)
@@ -1100,6 +1108,13 @@ class MarkerEKF:
             k = int(self._misses[b])
             level = (NavState.LOST if k >= ip.lost_misses else
                      NavState.DEGRADED if k >= ip.degraded_misses else NavState.OK)  # fmt: skip
+            seen = t - self._near_t[b, m] <= self.params.missed_after + 2.0
+            if seen:  # it was detected, and refused: not the ruler's miss
+                self._note(b, max(level, NavState.DEGRADED), "marker-inconsistent",
+                           f"marker {self.markers[m].name} detected but refused (d² "
+                           f"{self._near_d2[b, m]:.1f} > gate {self._gate:.1f}): the map or "
+                           f"the estimate is wrong ({k} without a fix in a row)", int(m))  # fmt: skip
+                continue
             self._note(b, level, "marker-not-detected",
                        f"marker {self.markers[m].name} passed under the bar without a fix "
                        f"({k} in a row)", int(m))  # fmt: skip
@@ -1123,7 +1138,7 @@ class MarkerEKF:
         lost = ((ip.lost_sigma * sig > self.ruler.half_length) & ~self._uncertain_noted
                 & settled)  # fmt: skip
         self._uncertain_noted |= lost
-        level = NavState.DEGRADED if ip.uncertain_degrades else NavState.OK
+        level = NavState.OK  # informational: the encoders-only filter is wide by design
         for b in np.flatnonzero(lost):
             self._note(b, level, "uncertain",
                        f"lateral position at the bar {ip.lost_sigma:g}σ = "
@@ -1135,7 +1150,8 @@ class MarkerEKF:
         or the one before (a fitted factor a on the propagated change covariance G; GLR
         against a = 0, plus the encoders' log-likelihood ratio)."""
         best = None
-        for back, G in ((1, self._G), (2, self._G2)):
+        for back, g in ((1, self._g), (2, self._g2)):
+            G = g @ np.swapaxes(g, 1, 2)
             res_k = self._gyro_test(cand, lateral, age, res, dt, used, G, back)
             if best is None:
                 best = res_k
@@ -1162,6 +1178,13 @@ class MarkerEKF:
         _, d2m = _mahalanobis(H, R, nu, (self._P + amax * G)[:, None])
         d2m = np.where(used | self._excluded, np.inf, d2m)
         bst = np.argmin(d2m, axis=1)
+        # d² falls as the change's factor grows: beyond the largest change it cannot fit
+        cand = cand & (d2m[rows, bst] <= ip.consistent_level)
+        n = self._n
+        if not cand.any():
+            z = np.zeros(bsz)
+            return (cand, bst, np.full(bsz, np.inf), nu[rows, bst], np.zeros((bsz, n)),
+                    np.full(bsz, -np.inf), z, self._P)  # fmt: skip
         Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
 
         def f(a):
@@ -1173,7 +1196,7 @@ class MarkerEKF:
         gr = (math.sqrt(5.0) - 1.0) / 2.0
         c, d = up - gr * (up - lo), lo + gr * (up - lo)
         fc, fd = f(np.exp(c))[0], f(np.exp(d))[0]
-        for _ in range(40):  # golden section on log a
+        for _ in range(24):  # golden section on log a (to 1e-4 of its range)
             left = fc < fd
             up = np.where(left, d, up)
             lo = np.where(left, lo, c)
@@ -1197,7 +1220,7 @@ class MarkerEKF:
         glr = glr + enc
         agree = (z * d_pred > 0.0) & (np.abs(z) >= ip.gyro_agree_z)
         ok = (cand & (glr > ip.gyro_threshold) & (d21 <= ip.consistent_level)
-              & (agree | (not ip.gyro_require_agree)))  # fmt: skip
+              & agree)  # fmt: skip
         ikh = np.eye(n) - K @ Hb
         P_new = ikh @ P_use @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
         P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
@@ -1210,7 +1233,7 @@ class MarkerEKF:
         when T > χ²₂(1 − α) and the detection fits without it."""
         ip = self.params.integrity
         save = (self._x, self._P, self._Q, self._ds, self._dth)
-        save_g = self._G.copy()
+        save_g = (self._g, self._g2)
         self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
         for k, d_r, d_l, g, dt_k in self._travels:
             m = cand & (k > self._snap_step)
@@ -1249,7 +1272,9 @@ class MarkerEKF:
         self._Q = np.where(ok[:, None, None], 0.0, save[2])
         self._ds = np.where(ok, self._ds, save[3])
         self._dth = np.where(ok, self._dth, save[4])
-        self._G = np.where(ok[:, None, None], self._G0, save_g)
+        self._g, self._g2 = save_g
+        if self._g is not None:  # the state is now this detection's fix
+            self._g = np.where(ok[:, None, None], self._g0, self._g)
         self._excl_tests.append((float(self._t_prev), cand.copy(), T, d2t, ok))
         return ok, bst, d2t, nut, prior, T
 
@@ -1302,7 +1327,7 @@ class MarkerEKF:
         prior updated with this detection), and for them the marker, d², ν and the prior.
         """
         save = (self._x, self._P, self._Q, self._ds, self._dth)
-        save_g = self._G.copy()
+        save_g = (self._g, self._g2)
         self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
         for k, d_r, d_l, g, dt_k in self._travels:
             m = cand & (k > self._snap_step)
@@ -1340,7 +1365,9 @@ class MarkerEKF:
         self._Q = np.where(keep[:, None, None], Q_new, save[2])
         self._ds = np.where(keep, self._ds, save[3])
         self._dth = np.where(keep, self._dth, save[4])
-        self._G = np.where(keep[:, None, None], self._G0, save_g)
+        self._g, self._g2 = save_g
+        if self._g is not None:  # the state is now this detection's fix
+            self._g = np.where(keep[:, None, None], self._g0, self._g)
         return ok, amb, bst, d2t, nut, prior
 
     def _inflation(self, H, R, nu, used, bst, d2t, hi):

@@ -100,30 +100,31 @@ class IntegrityParameters:
     rate_alpha: float = 1e-6
     rate_windows: tuple[int, ...] = (20, 40, 80)
     rate_lag: int = 80
-    rate_inflate: bool = False
-    rate_degrades: bool = False
     rate_outlier_z: float = 3.0
     gyro_alpha: float = 1e-3
+    gyro_test_probability: float = 0.95
     gyro_bias_step: float = math.radians(1.0)
     gyro_scale_step: float = 0.05
     gyro_agree_z: float = 2.0
-    gyro_require_agree: bool = True
     gyro_max_factor: float = 1.0
-    gyro_exclude: bool = False
     exclude_alpha: float = 1e-3
     exclude_window: float = 15.0
     nis_window: int = 3
     nis_alpha: float = 1e-3
     consistent_probability: float = 0.99
+    inconsistent_distance: float = 0.5
     recover_fixes: int = 2
     degraded_misses: int = 2
     lost_misses: int = 3
     lost_sigma: float = 3.0
-    uncertain_degrades: bool = False
 
     @property
     def rate_threshold(self) -> float:
         return float(chi2.ppf(1.0 - self.rate_alpha, 1))
+
+    @property
+    def gyro_test_level(self) -> float:
+        return float(chi2.ppf(self.gyro_test_probability, 2))
 
     @property
     def gyro_threshold(self) -> float:
@@ -284,17 +285,6 @@ class HeadingRateMonitor:
             best_w = np.where(better, d[:, 5], best_w)
         self.tmax = np.maximum(self.tmax, best_T)
         return best_T > self.thr, best_T, best_D, best_w
-
-    def persistent(self, sign):
-        """Whether every window agrees in sign with ``sign`` and the shortest shows at
-        least 1σ: a step that lasts, not a slip burst seconds ago."""
-        ok = np.ones(self.B, dtype=bool)
-        for n in self.windows:
-            z = self.window_z.get(n)
-            if z is None:
-                return np.zeros(self.B, dtype=bool)
-            ok &= z * sign > (1.0 if n == self.windows[0] else 0.0)
-        return ok
 
     def restart(self, which):
         """After an alarm or a re-estimate: windows restart, the baseline re-learns (its
