@@ -37,11 +37,26 @@ along the planned path (a random lateral offset within ±0.1 m per route), each 
 case 4 runs, ``default`` against ``gyro``: runs above 0.15 m, lost, and of those how
 many had a ruler miss.
 
+``--faults`` (issue 24) instead runs the whole fault set of
+:func:`smc.faults.fault_set` — the tuned faults, a 5 % track-width error, gyro bias steps
+(±0.5 °/s) and scale steps (+5 %, −2 %) at mid-route, a marker displaced 5 and 10 cm
+sideways and 10 cm along the path, a missing marker, a −2 % right-radius step, and ten
+pairs — on path1, path2 and the first ``--fault-routes`` random routes with at least 5
+markers, ``--trials`` runs each (seed ``--seed``), with the gyro-aided filter and its
+integrity monitor (``--no-gyro``: the encoders-only filter; ``--no-integrity``: the
+monitor off, the baseline). Each run is judged by :func:`smc.faults.assess_run`:
+*bounded* (true error ≤ 0.15 m from the third fix on and never beyond 0.5 m) or
+*detected* (the navigation left ``ok`` within 2 true detections of the onset), else
+*late* (reported later) or *neither*. Per fault it prints the runs above 0.15 m after
+the third fix, those beyond 0.5 m, those in the lost state, those beyond 0.5 m *not* in
+the lost state, the four categories, the largest error and which target the fault meets.
+
 Usage::
 
     python benchmarks/bench_ekf.py [--trials 10] [--seed 0] [--al-trials 6] [--json rows.json]
     python benchmarks/bench_ekf.py --seeds 6     # seeds 0-5 pooled into one table
     python benchmarks/bench_ekf.py --random-routes 30
+    python benchmarks/bench_ekf.py --faults --trials 8 --fault-routes 4 [--json rows.json]
 """
 
 from __future__ import annotations
@@ -289,6 +304,81 @@ def _random_route_rows(n_routes: int) -> list[dict]:
     return rows
 
 
+def _fault_routes(n_random: int) -> list[tuple[str, Reference, tuple]]:
+    """path1, path2 and the first ``n_random`` random routes with ≥ 5 markers 5 m apart."""
+    from waypoints.generate import random_route
+
+    routes = [(name, *_plan(name)) for name in ("path1", "path2")]
+    seed = 0
+    while sum(name.startswith("random") for name, _, _ in routes) < n_random and seed < 200:
+        traj = comfort_planner.plan(random_route(3 + seed % 6, seed), comfort_planner.Limits())
+        lateral = float(np.random.default_rng(seed).uniform(-0.1, 0.1))
+        markers = place_markers(traj.path, 5.0, lateral=lateral)
+        if len(markers) >= 5:
+            routes.append((f"random {seed}", Reference.from_trajectory(traj, dt=0.01), markers))
+        seed += 1
+    return routes
+
+
+def _fault_rows(trials: int, seed: int, n_random: int, gyro: bool, integrity: bool) -> list[dict]:
+    """The fault matrix (module notes): one row per route and fault case."""
+    from smc.faults import assess_run, fault_set, with_faults
+
+    params = EKFParameters() if integrity else EKFParameters(integrity=None)
+    rows = []
+    for name, ref, markers in _fault_routes(n_random):
+        for case in fault_set(ref, markers):
+            if case.needs_gyro and not gyro:
+                continue
+            opts = with_navigation(
+                TrackOptions(plant=PlantParameters.realistic(), seed=seed),
+                NavigationMode.MARKERS, markers, params=params,
+                gyro=YawGyro() if gyro else None,
+            )  # fmt: skip
+            opts = with_faults(opts, case.faults)
+            t0 = time.process_time()
+            runs = track_batch(ref, opts, trials)
+            cpu = time.process_time() - t0
+            outcomes = [assess_run(r, case) for r in runs]
+            rows.append({"route": name, "fault": case.name, "cpu_s": cpu, "trials": trials,
+                         "outcomes": [o.as_dict() for o in outcomes]})  # fmt: skip
+            print(f"  {name:10} {case.name:30} " + " ".join(o.category[0] for o in outcomes),
+                  flush=True)  # fmt: skip
+    return rows
+
+
+def _fault_table(rows: list[dict]) -> None:
+    """Pooled over the routes, per fault (module notes)."""
+    print(
+        f"{'fault':30} {'runs':>4} {'>0.15':>5} {'>0.5':>4} {'lost st':>7} {'>0.5 not lost':>13} "
+        f"{'bounded':>7} {'detected':>8} {'late':>4} {'neither':>7} {'max m':>6}  target"
+    )
+    faults = list(dict.fromkeys(r["fault"] for r in rows))
+    for fault in faults:
+        out = [o for r in rows if r["fault"] == fault for o in r["outcomes"]]
+        cat = [o["category"] for o in out]
+        n = len(out)
+        above = sum(o["error_after_third_fix_m"] > 0.15 for o in out)
+        lost = sum(o["lost"] for o in out)
+        lost_state = sum(o["worst_state"] == "lost" for o in out)
+        unflagged = sum(o["lost"] and o["worst_state"] != "lost" for o in out)
+        miss = cat.count("late") + cat.count("neither")
+        if cat.count("bounded") == n:
+            target = "bounded"
+        elif miss == 0:
+            target = "bounded or detected"
+        else:
+            target = f"neither in {miss} of {n}"
+        print(
+            f"{fault:30} {n:>4} {above:>5} {lost:>4} {lost_state:>7} {unflagged:>13} "
+            f"{cat.count('bounded'):>7} {cat.count('detected'):>8} {cat.count('late'):>4} "
+            f"{cat.count('neither'):>7} {max(o['max_error_m'] for o in out):6.2f}  {target}",
+            flush=True,
+        )
+    cpu = sum(r["cpu_s"] for r in rows)
+    print(f"tracking CPU {cpu:.0f} s for {sum(r['trials'] for r in rows)} runs")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10)
@@ -300,8 +390,26 @@ def main() -> None:
     ap.add_argument("--al-trials", type=int, default=6)
     ap.add_argument("--random-routes", type=int, default=None, metavar="N")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--faults", action="store_true", help="the issue-24 fault matrix")
+    ap.add_argument("--fault-routes", type=int, default=4, metavar="N",
+                    help="random routes (>= 5 markers) beside path1 and path2 (4)")  # fmt: skip
+    ap.add_argument("--no-gyro", action="store_true", help="--faults: encoders-only filter")
+    ap.add_argument("--no-integrity", action="store_true", help="--faults: monitor off")
     args = ap.parse_args()
-    if args.random_routes is not None:
+    if args.faults:
+        if args.trials < 1 or args.fault_routes < 0:
+            raise SystemExit("bench_ekf: --trials must be >= 1 and --fault-routes >= 0")
+        what = "encoders only" if args.no_gyro else "gyro-aided"
+        print(
+            f"fault matrix: {args.trials} runs per route and fault (seed {args.seed}), "
+            f"{what} filter, integrity {'off' if args.no_integrity else 'on'}; "
+            "b bounded, d detected, l late, n neither"
+        )
+        rows = _fault_rows(
+            args.trials, args.seed, args.fault_routes, not args.no_gyro, not args.no_integrity
+        )
+        _fault_table(rows)
+    elif args.random_routes is not None:
         if args.random_routes < 1:
             raise SystemExit("bench_ekf: --random-routes must be >= 1")
         rows = _random_route_rows(args.random_routes)

@@ -577,6 +577,17 @@ class MarkerEKF:
             self._g = np.broadcast_to(self._g0, (b, n, 2)).copy()
             self._g2 = self._g.copy()
         self._ikh = np.broadcast_to(np.eye(n), (b, n, n)).copy()
+        # the encoder-heading branch: the encoders-only filter run beside the gyro one
+        # (pose and wheel calibration, no gyro states), for the markers to choose
+        self._xe = self._Pe = self._Qe = None
+        if self.gyro is not None and ip is not None and ip.encoder_branch:
+            self._xe = self._x[:, :6].copy()
+            self._Pe = self._P[:, :6, :6].copy()
+            self._Qe = np.zeros((b, 6, 6))
+            self._dse, self._dthe = np.zeros(b), np.zeros(b)
+        self._lam_acc = np.zeros(b)  # the branch's accumulated log-likelihood ratio (×2)
+        self._lam_n = np.zeros(b, dtype=int)
+        self._lam_marker = np.full(b, -1)
         self._mon = None
         if self.gyro is not None and ip is not None:
             self._mon = HeadingRateMonitor(
@@ -597,11 +608,8 @@ class MarkerEKF:
         self._fixed_at = np.full((b, m), -np.inf)
         self._nis: list[list[float]] = [[] for _ in range(b)]
         self._nav_events: list[IntegrityEvent] = []
-        self._excluded_events: set[int] = set()
         self._rate_alarms = np.zeros(b, dtype=int)
         self._uncertain_noted = np.zeros(b, dtype=bool)
-        self._gyro_tests: list = []
-        self._excl_tests: list = []
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
         """Propagate state and covariance by the wheel travels (B,), m.
@@ -644,6 +652,8 @@ class MarkerEKF:
             while self._travels and self._travels[0][0] <= keep:
                 self._travels.pop(0)
         self._propagate(d_right, d_left, gyro, dt)
+        if self._xe is not None:
+            self._branch_propagate(d_right, d_left)
         if self._mon is not None:
             fire, T, D, w = self._mon.step(d_right, d_left, gyro, dt)
             # an event only: a slip burst looks the same (the markers decide, see update)
@@ -656,8 +666,8 @@ class MarkerEKF:
                 self._mon.restart(fire)
 
     def _propagate(self, d_right, d_left, gyro=None, dt=None) -> None:
-        n, L, cal = self._n, self.track_m, self._cal
         x = self._x
+        n, L, cal = x.shape[1], self.track_m, self._cal  # n: 6 for the encoder branch
         if cal:  # calibrated travels and track
             d_r, d_l, lt = d_right * (1 + x[:, 3]), d_left * (1 + x[:, 4]), L * (1 + x[:, 5])
         else:
@@ -930,6 +940,7 @@ class MarkerEKF:
                 self._P[retry, :3, :3] += widen
                 todo = retry
             retract = np.zeros_like(valid)
+            sw = np.zeros_like(valid)
             h1 = np.zeros_like(valid)
             excl = np.zeros_like(valid)
             cand = valid & ~accept & (t - self._snap_t <= p.retract_window) & (p.retract_window > 0)
@@ -958,6 +969,15 @@ class MarkerEKF:
                 cand = valid & ~accept
                 # an accepted fix that fits badly is tested too, from its prior (issue 24)
                 sus = valid & accept & ~retract & (d2b > ip.gyro_test_level)
+                # a displaced last marker, if it explains the detection better, comes first
+                cand_x = (valid & ~retract & (~accept | (d2b > ip.consistent_level))
+                          & (t - self._snap_t <= ip.exclude_window) & (self._snap_marker >= 0))  # fmt: skip
+                T_x = np.full(valid.shape, -np.inf)
+                if cand_x.any() and self._xe is not None:
+                    ok_x, _, _, _, _, T_x = self._exclusion(
+                        cand_x, lat_j, age_j, res, dt, used, d2b, ldb, accept, best, dry=True
+                    )
+                    T_x = np.where(ok_x, T_x, -np.inf)
                 if self._mon is not None and (cand.any() or sus.any()):
                     post, d2_plain = (self._x, self._P, self._Q), d2b.copy()
                     if sus.any():
@@ -965,10 +985,21 @@ class MarkerEKF:
                         self._P = np.where(sus[:, None, None], prior[1], self._P)
                         self._Q = np.where(sus[:, None, None], prior[2], self._Q)
                         used[rows[sus], best[sus]] = False
+                    sw = np.zeros_like(valid)
+                    if self._xe is not None:  # the markers choose the encoders' heading
+                        sw, bst_e, d2_e, nu_e, lam = self._branch_choice(
+                            cand | sus, lat_j, age_j, res, dt, used, d2_plain, ldb, T_x
+                        )
                     h1, bst, d2t, nut, info = self._gyro_hypothesis(
-                        cand | sus, lat_j, age_j, res, dt, used
+                        (cand | sus) & ~sw, lat_j, age_j, res, dt, used
                     )
-                    back = sus & ~h1  # the plain update stands
+                    if sw.any():
+                        h1 = h1 | sw
+                        bst, d2t = np.where(sw, bst_e, bst), np.where(sw, d2_e, d2t)
+                        nut = np.where(sw[:, None], nu_e, nut)
+                        for b in np.flatnonzero(sw):
+                            info[int(b)] = None
+                    back = sus & ~h1  # the plain update stands (h1 includes the switches)
                     if back.any():
                         self._x = np.where(back[:, None], post[0], self._x)
                         self._P = np.where(back[:, None, None], post[1], self._P)
@@ -983,8 +1014,16 @@ class MarkerEKF:
                         self._rejects = np.where(h1, 0, self._rejects)
                         self._mon.restart(h1)
                         for b in np.flatnonzero(h1):
-                            glr, z, db, dsc = info[b]
                             how = f"fits badly (d² {d2_plain[b]:.1f})" if sus[b] else "rejected"
+                            if info[b] is None:
+                                self._note(b, NavState.DEGRADED, "gyro-fault",
+                                           f"marker {self.markers[bst[b]].name} {how}; it fits "
+                                           f"the encoders' heading (d² {d2t[b]:.1f}, log-likelihood "
+                                           f"ratio {lam[b]:.1f} > {ip.branch_threshold:.1f}): "
+                                           f"gyro heading replaced, bias and scale widened",
+                                           int(bst[b]))  # fmt: skip
+                                continue
+                            glr, z, db, dsc = info[b]
                             self._note(b, NavState.DEGRADED, "gyro-fault",
                                        f"marker {self.markers[bst[b]].name} {how}, explained by a "
                                        f"gyro change (GLR {glr:.1f} > {ip.gyro_threshold:.1f}, "
@@ -1007,7 +1046,6 @@ class MarkerEKF:
                         for b in np.flatnonzero(excl):
                             bad = int(self._snap_marker[b])
                             self._excluded[b, bad] = True
-                            self._excluded_events.add(int(self._snap_event[b]))
                             self._note(b, NavState.DEGRADED, "marker-excluded",
                                        f"marker {self.markers[bad].name} excluded: marker "
                                        f"{self.markers[bst[b]].name} fits without its fix "
@@ -1017,6 +1055,8 @@ class MarkerEKF:
                         nub = np.where(excl[:, None], nut, nub)
                         accept |= excl
                         self._rejects = np.where(excl, 0, self._rejects)
+            if self._xe is not None:  # the branch takes the fixes the filter took
+                self._branch_update(accept & ~sw, best, lateral_all[rows, j], age_all[rows, j], res, dt)
             if ip is not None:  # a marker seen but refused: the map or the estimate is wrong
                 near = valid & ~accept & (np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance)
                 self._near_t[rows[near], best[near]] = t
@@ -1084,6 +1124,7 @@ class MarkerEKF:
         if repaired or d2 > ip.consistent_level:
             self._good[b] = 0
             return
+        self._lam_acc[b], self._lam_n[b], self._lam_marker[b] = 0.0, 0, -1
         self._good[b] += 1
         if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
             self._nav[b] = int(NavState.OK)
@@ -1108,16 +1149,20 @@ class MarkerEKF:
             k = int(self._misses[b])
             level = (NavState.LOST if k >= ip.lost_misses else
                      NavState.DEGRADED if k >= ip.degraded_misses else NavState.OK)  # fmt: skip
+            was = NavState(int(self._nav[b]))
+            if was >= NavState.DEGRADED:  # already in doubt and now without a fix: lost
+                level = NavState.LOST
             seen = t - self._near_t[b, m] <= self.params.missed_after + 2.0
             if seen:  # it was detected, and refused: not the ruler's miss
                 self._note(b, max(level, NavState.DEGRADED), "marker-inconsistent",
                            f"marker {self.markers[m].name} detected but refused (d² "
                            f"{self._near_d2[b, m]:.1f} > gate {self._gate:.1f}): the map or "
-                           f"the estimate is wrong ({k} without a fix in a row)", int(m))  # fmt: skip
+                           f"the estimate is wrong ({k} without a fix in a row"
+                           + (", while degraded)" if was else ")"), int(m))  # fmt: skip
                 continue
             self._note(b, level, "marker-not-detected",
                        f"marker {self.markers[m].name} passed under the bar without a fix "
-                       f"({k} in a row)", int(m))  # fmt: skip
+                       f"({k} in a row" + (", while degraded)" if was else ")"), int(m))  # fmt: skip
         self._exp_t = np.where(late, np.nan, self._exp_t)
 
     def _check_lost(self, t):
@@ -1145,6 +1190,103 @@ class MarkerEKF:
                        f"{ip.lost_sigma * sig[b]:.2f} m beyond the ruler's half-length "
                        f"{self.ruler.half_length:.2f} m")  # fmt: skip
 
+    def _branch_swap(self):
+        """Exchange the filter's state with the encoder branch's (for _propagate and
+        _innovations, which act on the filter's state)."""
+        self._x, self._xe = self._xe, self._x
+        self._P, self._Pe = self._Pe, self._P
+        self._Q, self._Qe = self._Qe, self._Q
+        self._ds, self._dse = self._dse, self._ds
+        self._dth, self._dthe = self._dthe, self._dth
+
+    def _branch_propagate(self, d_right, d_left):
+        self._branch_swap()
+        try:
+            self._propagate(d_right, d_left, None, None)
+        finally:
+            self._branch_swap()
+
+    def _branch_innovations(self, lateral, age, res, dt):
+        self._branch_swap()
+        try:
+            return self._innovations(lateral, age, res, dt)
+        finally:
+            self._branch_swap()
+
+    def _branch_update(self, which, marker, lateral, age, res, dt, force=False):
+        """Update the branch with the detection associated with ``marker`` (B,) where
+        ``which``; within its own gate unless ``force``."""
+        if not which.any():
+            return
+        rows = np.arange(which.shape[0])
+        H, R, nu, S, d2 = self._branch_innovations(lateral, age, res, dt)
+        Hb, Rb, nub, Sb = H[rows, marker], R[rows, marker], nu[rows, marker], S[rows, marker]
+        ok = which & (force | (d2[rows, marker] <= self._gate))
+        if not ok.any():
+            return
+        P = self._Pe
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ P), 1, 2)
+        x_new = self._xe + (K @ nub[..., None])[..., 0]
+        ikh = np.eye(6) - K @ Hb
+        P_new = ikh @ P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        self._xe = np.where(ok[:, None], x_new, self._xe)
+        self._Pe = np.where(ok[:, None, None], 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), self._Pe)
+        self._Qe = np.where(ok[:, None, None], 0.0, self._Qe)
+
+    def _branch_choice(self, cand, lateral, age, res, dt, used, d2_g, ld_g, rival):
+        """Chairs whose detection the gyro filter refuses or fits badly but the encoder
+        branch fits, by a log-likelihood ratio above ``branch_threshold``: their pose and
+        wheel calibration are replaced by the branch's (updated with the detection), the
+        gyro bias and scale widened by one step each."""
+        ip = self.params.integrity
+        bsz = cand.shape[0]
+        rows = np.arange(bsz)
+        H, R, nu, S, d2 = self._branch_innovations(lateral, age, res, dt)
+        d2 = np.where(used, np.inf, d2)
+        bst = np.argmin(d2, axis=1)
+        d2e = d2[rows, bst]
+        lde = np.log(np.linalg.det(S[rows, bst]))
+        lam = (d2_g + ld_g) - (d2e + lde)  # 2 × log-likelihood ratio, branch over filter
+        # evidence for the branch, accumulated over detections of distinct markers since
+        # the filter's last consistent fix: a false marker that happens to fit the branch's
+        # wider prior is one detection, a gyro fault shows at every marker
+        # and only where the branch knows how far along it is: after a long gap without
+        # fixes its along-track spread lets a false marker fit (measured: 0.23–0.29 m
+        # then, against 0.02–0.05 m at the gyro faults' true markers)
+        tight = np.sqrt(S[rows, bst, 0, 0]) <= ip.branch_max_along_std
+        fits = cand & (d2e <= ip.consistent_level) & (lam > 0.0) & tight
+        new = fits & (bst != self._lam_marker)
+        self._lam_acc = np.where(new, self._lam_acc + lam, self._lam_acc)
+        self._lam_n = np.where(new, self._lam_n + 1, self._lam_n)
+        self._lam_marker = np.where(new, bst, self._lam_marker)
+        D, z, _, _ = self._mon.since(1)
+        gap = np.remainder(self._x[:, 2] - self._xe[:, 2] + math.pi, 2 * math.pi) - math.pi
+        # the two headings must differ (a false marker that fits the branch's wider prior
+        # does not need it), the way the encoders have seen since the last fix
+        agree = np.abs(gap) >= ip.branch_min_gap
+        sw = fits & (self._lam_acc > ip.branch_threshold) & agree & (self._lam_acc > rival)
+        lam = np.where(sw, self._lam_acc, lam)
+        self._lam_acc = np.where(sw, 0.0, self._lam_acc)
+        self._lam_n = np.where(sw, 0, self._lam_n)
+        if not sw.any():
+            return sw, bst, d2e, nu[rows, bst], lam
+        self._branch_update(sw, bst, lateral, age, res, dt, force=True)
+        n = self._n
+        x, P = self._x.copy(), self._P.copy()
+        x[sw, :6] = self._xe[sw]
+        P[sw] = 0.0
+        P[sw, :6, :6] = self._Pe[sw]
+        P[sw, n - 2, n - 2] = self._P[sw, n - 2, n - 2] + ip.gyro_bias_step**2
+        P[sw, n - 1, n - 1] = self._P[sw, n - 1, n - 1] + ip.gyro_scale_step**2
+        if ip.branch_bias_from_encoders and self._mon is not None:
+            D, z, dT, _ = self._mon.since(1)
+            est = sw & (np.abs(z) >= ip.gyro_agree_z) & (dT > 0)
+            x[est, n - 2] += D[est] / dT[est]
+        self._x, self._P = x, P
+        self._Q = np.where(sw[:, None, None], 0.0, self._Q)
+        self._mon.restart(sw)
+        return sw, bst, d2e, nu[rows, bst], lam
+
     def _gyro_hypothesis(self, cand, lateral, age, res, dt, used):
         """Rejected detections tested against a gyro bias/scale change since the last fix
         or the one before (a fitted factor a on the propagated change covariance G; GLR
@@ -1164,7 +1306,6 @@ class MarkerEKF:
         self._x = np.where(ok[:, None], self._x + dx, self._x)
         self._P = np.where(ok[:, None, None], P_new, self._P)
         self._Q = np.where(ok[:, None, None], 0.0, self._Q)
-        self._gyro_tests.append((float(self._t_prev), cand.copy(), glr, z, dx[:, n - 2], ok))
         info = {int(b): (float(glr[b]), float(z[b]), float(dx[b, n - 2]), float(dx[b, n - 1]))
                 for b in np.flatnonzero(ok)}  # fmt: skip
         return ok, bst, d21, nub, info
@@ -1227,7 +1368,8 @@ class MarkerEKF:
         score = np.where(ok, glr, -np.inf)
         return ok, bst, d21, nub, dx, score, z, P_new
 
-    def _exclusion(self, cand, lateral, age, res, dt, used, d2_h0, ld_h0, accepted, own):
+    def _exclusion(self, cand, lateral, age, res, dt, used, d2_h0, ld_h0, accepted, own,
+                   dry=False):  # fmt: skip
         """Detections tested against the state without the last fix (replayed from its
         prior): T = d²_fix + d²_now − d²_now|without; the last fix's marker is excluded
         when T > χ²₂(1 − α) and the detection fits without it."""
@@ -1260,6 +1402,10 @@ class MarkerEKF:
         ld1 = np.log(np.linalg.det(S[rows, bst]))
         T = self._snap_d2 + np.minimum(d2_h0, self._gate) + ld_h0 - d2t - ld1
         ok = cand & (T > ip.exclude_threshold) & (d2t <= ip.consistent_level)
+        if dry:
+            self._x, self._P, self._Q, self._ds, self._dth = save
+            self._g, self._g2 = save_g
+            return ok, None, None, None, None, T
         prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
         Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
         K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
@@ -1275,7 +1421,6 @@ class MarkerEKF:
         self._g, self._g2 = save_g
         if self._g is not None:  # the state is now this detection's fix
             self._g = np.where(ok[:, None, None], self._g0, self._g)
-        self._excl_tests.append((float(self._t_prev), cand.copy(), T, d2t, ok))
         return ok, bst, d2t, nut, prior, T
 
     @property
@@ -1396,9 +1541,10 @@ class MarkerEKF:
         bds, bth = -bfrac * self._ds, -bfrac * self._dth
         h, hc, jb = _measure(self._x, self._xy, r.offset, bds, bth)
         H3 = hc @ jb[:, None]
-        if self._n > 3:  # the calibration and gyro states do not enter h (the back-step's
+        n = self._x.shape[1]  # 6 for the encoder branch
+        if n > 3:  # the calibration and gyro states do not enter h (the back-step's
             # dependence on them, through ds and dθ of one period, is neglected)
-            H = np.zeros(H3.shape[:-1] + (self._n,))
+            H = np.zeros(H3.shape[:-1] + (n,))
             H[..., :3] = H3
         else:
             H = H3

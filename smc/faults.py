@@ -47,6 +47,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from comfort_planner.io.inputs import parse_number
+from smc.gyro import GyroBiasStep, GyroScaleStep
+from smc.plant import RadiusStep
 from waypoints import Marker
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -115,29 +117,6 @@ class RadiusError:
 
 
 @dataclass(frozen=True)
-class RadiusStep:
-    """From ``t_s`` on the true radii are further multiplied by (1 + right), (1 + left):
-    a tyre losing pressure, a load shifted onto one wheel.
-
-    Parameters
-    ----------
-    t_s : float
-        When, s from the start (≥ 0).
-    right, left : float
-        Relative radius changes, in (−0.5, 0.5).
-    """
-
-    t_s: float
-    right: float = 0.0
-    left: float = 0.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
-        for n in ("right", "left"):
-            object.__setattr__(self, n, _finite(n, getattr(self, n), low=-0.5, high=0.5))
-
-
-@dataclass(frozen=True)
 class TrackWidthError:
     """True track L(1 + fraction).
 
@@ -175,46 +154,6 @@ class SlipBursts:
         object.__setattr__(self, "rate", _finite("rate", self.rate, low=0.0))
         object.__setattr__(self, "loss", _finite("loss", self.loss, low=0.0, high=0.99))
         object.__setattr__(self, "duration", _finite("duration", self.duration, low=1e-3))
-
-
-@dataclass(frozen=True)
-class GyroBiasStep:
-    """The gyro's bias jumps by ``rate`` at ``t_s`` (a temperature or shock step).
-
-    Parameters
-    ----------
-    t_s : float
-        When, s from the start (≥ 0): from the first gyro period that starts then.
-    rate : float
-        The bias change, rad/s (|rate| ≤ 0.1 rad/s, 5.7 °/s).
-    """
-
-    t_s: float
-    rate: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
-        object.__setattr__(self, "rate", _finite("rate", self.rate, low=-0.1, high=0.1))
-
-
-@dataclass(frozen=True)
-class GyroScaleStep:
-    """The gyro's scale-factor error jumps by ``scale`` at ``t_s``.
-
-    Parameters
-    ----------
-    t_s : float
-        When, s from the start (≥ 0).
-    scale : float
-        The relative scale change (0.05 = +5 %), in [−0.5, 0.5].
-    """
-
-    t_s: float
-    scale: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
-        object.__setattr__(self, "scale", _finite("scale", self.scale, low=-0.5, high=0.5))
 
 
 @dataclass(frozen=True)
@@ -533,7 +472,7 @@ def fault_set(
     track = TrackWidthError(0.05)
 
     def case(name, *faults, combination=False):
-        steps = [f.t_s for f in faults if hasattr(f, "t_s")]
+        steps = [f.t_s for f in faults if isinstance(f, RadiusStep | GyroBiasStep | GyroScaleStep)]
         maps = [f for f in faults if isinstance(f, DisplacedMarker | MissingMarker)]
         return FaultCase(
             name,

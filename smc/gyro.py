@@ -41,7 +41,55 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["YawGyro", "YawGyroSensor"]
+__all__ = ["YawGyro", "YawGyroSensor", "GyroBiasStep", "GyroScaleStep"]
+
+
+def _finite(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if not low <= v <= high:
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class GyroBiasStep:
+    """The gyro's bias jumps by ``rate`` at ``t_s`` (a temperature or shock step).
+
+    Parameters
+    ----------
+    t_s : float
+        When, s from the start (≥ 0): from the first gyro period that starts then.
+    rate : float
+        The bias change, rad/s (|rate| ≤ 0.1 rad/s, 5.7 °/s).
+    """
+
+    t_s: float
+    rate: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
+        object.__setattr__(self, "rate", _finite("rate", self.rate, low=-0.1, high=0.1))
+
+
+@dataclass(frozen=True)
+class GyroScaleStep:
+    """The gyro's scale-factor error jumps by ``scale`` at ``t_s``.
+
+    Parameters
+    ----------
+    t_s : float
+        When, s from the start (≥ 0).
+    scale : float
+        The relative scale change (0.05 = +5 %), in [−0.5, 0.5].
+    """
+
+    t_s: float
+    scale: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
+        object.__setattr__(self, "scale", _finite("scale", self.scale, low=-0.5, high=0.5))
 
 
 @dataclass(frozen=True)
@@ -95,9 +143,11 @@ class YawGyroSensor:
         The error model.
     """
 
-    def __init__(self, gyro: YawGyro, steps: tuple = ()) -> None:
+    def __init__(
+        self, gyro: YawGyro, steps: tuple[GyroBiasStep | GyroScaleStep, ...] = ()
+    ) -> None:
         self.gyro = gyro
-        #: Injected faults (:class:`smc.faults.GyroBiasStep`, ``GyroScaleStep``), time order.
+        #: Injected faults (:class:`GyroBiasStep`, :class:`GyroScaleStep`), in time order.
         self.steps = tuple(sorted(steps, key=lambda f: f.t_s))
         self.reset(np.zeros((1, 3)))
 
@@ -142,7 +192,7 @@ class YawGyroSensor:
         # injected steps take effect from the first period that starts at or after t_s
         while self._next < len(self.steps) and self._clock >= self.steps[self._next].t_s - 1e-9:
             f = self.steps[self._next]
-            if hasattr(f, "rate"):
+            if isinstance(f, GyroBiasStep):
                 self.bias = self.bias + f.rate
             else:
                 self.scale = self.scale + f.scale

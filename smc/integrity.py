@@ -107,6 +107,11 @@ class IntegrityParameters:
     gyro_scale_step: float = 0.05
     gyro_agree_z: float = 2.0
     gyro_max_factor: float = 1.0
+    encoder_branch: bool = True
+    branch_alpha: float = 1e-3
+    branch_min_gap: float = 0.02
+    branch_max_along_std: float = 0.1
+    branch_bias_from_encoders: bool = True
     exclude_alpha: float = 1e-3
     exclude_window: float = 15.0
     nis_window: int = 3
@@ -121,6 +126,10 @@ class IntegrityParameters:
     @property
     def rate_threshold(self) -> float:
         return float(chi2.ppf(1.0 - self.rate_alpha, 1))
+
+    @property
+    def branch_threshold(self) -> float:
+        return float(chi2.ppf(1.0 - self.branch_alpha, 1))
 
     @property
     def gyro_test_level(self) -> float:

@@ -14,7 +14,14 @@
   error ‖(xe, ye)‖ of the true pose (:func:`estimation_metrics`).
 * Settling time: the first instant after which ‖(xe, ye)‖ stays below a threshold
   (5 cm) to the end of the run; ``None`` (NaN in arrays) if the error is above it at the
-  end.
+  end (:func:`settle_times`). The verdict uses the first instant *inside* the band
+  (:func:`settle_entry_times`): with markers a late fix that moves the estimate by more
+  than 5 cm pushes the first time to the end of the run (47 s on A–L against an entry at
+  5.1 s, issue 24), so the entry is the one that means "reached the reference".
+* Settling on the truth (:func:`truth_settling`): the same instants for the true pose,
+  and how far the true pose is from the reference after the *controller* counts the run
+  as settled — with odometry on path1 from a (−1, −1, 0) start the estimate enters the
+  band at 5.45 s while the true pose is 0.44–0.90 m off for the rest of the run.
 """
 
 from __future__ import annotations
@@ -36,6 +43,9 @@ __all__ = [
     "estimation_metrics",
     "position_error",
     "settle_times",
+    "settle_entry_times",
+    "TruthSettling",
+    "truth_settling",
     "tracking_metrics",
     "SETTLE_THRESHOLD_M",
 ]
@@ -281,45 +291,125 @@ def estimation_metrics(
     )
 
 
-def settling_report(result: SimulationResult, threshold: float = SETTLE_THRESHOLD_M,
-                    run: int = 0) -> dict:
-    """Settling judged on both poses (issue 24): for the controller's error (estimated
-    pose, as the paper's tables) and for the true pose against the reference.
 
-    Returns plain JSON: ``settle_time_s`` / ``settle_time_true_s`` (None if never), the
-    true error after the *estimate* settled (``true_error_after_settling_m``: max
-    ‖(xe, ye)‖ of the true pose from then on, and max |xe|, |ye|), the estimation error
-    at that instant (``estimate_error_at_settling_m``) and the true error after the true
-    pose settled.
+def settle_entry_times(
+    result: SimulationResult,
+    threshold: float = SETTLE_THRESHOLD_M,
+    source: ErrorSource = ErrorSource.ESTIMATED,
+) -> np.ndarray:
+    """The first instant at which ‖(xe, ye)‖ is below ``threshold``, s after the start,
+    per run; NaN where it never is. This is the settling instant of the verdict
+    (:class:`smc.verdict.TrackThresholds`), where :func:`settle_times` asks the error to
+    stay below the threshold to the end of the run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    threshold : float
+        Bound on ‖(xe, ye)‖, m.
+    source : ErrorSource
+        Error of the estimated or the true pose.
     """
+    xe, ye, _ = _errors(result, source)
+    inside = np.hypot(xe, ye) < threshold
     t = result.t - result.t[0]
-    ts = settle_times(result, threshold)[run]
-    tt = settle_times(result, threshold, ErrorSource.TRUE)[run]
-    pe = position_error(result)[run]
+    first = np.argmax(inside, axis=1)
+    return np.where(inside.any(axis=1), t[first], np.nan)
+
+
+@dataclass(frozen=True)
+class TruthSettling:
+    """Settling judged on the estimate and on the truth (issue 24; simulation only).
+
+    The controller counts a run as settled when *its* error (estimated pose) enters the
+    band; a real chair cannot know how far its true pose then is from the reference.
+    This says it. Times in s after the start, distances in m; None where an instant
+    never comes.
+
+    Attributes
+    ----------
+    threshold_m : float
+        The band on ‖(xe, ye)‖, m.
+    entered_s : float or None
+        The controller's error first inside the band (the verdict's settling instant).
+    entered_true_s : float or None
+        The true pose's error first inside the band.
+    settled_s : float or None
+        The controller's error inside the band from then to the end (the report's
+        ``settle_time_s``).
+    settled_true_s : float or None
+        The same for the true pose.
+    estimate_error_at_entry_m : float or None
+        ‖true − estimated position‖ at ``entered_s``.
+    true_error_after_entry_m : float or None
+        Max ‖(xe, ye)‖ of the true pose from ``entered_s`` to the end.
+    true_max_xe_after_entry_m, true_max_ye_after_entry_m : float or None
+        Max |xe| and |ye| of the true pose from ``entered_s`` on.
+    true_error_after_true_entry_m : float or None
+        Max ‖(xe, ye)‖ of the true pose from ``entered_true_s`` on.
+    """
+
+    threshold_m: float
+    entered_s: float | None
+    entered_true_s: float | None
+    settled_s: float | None
+    settled_true_s: float | None
+    estimate_error_at_entry_m: float | None
+    true_error_after_entry_m: float | None
+    true_max_xe_after_entry_m: float | None
+    true_max_ye_after_entry_m: float | None
+    true_error_after_true_entry_m: float | None
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the report's ``settling``)."""
+        return asdict(self)
+
+
+def truth_settling(
+    result: SimulationResult, threshold: float = SETTLE_THRESHOLD_M, run: int = 0
+) -> TruthSettling:
+    """:class:`TruthSettling` of run ``run`` of ``result``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    threshold : float
+        Bound on ‖(xe, ye)‖, m.
+    run : int
+        Which run.
+    """
+
+    def opt(v: float) -> float | None:
+        return None if not np.isfinite(v) else float(v)
+
+    t = result.t - result.t[0]
+    entry = settle_entry_times(result, threshold)[run]
+    entry_true = settle_entry_times(result, threshold, ErrorSource.TRUE)[run]
     te = np.hypot(result.xe_true[run], result.ye_true[run])
-    out = {
-        "threshold_m": float(threshold),
-        "settle_time_s": None if not np.isfinite(ts) else float(ts),
-        "settle_time_true_s": None if not np.isfinite(tt) else float(tt),
-    }
-    if np.isfinite(ts):
-        k = int(np.searchsorted(t, ts - 1e-9))
-        out["estimate_error_at_settling_m"] = float(pe[k])
-        out["true_error_after_settling_m"] = float(te[k:].max())
-        out["true_max_xe_after_settling_m"] = float(np.abs(result.xe_true[run, k:]).max())
-        out["true_max_ye_after_settling_m"] = float(np.abs(result.ye_true[run, k:]).max())
-    if np.isfinite(tt):
-        k = int(np.searchsorted(t, tt - 1e-9))
-        out["true_error_after_true_settling_m"] = float(te[k:].max())
-    # the verdict's definition: the first instant inside the band (the paper's Δt ≈ 10 s)
-    ee = np.hypot(result.xe[run], result.ye[run])
-    for key, err in (("entered", ee), ("entered_true", te)):
-        inside = np.flatnonzero(err < threshold)
-        if inside.size == 0:
-            out[f"{key}_s"] = None
-            continue
-        k = int(inside[0])
-        out[f"{key}_s"] = float(t[k])
-        out[f"{key}_true_error_after_m"] = float(te[k:].max())
-        out[f"{key}_estimate_error_m"] = float(pe[k])
-    return out
+    pe = position_error(result)[run]
+    after = {}
+    if np.isfinite(entry):
+        k = int(np.searchsorted(t, entry))
+        after = dict(
+            estimate_error_at_entry_m=float(pe[k]),
+            true_error_after_entry_m=float(te[k:].max()),
+            true_max_xe_after_entry_m=float(np.abs(result.xe_true[run, k:]).max()),
+            true_max_ye_after_entry_m=float(np.abs(result.ye_true[run, k:]).max()),
+        )
+    true_after = None
+    if np.isfinite(entry_true):
+        true_after = float(te[int(np.searchsorted(t, entry_true)) :].max())
+    return TruthSettling(
+        threshold_m=float(threshold),
+        entered_s=opt(entry),
+        entered_true_s=opt(entry_true),
+        settled_s=opt(settle_times(result, threshold)[run]),
+        settled_true_s=opt(settle_times(result, threshold, ErrorSource.TRUE)[run]),
+        estimate_error_at_entry_m=after.get("estimate_error_at_entry_m"),
+        true_error_after_entry_m=after.get("true_error_after_entry_m"),
+        true_max_xe_after_entry_m=after.get("true_max_xe_after_entry_m"),
+        true_max_ye_after_entry_m=after.get("true_max_ye_after_entry_m"),
+        true_error_after_true_entry_m=true_after,
+    )

@@ -224,6 +224,10 @@ def _row(result: TrackResult) -> dict:
         row["rejected"] = det["rejected"]
         row["false_rejected"] = det["false_rejected"]
         row["false_total"] = det["false_rejected"] + det["false_accepted"]
+    st = result.truth_settling()  # settling on the truth as well (issue 24)
+    row["settle_entry_s"] = st.entered_s
+    row["settle_entry_true_s"] = st.entered_true_s
+    row["true_error_after_settling_m"] = st.true_error_after_entry_m
     integ = nav.get("integrity")
     if integ is not None:  # the navigation state (issue 24): worst, when it first degraded
         row["navigation"] = integ["worst"]
@@ -268,6 +272,9 @@ class TrialsResult:
             if key in ("seed", "run", "navigation", "degraded_at_s"):
                 continue
             vals = [r[key] for r in rows]
+            if any(v is None for v in vals):  # a time that never came: no mean
+                out[key] = None
+                continue
             out[key] = int(sum(vals)) if key in _COUNT_COLUMNS else float(np.mean(vals))
         out["trials"] = len(rows)
         if "navigation" in rows[0]:  # the worst state over the trials

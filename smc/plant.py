@@ -46,6 +46,7 @@ step (tested).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,9 +54,10 @@ from scipy.signal import cont2discrete
 
 from comfort_planner.limits import ROBCHAIR, Wheelchair
 from smc.odometry import arc_step
-from smc.variation import castor_forces
+from smc.variation import TrialVariation, castor_forces
 
 __all__ = [
+    "RadiusStep",
     "MotorParameters",
     "BodyParameters",
     "WheelPI",
@@ -193,6 +195,37 @@ class EncoderParameters:
     counts_per_wheel_rev: int = 64000
 
 
+def _finite(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if not low <= v <= high:
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class RadiusStep:
+    """From ``t_s`` on the true radii are further multiplied by (1 + right), (1 + left):
+    a tyre losing pressure, a load shifted onto one wheel.
+
+    Parameters
+    ----------
+    t_s : float
+        When, s from the start (≥ 0).
+    right, left : float
+        Relative radius changes, in (−0.5, 0.5).
+    """
+
+    t_s: float
+    right: float = 0.0
+    left: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
+        for n in ("right", "left"):
+            object.__setattr__(self, n, _finite(n, getattr(self, n), low=-0.5, high=0.5))
+
+
 @dataclass(frozen=True)
 class OdometryErrors:
     """Differences between the real chair and the nominal model odometry uses.
@@ -224,6 +257,10 @@ class OdometryErrors:
         Relative loss of ground travel during a burst (0.05 = 5 %).
     slip_burst_duration : float
         Length of a burst, s.
+    radius_steps : tuple of RadiusStep
+        Radius changes during the run (a fault, :mod:`smc.faults`), in time order:
+        from each step's ``t_s`` on the true radii are further multiplied by
+        (1 + right), (1 + left).
 
     Raises
     ------
@@ -239,8 +276,7 @@ class OdometryErrors:
     slip_burst_rate: float = 0.0
     slip_burst: float = 0.05
     slip_burst_duration: float = 0.5
-    #: Radius changes during the run (:class:`smc.faults.RadiusStep`), in time order.
-    radius_steps: tuple = ()
+    radius_steps: tuple[RadiusStep, ...] = ()
 
     def __post_init__(self) -> None:
         rel = (self.wheel_radius_right, self.wheel_radius_left, self.track_width)
@@ -287,6 +323,9 @@ class PlantParameters:
         See the respective classes.
     tc : float
         Low-level cycle time Tc, s.
+    variation : smc.variation.TrialVariation or None
+        What differs from one trial to the next (start placement, tyres, command
+        jitter, castors), drawn per chair of the batch; None (default): nothing.
     """
 
     wheelchair: Wheelchair = ROBCHAIR
@@ -296,8 +335,7 @@ class PlantParameters:
     encoder: EncoderParameters = field(default_factory=EncoderParameters)
     errors: OdometryErrors = field(default_factory=OdometryErrors)
     tc: float = 0.005
-    #: Per-trial random parts (:class:`smc.variation.TrialVariation`); None: none.
-    variation: object | None = None
+    variation: TrialVariation | None = None
 
     def __post_init__(self) -> None:
         if not self.tc > 0.0:

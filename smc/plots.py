@@ -55,6 +55,36 @@ def _detection_times(ekf: MarkerEKF, run: int, accepted: bool) -> np.ndarray:
     return log.t[(log.run == run) & (log.accepted == accepted)]
 
 
+def _nav_intervals(ekf: MarkerEKF, run: int, t_end: float) -> list[tuple[float, float, str]]:
+    """(start, end, state) of the intervals the navigation was not ``ok`` (issue 24)."""
+    out, start, state = [], None, "ok"
+    for e in ekf.integrity_events:
+        if e.run != run or e.state.label == state:
+            continue
+        if start is not None:
+            out.append((start, e.t, state))
+        start, state = (e.t, e.state.label) if e.state.label != "ok" else (None, "ok")
+    if start is not None:
+        out.append((start, t_end, state))
+    return out
+
+
+def _draw_navigation(ax, ekf: MarkerEKF, run: int, t0: float, t_end: float) -> None:
+    """Shade the degraded (orange) and lost (red) intervals and mark the integrity
+    decisions (gyro re-estimate, excluded marker) on an axis against time."""
+    colours = {"degraded": "C1", "lost": "C3"}
+    seen = set()
+    for a, b, state in _nav_intervals(ekf, run, t_end):
+        ax.axvspan(a - t0, b - t0, color=colours[state], alpha=0.15, lw=0,
+                   label=None if state in seen else f"navigation {state}")  # fmt: skip
+        seen.add(state)
+    for e in ekf.integrity_events:
+        if e.run == run and e.code in ("gyro-fault", "marker-excluded"):
+            ax.axvline(e.t - t0, color="C1", lw=1.0, ls="--")
+            ax.annotate(e.code, (e.t - t0, 1.0), xycoords=("data", "axes fraction"),
+                        rotation=90, va="top", ha="right", fontsize=7, color="C1")  # fmt: skip
+
+
 def tracking_figure(
     result: SimulationResult | TrackResult, run: int = 0, title: str | None = None
 ) -> Figure:
@@ -65,14 +95,18 @@ def tracking_figure(
     ----------
     result : SimulationResult or TrackResult
         The batch; a :class:`~smc.track.TrackResult` of marker navigation also shows
-        the markers and the instants of accepted detections.
+        the markers, the instants of accepted detections and, with the integrity
+        monitor, the intervals its navigation was degraded (orange) or lost (red) and
+        its decisions (gyro re-estimate, marker excluded) on the error panel.
     run : int
         Which run to draw.
     title : str, optional
         Figure title.
     """
     ekf = _ekf(result)
+    ekf_run = run  # the run in the estimator's batch (a TrackResult is one of a batch)
     if isinstance(result, TrackResult):
+        ekf_run = result.run
         result = result.simulation
     fig = Figure(figsize=(12, 8.5), layout="constrained")
     FigureCanvasAgg(fig)
@@ -85,7 +119,7 @@ def tracking_figure(
     ax_xy.plot(result.x_est[run], result.y_est[run], "C1--", lw=0.8, label="estimated")
     ax_xy.plot(result.x_true[run, 0], result.y_true[run, 0], "C0o", ms=5)
     if ekf is not None:
-        _draw_markers(ax_xy, ekf, run)
+        _draw_markers(ax_xy, ekf, ekf_run)
     ax_xy.set_aspect("equal", adjustable="datalim")
     ax_xy.set_xlabel("x [m]")
     ax_xy.set_ylabel("y [m]")
@@ -97,8 +131,9 @@ def tracking_figure(
     ax_e.plot(t, result.theta_e[run], label=r"$\theta_e$ [rad]")
     ax_e.axhline(0.0, color="k", lw=0.5)
     if ekf is not None:
-        for td in _detection_times(ekf, run, True):
+        for td in _detection_times(ekf, ekf_run, True):
             ax_e.axvline(td - result.t[0], color="C3", lw=0.5, ls=":")
+        _draw_navigation(ax_e, ekf, ekf_run, float(result.t[0]), float(result.t[-1]))
     ax_e.set_xlabel("t [s]")
     ax_e.set_title("Tracking errors (cf. Fig. 9)")
     ax_e.legend(loc="best", fontsize=8)

@@ -33,8 +33,10 @@ from smc.metrics import (
     ErrorSource,
     EstimationMetrics,
     TrackingMetrics,
+    TruthSettling,
     estimation_metrics,
     settle_times,
+    truth_settling,
 )
 from smc.metrics import tracking_metrics as _metrics
 from smc.odometry import Estimator, Odometry
@@ -260,6 +262,12 @@ class TrackResult:
             ok=not reasons, reasons=tuple(reasons), thresholds=th, navigation=nav
         )
 
+    def truth_settling(self) -> TruthSettling:
+        """When the estimate and the truth enter the settling band, and how far the true
+        pose is from the reference after the controller counts the run as settled
+        (:func:`smc.metrics.truth_settling`; simulation only)."""
+        return truth_settling(self.simulation, self.options.settle_threshold)
+
     def navigation_status(self) -> NavigationStatus:
         """The navigation integrity of this run (:class:`~smc.verdict.NavigationStatus`;
         unmonitored without the marker EKF's integrity monitor)."""
@@ -311,6 +319,8 @@ class TrackResult:
                 "settle_time_s": self.settle_time_true_s,
                 "metrics": None if self.metrics_true is None else self.metrics_true.as_dict(),
             },
+            # settling judged on the estimate and on the truth (smc.metrics.TruthSettling)
+            "settling": self.truth_settling().as_dict(),
             "final_error": {
                 "xe": float(sim.xe[0, -1]),
                 "ye": float(sim.ye[0, -1]),

@@ -42,18 +42,48 @@ __all__ = ["CastorModel", "TrialVariation"]
 
 @dataclass(frozen=True)
 class CastorModel:
-    """Two trailing front castors (SI units; typical powered-chair values)."""
+    """Two trailing front castors (SI units; typical powered-chair values).
 
-    x: float = 0.45  #: pivot ahead of the drive axle, m
-    half_width: float = 0.25  #: lateral pivot position ±, m
-    trail: float = 0.05  #: castor trail, m
-    load: float = 0.2  #: fraction of the weight on each castor
-    rolling: float = 0.03  #: castor rolling-resistance coefficient (small hard wheel)
-    swivel_friction: float = 0.5  #: swivel bearing friction torque, N·m
-    #: Scrub: lateral friction coefficient of a castor wheel dragged sideways while it
-    #: swivels round (its swivel rate limited to ``swivel_rate``); 0: it swivels freely.
+    Parameters
+    ----------
+    x : float
+        Pivot ahead of the drive axle, m (0.45).
+    half_width : float
+        Lateral pivot position ±, m (0.25).
+    trail : float
+        Castor trail, m (0.05).
+    load : float
+        Fraction of the chair's weight on each castor (0.2).
+    rolling : float
+        Rolling-resistance coefficient of a castor wheel (0.03, small hard wheel).
+    swivel_friction : float
+        Swivel bearing friction torque, N·m (0.5).
+    scrub : float
+        Lateral friction coefficient of a castor wheel dragged sideways while it
+        swivels round, its swivel rate limited to ``swivel_rate``; 0 (default): it
+        swivels freely.
+    swivel_rate : float
+        Largest swivel rate with ``scrub``, rad/s (3).
+    """
+
+    x: float = 0.45
+    half_width: float = 0.25
+    trail: float = 0.05
+    load: float = 0.2
+    rolling: float = 0.03
+    swivel_friction: float = 0.5
     scrub: float = 0.0
-    swivel_rate: float = 3.0  #: largest swivel rate, rad/s (castor inertia and friction)
+    swivel_rate: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("x", "half_width", "trail", "load", "swivel_rate"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        for name in ("rolling", "swivel_friction", "scrub"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be >= 0, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -81,22 +111,79 @@ class TrialVariation:
     command_jitter: float = 0.0
     castor: CastorModel | None = None
 
+    def __post_init__(self) -> None:
+        for name in ("start_position_std", "start_heading_std", "radius_std", "command_jitter"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be >= 0, got {v!r}")
+        if self.radius_std > 0.05 or self.start_position_std > 1.0 or self.command_jitter > 1.0:
+            raise ValueError(
+                "trial variation beyond plausible bounds (radius_std <= 0.05, "
+                "start_position_std <= 1 m, command_jitter <= 1 s)"
+            )
+
     @property
     def active(self) -> bool:
-        return bool(self.start_position_std or self.start_heading_std or self.radius_std
-                    or self.command_jitter or self.castor is not None)  # fmt: skip
+        """Whether anything varies (else the plant draws nothing: seeded runs without
+        variation keep their random streams)."""
+        return bool(
+            self.start_position_std or self.start_heading_std or self.radius_std
+            or self.command_jitter or self.castor is not None
+        )  # fmt: skip
 
     @classmethod
     def plausible(cls) -> TrialVariation:
-        """The values measured in DESIGN.md (issue 24): 2 cm / 1° placement, 0.1 % tyres,
-        5 ms jitter, castors."""
-        return cls(start_position_std=0.02, start_heading_std=math.radians(1.0),
-                   radius_std=0.001, command_jitter=0.005, castor=CastorModel())  # fmt: skip
+        """Placement 2 cm per axis and 1° (a chair put on a taped start mark by hand),
+        tyres 0.1 % per wheel (pressure and load from day to day; UMBmark-type radius
+        errors are 0.1–0.5 %), set-points up to 5 ms late (one Tc: Linux and GenoM, the
+        paper's §3, are not hard real-time) and castors left at a random angle."""
+        return cls(
+            start_position_std=0.02,
+            start_heading_std=math.radians(1.0),
+            radius_std=0.001,
+            command_jitter=0.005,
+            castor=CastorModel(),
+        )
 
 
-def castor_forces(c: CastorModel, psi, v, omega, dt, mass, wheel_r, track):
-    """Advance the castor angles over dt and return (ψ_new (B,2), Q (B,2) N·m on the
-    wheels (right, left), held over the period)."""
+def castor_forces(
+    c: CastorModel,
+    psi: np.ndarray,
+    v: np.ndarray,
+    omega: np.ndarray,
+    dt: float,
+    mass: float,
+    wheel_r: float,
+    track: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Advance the castor angles over one period and the forces they put on the wheels
+    (module notes).
+
+    Parameters
+    ----------
+    c : CastorModel
+        The castors.
+    psi : numpy.ndarray, shape (B, 2)
+        Swivel angles (right, left) in the body frame, rad.
+    v, omega : numpy.ndarray, shape (B,)
+        Body speed, m/s, and yaw rate, rad/s (held over the period).
+    dt : float
+        The period, s.
+    mass : float
+        The chair's mass, kg.
+    wheel_r : float
+        Drive wheel radius, m.
+    track : float
+        Drive wheel track, m.
+
+    Returns
+    -------
+    psi_new : numpy.ndarray, shape (B, 2)
+        The swivel angles at the end of the period, rad.
+    q : numpy.ndarray, shape (B, 2)
+        Generalised forces on the right and left drive wheels, N·m, held over the
+        period.
+    """
     g = 9.81
     N = c.load * mass * g
     ys = np.array([-c.half_width, c.half_width])  # right castor at y = −w, left at +w

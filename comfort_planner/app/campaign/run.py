@@ -101,6 +101,12 @@ def result_row(params: _Params, result: CaseResult) -> dict[str, Any]:
             m = first.metrics.as_dict()
             for key in _TRACK_METRICS:
                 row[key] = m[key]
+        row["true_error_after_settling_m"] = first.truth_settling().true_error_after_entry_m
+        nav = first.navigation_status()  # the navigation integrity (issue 24)
+        if nav.monitored:
+            row["nav_state"] = nav.worst.label
+            row["nav_degraded_at_s"] = nav.degraded_at_s
+            row["nav_reason"] = nav.reason
     return row
 
 
