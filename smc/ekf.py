@@ -227,7 +227,7 @@ import numpy as np
 
 from comfort_planner.limits import ROBCHAIR
 from smc.ekf_parameters import EKFParameters
-from smc.gyro import YawGyro, YawGyroSensor
+from smc.gyro import GyroBiasStep, GyroScaleStep, YawGyro, YawGyroSensor
 from smc.integrity import HeadingRateMonitor, IntegrityEvent, IntegrityParameters, NavState
 from smc.msr import FALSE_MARKER, MagneticRuler, MagneticRulerSensor, RulerReading
 from smc.odometry import arc_step, arc_step_jacobian
@@ -457,6 +457,9 @@ class MarkerEKF:
         and the propagation waits for it; reading :attr:`pose` or calling :meth:`update`
         in between raises. Needs ``params.calibrate`` (without the wheel-scale states a
         radius error is learnt as gyro bias and scale: measured pose NEES ≈ 100).
+    gyro_faults : tuple of GyroBiasStep or GyroScaleStep
+        Faults of the *simulated* gyro (:mod:`smc.faults`); the filter's model of it
+        (``gyro``) is not told.
 
     Raises
     ------
@@ -474,7 +477,7 @@ class MarkerEKF:
         world: Sequence[Marker] | None = None,
         rng: np.random.Generator | None = None,
         gyro: YawGyro | None = None,
-        gyro_faults: tuple = (),
+        gyro_faults: tuple[GyroBiasStep | GyroScaleStep, ...] = (),
     ) -> None:
         if not track_m > 0.0:
             raise ValueError(f"track_m must be positive, got {track_m!r}")
@@ -1278,7 +1281,7 @@ class MarkerEKF:
         P[sw, :6, :6] = self._Pe[sw]
         P[sw, n - 2, n - 2] = self._P[sw, n - 2, n - 2] + ip.gyro_bias_step**2
         P[sw, n - 1, n - 1] = self._P[sw, n - 1, n - 1] + ip.gyro_scale_step**2
-        if ip.branch_bias_from_encoders and self._mon is not None:
+        if self._mon is not None:  # the bias change the encoders saw since the last fix
             D, z, dT, _ = self._mon.since(1)
             est = sw & (np.abs(z) >= ip.gyro_agree_z) & (dT > 0)
             x[est, n - 2] += D[est] / dT[est]
@@ -1434,8 +1437,16 @@ class MarkerEKF:
         return tuple(self._nav_events)
 
     def integrity_summary(self, run: int = 0) -> dict | None:
-        """Plain-JSON integrity block of one chair: final and worst state, the first time
-        it degraded, excluded markers and every event."""
+        """Plain-JSON integrity block of one chair (None without the monitor): final and
+        worst state, when and why it first left ``ok``, the excluded markers, the rate
+        alarms and slip periods of the heading-rate monitor, every event and the
+        parameters.
+
+        Parameters
+        ----------
+        run : int
+            The chair of the batch.
+        """
         if self.params.integrity is None:
             return None
         ev = [e for e in self._nav_events if e.run == run]

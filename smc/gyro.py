@@ -141,6 +141,9 @@ class YawGyroSensor:
     ----------
     gyro : YawGyro
         The error model.
+    steps : tuple of GyroBiasStep or GyroScaleStep
+        Injected faults (:mod:`smc.faults`): each changes the true bias or scale from
+        the first period that starts at or after its ``t_s`` (s since :meth:`reset`).
     """
 
     def __init__(

@@ -22,6 +22,8 @@ unresolved one (OK → DEGRADED → LOST; back to OK after ``recover_fixes`` con
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -58,43 +60,73 @@ class NavState(IntEnum):
 
 @dataclass(frozen=True)
 class IntegrityParameters:
-    """Thresholds of the integrity tests (false-alarm probabilities, not raw values).
+    """Thresholds of the integrity tests (module notes), given as false-alarm
+    probabilities; the χ² values are the properties (:attr:`rate_threshold`, …).
 
     Parameters
     ----------
     rate_alpha : float
-        Heading-rate window test: false-alarm probability per window position (χ²₁).
+        Heading-rate window test: false-alarm probability per window position (χ²₁;
+        1e-6: 23.9).
     rate_windows : tuple of int
-        Window lengths of the heading-rate test, controller periods.
+        Window lengths of the heading-rate test, controller periods (20, 40, 80).
+    rate_lag : int
+        The monitor's baseline learns only periods older than this, controller periods
+        (80 = 4 s; at least the longest window).
     rate_outlier_z : float
-        A period whose own normalised residual exceeds this is a wheel-slip outlier.
+        A period whose own normalised residual exceeds this is a wheel-slip outlier,
+        left out of the windows.
     gyro_alpha : float
-        Gyro-fault hypothesis at a marker: false-alarm probability (GLR, χ²₁).
+        Gyro-change hypothesis at a marker: false-alarm probability (GLR, χ²₁; 10.8).
+    gyro_test_probability : float
+        An accepted fix with d² above χ²₂ of this (0.95: 5.99) is tested against the
+        gyro-change hypothesis and the encoder branch too, not only rejected ones.
     gyro_bias_step : float
-        Scale of the bias change the hypothesis widens by, rad/s (the factor is fitted).
+        Size of the gyro bias change the hypothesis allows for, rad/s (1 °/s).
     gyro_scale_step : float
-        Scale of the scale-factor change it widens by (relative).
+        Size of the scale-factor change it allows for (0.05).
     gyro_agree_z : float
         Least |z| of the encoders' discrepancy since the last fix, with the sign the
-        gyro correction implies, for the hypothesis to be accepted.
+        gyro change implies, for the hypothesis to be accepted (2); also the least |z|
+        for the encoder branch's switch to re-estimate the bias from it.
+    gyro_max_factor : float
+        Largest fitted factor on the change's covariance (1: at most one step each).
+    encoder_branch : bool
+        Run the encoders-only filter beside the gyro one and let the markers choose it
+        (True). Off saves its CPU (about a third of the monitor's) and loses most of
+        what it brings on gyro faults (docs/sphinx/navigation.md).
+    branch_alpha : float
+        The branch replaces the gyro heading when the markers' 2 × log-likelihood ratio
+        for it exceeds χ²₁ of 1 − this (10.8).
+    branch_min_gap : float
+        ... and the two headings differ by at least this, rad (0.02; a displaced marker
+        makes the branch fit with gaps of 0.010–0.017 rad, gyro faults show 0.02–0.07).
+    branch_max_along_std : float
+        ... and the branch's along-track spread at the detection is at most this, m
+        (0.1; after a long gap without fixes it lets a false marker fit).
     exclude_alpha : float
-        Marker exclusion: false-alarm probability per test (χ²₂).
+        Marker exclusion: false-alarm probability per test (χ²₂; 13.8).
     exclude_window : float
-        How long after a fix a later detection may exclude its marker, s.
+        How long after a fix a later detection may exclude its marker, s (15).
     nis_window : int
-        Windowed NIS over this many accepted fixes, χ²_{2n}.
+        Windowed NIS over this many accepted fixes, χ² with 2n degrees of freedom (3).
     nis_alpha : float
-        Its false-alarm probability.
+        Its false-alarm probability (1e-3: 22.5).
     consistent_probability : float
-        A fix with d² ≤ χ²₂(p) counts as consistent (for recovery).
+        A fix with d² ≤ χ²₂ of this (0.99: 9.21) counts as consistent (for recovery).
+    inconsistent_distance : float
+        A rejected detection within this of a map marker's predicted place, m, is that
+        marker seen and refused (0.5, the lost bound).
     recover_fixes : int
-        Consecutive consistent fixes that end a degradation.
+        Consecutive consistent fixes that end a degradation (2).
     degraded_misses : int
-        Consecutive expected markers not detected that degrade.
+        Consecutive expected markers without a fix that degrade (2).
     lost_misses : int
-        Consecutive expected markers not detected that mean lost.
+        Consecutive expected markers without a fix that mean lost (3). A chair already
+        degraded is lost at the next one.
     lost_sigma : float
-        Lost when this many σ of the position exceed the ruler's half-length.
+        The informational ``uncertain`` event when this many σ of the lateral position
+        at the bar exceed the ruler's half-length (3).
     """
 
     rate_alpha: float = 1e-6
@@ -111,7 +143,6 @@ class IntegrityParameters:
     branch_alpha: float = 1e-3
     branch_min_gap: float = 0.02
     branch_max_along_std: float = 0.1
-    branch_bias_from_encoders: bool = True
     exclude_alpha: float = 1e-3
     exclude_window: float = 15.0
     nis_window: int = 3
@@ -123,49 +154,103 @@ class IntegrityParameters:
     lost_misses: int = 3
     lost_sigma: float = 3.0
 
-    @property
+    def __post_init__(self) -> None:
+        for name in ("rate_alpha", "gyro_alpha", "branch_alpha", "exclude_alpha", "nis_alpha",
+                     "gyro_test_probability", "consistent_probability"):  # fmt: skip
+            v = getattr(self, name)
+            if not 0.0 < v < 1.0:
+                raise ValueError(f"{name} must be a probability in (0, 1), got {v!r}")
+        for name in ("gyro_bias_step", "gyro_scale_step", "gyro_max_factor", "gyro_agree_z",
+                     "branch_max_along_std", "exclude_window", "inconsistent_distance",
+                     "lost_sigma", "rate_outlier_z"):  # fmt: skip
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if not (math.isfinite(self.branch_min_gap) and self.branch_min_gap >= 0.0):
+            raise ValueError(f"branch_min_gap must be >= 0 rad, got {self.branch_min_gap!r}")
+        windows = tuple(int(w) for w in self.rate_windows)
+        if not windows or min(windows) < 2 or max(windows) > 10_000:
+            raise ValueError(f"rate_windows must be 2 to 10000 periods, got {self.rate_windows!r}")
+        object.__setattr__(self, "rate_windows", windows)
+        if not max(windows) <= self.rate_lag <= 10_000:
+            raise ValueError(f"rate_lag must be from the longest window to 10000, got {self.rate_lag}")
+        for name in ("nis_window", "recover_fixes", "degraded_misses", "lost_misses"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.lost_misses <= self.degraded_misses:
+            raise ValueError(
+                f"lost_misses ({self.lost_misses}) must exceed degraded_misses "
+                f"({self.degraded_misses})"
+            )
+
+    @functools.cached_property
     def rate_threshold(self) -> float:
+        """χ²₁(1 − ``rate_alpha``) of the heading-rate windows."""
         return float(chi2.ppf(1.0 - self.rate_alpha, 1))
 
-    @property
+    @functools.cached_property
     def branch_threshold(self) -> float:
+        """χ²₁(1 − ``branch_alpha``) of the encoder branch's likelihood ratio."""
         return float(chi2.ppf(1.0 - self.branch_alpha, 1))
 
-    @property
+    @functools.cached_property
     def gyro_test_level(self) -> float:
+        """χ²₂(``gyro_test_probability``): accepted fixes above it are tested too."""
         return float(chi2.ppf(self.gyro_test_probability, 2))
 
-    @property
+    @functools.cached_property
     def gyro_threshold(self) -> float:
+        """χ²₁(1 − ``gyro_alpha``) of the gyro-change GLR."""
         return float(chi2.ppf(1.0 - self.gyro_alpha, 1))
 
-    @property
+    @functools.cached_property
     def exclude_threshold(self) -> float:
+        """χ²₂(1 − ``exclude_alpha``) of the marker exclusion."""
         return float(chi2.ppf(1.0 - self.exclude_alpha, 2))
 
-    @property
+    @functools.cached_property
     def nis_threshold(self) -> float:
+        """χ² with 2 ``nis_window`` degrees of freedom at 1 − ``nis_alpha``."""
         return float(chi2.ppf(1.0 - self.nis_alpha, 2 * self.nis_window))
 
-    @property
+    @functools.cached_property
     def consistent_level(self) -> float:
+        """χ²₂(``consistent_probability``): a fix below it is consistent."""
         return float(chi2.ppf(self.consistent_probability, 2))
 
     def as_dict(self) -> dict:
-        return {
-            "rate_alpha": self.rate_alpha, "rate_chi2": self.rate_threshold,
-            "rate_windows": list(self.rate_windows), "gyro_alpha": self.gyro_alpha,
-            "gyro_chi2": self.gyro_threshold, "exclude_alpha": self.exclude_alpha,
-            "exclude_chi2": self.exclude_threshold, "nis_window": self.nis_window,
-            "nis_chi2": self.nis_threshold, "recover_fixes": self.recover_fixes,
-            "degraded_misses": self.degraded_misses, "lost_misses": self.lost_misses,
-            "lost_sigma": self.lost_sigma,
-        }  # fmt: skip
+        """Plain-JSON form: every parameter and the χ² values used."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["rate_windows"] = list(self.rate_windows)
+        out.update(
+            rate_chi2=self.rate_threshold, gyro_chi2=self.gyro_threshold,
+            branch_chi2=self.branch_threshold, exclude_chi2=self.exclude_threshold,
+            nis_chi2=self.nis_threshold, consistent_chi2=self.consistent_level,
+        )  # fmt: skip
+        return out
 
 
 @dataclass(frozen=True)
 class IntegrityEvent:
-    """One integrity decision: time (s), chair, the state after it, a code and a reason."""
+    """One integrity decision.
+
+    Attributes
+    ----------
+    t : float
+        When, s (the filter's clock, the simulation's time).
+    run : int
+        The chair of the batch.
+    state : NavState
+        The chair's state after the decision.
+    code : str
+        What happened: ``gyro-fault``, ``marker-excluded``, ``marker-inconsistent``,
+        ``marker-not-detected``, ``nis``, ``recovered``, ``rate-alarm``, ``uncertain``.
+    reason : str
+        One line saying why, with the statistic and its threshold.
+    marker : int
+        The map marker concerned (−1: none).
+    """
 
     t: float
     run: int
@@ -175,6 +260,7 @@ class IntegrityEvent:
     marker: int = -1
 
     def as_dict(self) -> dict:
+        """Plain-JSON form."""
         return {"t_s": self.t, "state": self.state.label, "code": self.code,
                 "reason": self.reason, "marker": self.marker}  # fmt: skip
 
@@ -189,7 +275,39 @@ class HeadingRateMonitor:
     per metre) is estimated online (winsorised EWMA). For each window of the last n
     periods T_n = (Σr − (Σφ)ᵀβ̂)² / ((Σφ)ᵀP(Σφ) + N²ΣΔt + σ_w² Σ(|d_R|+|d_L|)/L²) ~ χ²₁.
     Periods with |z| > ``outlier_z`` (slip) are left out. Cumulative sums give the
-    discrepancy since any instant (:meth:`mark`, :meth:`since`).
+    discrepancy since any instant (:meth:`mark`, :meth:`since`). It uses only the raw
+    sensors, never the filter's state.
+
+    Parameters
+    ----------
+    batch : int
+        Chairs B.
+    noise_density : float
+        The gyro's angle random walk N, rad/√s.
+    track_m : float
+        Nominal track L, m.
+    bias_prior : float
+        Prior std of the gyro bias, rad/s.
+    diff_prior, scale_prior : float
+        Prior std of the radius difference and of the gyro scale minus track error
+        (0.03 each).
+    bias_walk : float
+        The gyro bias's random walk, rad/s/√s.
+    diff_walk : float
+        Random walk of the two geometry coefficients per metre, 1/m (1e-7).
+    windows : tuple of int
+        Window lengths, periods.
+    threshold : float, optional
+        Alarm level on T (default χ²₁(1 − 1e-6)).
+    outlier_z : float
+        A period beyond this many σ is a slip outlier.
+    wheel_var0 : float
+        Initial slip variance per metre, m²/m (5e-6).
+    var_tau : float
+        Time constant of its online estimate, s (10).
+    lag : int, optional
+        Periods between a period and its use by the baseline (default the longest
+        window).
     """
 
     def __init__(self, batch, *, noise_density, track_m, bias_prior, diff_prior=0.03,
@@ -250,8 +368,26 @@ class HeadingRateMonitor:
     def _plag(self, dt):
         return self.P + self._q(dt * len(self.buf), np.zeros(self.B))
 
-    def step(self, d_right, d_left, gyro, dt):
-        """One period; returns (alarm (B,), best T (B,), discrepancy (B,) rad, window s (B,))."""
+    def step(
+        self, d_right: np.ndarray, d_left: np.ndarray, gyro: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One period: feed it, test the windows.
+
+        Parameters
+        ----------
+        d_right, d_left : numpy.ndarray, shape (B,)
+            The period's wheel travels from the encoders, m.
+        gyro : numpy.ndarray, shape (B,)
+            The gyro's integrated output over the period, rad.
+        dt : float
+            The period, s.
+
+        Returns
+        -------
+        alarm, T, discrepancy, window : numpy.ndarray, shape (B,)
+            Whether T exceeds the threshold, the largest T over the windows, that
+            window's discrepancy (rad) and its length (s).
+        """
         L = self.L
         ds = 0.5 * (d_right + d_left)
         r = gyro - (d_right - d_left) / L
@@ -295,9 +431,15 @@ class HeadingRateMonitor:
         self.tmax = np.maximum(self.tmax, best_T)
         return best_T > self.thr, best_T, best_D, best_w
 
-    def restart(self, which):
+    def restart(self, which: np.ndarray) -> None:
         """After an alarm or a re-estimate: windows restart, the baseline re-learns (its
-        covariance widened by its prior, the lagged periods fed in at once)."""
+        covariance widened by its prior, the lagged periods fed in at once).
+
+        Parameters
+        ----------
+        which : numpy.ndarray of bool, shape (B,)
+            The chairs to restart.
+        """
         self.since_restart[which] = 0
         self.P[which] = self.P[which] + self.P0
         for item in self.buf:
@@ -305,8 +447,15 @@ class HeadingRateMonitor:
             self._baseline(r0, phi0, wf0, dt0, ds0, which & fresh)
             item[6] = fresh & ~which
 
-    def mark(self, which):
-        """Remember the sums now (at a fix) for :meth:`since`."""
+    def mark(self, which: np.ndarray) -> None:
+        """Remember the sums and the baseline now (at a fix) for :meth:`since`; the
+        previous mark becomes the second one.
+
+        Parameters
+        ----------
+        which : numpy.ndarray of bool, shape (B,)
+            The chairs that had a fix.
+        """
         # the previous mark becomes the second one (a change before the last fix)
         self.marked2 = np.where(which[:, None], self.marked, self.marked2)
         self.marked2_beta = np.where(which[:, None], self.marked_beta, self.marked2_beta)
@@ -316,9 +465,21 @@ class HeadingRateMonitor:
         self.marked_beta = np.where(which[:, None], self.beta, self.marked_beta)
         self.marked_P = np.where(which[:, None, None], self.P, self.marked_P)
 
-    def since(self, back=1):
-        """Discrepancy since the last (``back`` = 1) or the previous (2) :meth:`mark`:
-        (D rad, z = D/√V, ΔT s, Σg rad)."""
+    def since(self, back: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Discrepancy since the last (``back`` = 1) or the previous (2) :meth:`mark`,
+        against the baseline frozen at that mark.
+
+        Parameters
+        ----------
+        back : int
+            1 or 2.
+
+        Returns
+        -------
+        D, z, dT, sum_g : numpy.ndarray, shape (B,)
+            The discrepancy (rad), D/√V, the time since (s) and the gyro's integrated
+            output since (rad).
+        """
         mk, beta, P = ((self.marked, self.marked_beta, self.marked_P) if back == 1 else
                        (self.marked2, self.marked2_beta, self.marked2_P))  # fmt: skip
         d = self.cum - mk

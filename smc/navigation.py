@@ -25,7 +25,7 @@ import numpy as np
 
 from smc.ekf import MarkerEKF
 from smc.ekf_parameters import EKFParameters
-from smc.gyro import YawGyro
+from smc.gyro import GyroBiasStep, GyroScaleStep, YawGyro
 from smc.integrity import NavState
 from smc.msr import MagneticRuler
 from smc.plant import PlantParameters
@@ -73,6 +73,9 @@ class MarkerNavigation:
         Markers actually on the floor, if they differ from the map.
     gyro : smc.gyro.YawGyro, optional
         A yaw-rate gyro fused for the heading (see :class:`~smc.ekf.MarkerEKF`).
+    gyro_faults : tuple of GyroBiasStep or GyroScaleStep
+        Faults of the simulated gyro (:func:`smc.faults.with_faults`); the filter is
+        not told of them.
     """
 
     markers: tuple[Marker, ...]
@@ -80,7 +83,7 @@ class MarkerNavigation:
     params: EKFParameters = field(default_factory=EKFParameters)
     world: tuple[Marker, ...] | None = None
     gyro: YawGyro | None = None
-    gyro_faults: tuple = ()
+    gyro_faults: tuple[GyroBiasStep | GyroScaleStep, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "markers", tuple(self.markers))

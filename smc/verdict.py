@@ -221,8 +221,11 @@ class TrackVerdict:
 
     def describe(self) -> str:
         """``"ok"``, ``"ok, navigation DEGRADED at … s: reason"`` or
-        ``"OUTSIDE LIMITS: reason; reason"``."""
-        if not self.ok:
-            return "OUTSIDE LIMITS: " + "; ".join(self.reasons)
+        ``"OUTSIDE LIMITS: reason; reason"`` (with the navigation's flag after the
+        reasons when it left ``ok`` and is not already one of them)."""
         flag = self.navigation.flag
+        if not self.ok:
+            text = "OUTSIDE LIMITS: " + "; ".join(self.reasons)
+            lost_only = flag is not None and self.navigation.failure in self.reasons
+            return text if flag is None or lost_only else f"{text}; {flag}"
         return "ok" if flag is None else f"ok, {flag}"

@@ -340,6 +340,15 @@ def test_marker_navigation_cases(cluster, tmp_path):
     assert with_gyro.ok and with_gyro.settle_time_s == outcome.rows[2]["settle_time_s"]
     assert with_gyro.tracking.navigation_summary()["gyro"]["bias_std_rad_s"] > 0
     assert len({r["case_id"] for r in outcome.rows}) == 3
+    # the navigation integrity of each marker case is in its row (issue 24); none for
+    # odometry, which has no monitor
+    assert outcome.rows[0]["nav_state"] is None
+    for row, res in zip(outcome.rows[1:], (alone, with_gyro), strict=True):
+        nav = res.tracking.navigation_status()
+        assert nav.monitored and row["nav_state"] == nav.worst.label
+        assert row["nav_degraded_at_s"] == nav.degraded_at_s
+        settled = res.tracking.truth_settling()
+        assert row["true_error_after_settling_m"] == pytest.approx(settled.true_error_after_entry_m)
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,322 @@
+"""Faults of the chair and its map (issue 24 item 2): injection, parsing, and for each fault
+of the issue a seeded fast subset that reaches one of the two targets.
+
+The targets (:func:`smc.faults.assess_run`): the true error stays within 0.15 m from the
+third marker fix on and the filter is never lost (bounded), or the navigation is reported
+degraded within 2 markers of the fault's onset (detected). The benchmark
+``benchmarks/bench_ekf.py --faults`` measures the same on more routes and runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import comfort_planner
+from smc.ekf_parameters import EKFParameters
+from smc.faults import (
+    FAULT_KINDS,
+    DisplacedMarker,
+    GyroBiasStep,
+    GyroScaleStep,
+    MissingMarker,
+    RadiusError,
+    RadiusStep,
+    SlipBursts,
+    TrackWidthError,
+    assess_run,
+    fault_set,
+    parse_fault,
+    plant_with_faults,
+    split_map,
+    with_faults,
+)
+from smc.gyro import YawGyro, YawGyroSensor
+from smc.msr import FALSE_MARKER
+from smc.navigation import NavigationMode, with_navigation
+from smc.plant import PlantParameters, WheelchairPlant
+from smc.reference import Reference
+from smc.track import TrackOptions, track_batch
+from waypoints import Marker, bundled, load_markers
+
+
+@pytest.fixture(scope="module")
+def routes():
+    out = {}
+    for name in ("path1", "path2"):
+        traj = comfort_planner.plan(bundled(f"{name}.csv"))
+        out[name] = (
+            Reference.from_trajectory(traj, dt=0.01),
+            load_markers(bundled(f"{name}_markers.csv")),
+        )
+    return out
+
+
+def _options(markers, seed=0, gyro=True, params=None):
+    return with_navigation(
+        TrackOptions(plant=PlantParameters.realistic(), seed=seed),
+        NavigationMode.MARKERS,
+        markers,
+        params=EKFParameters() if params is None else params,
+        gyro=YawGyro() if gyro else None,
+    )
+
+
+def _run(routes, name, case, trials=3, seed=0, params=None):
+    ref, markers = routes[name]
+    opts = with_faults(_options(markers, seed, params=params), case.faults)
+    runs = track_batch(ref, opts, trials)
+    return runs, [assess_run(r, case) for r in runs]
+
+
+# ------------------------------------------------------------------ parsing
+@pytest.mark.parametrize(
+    ("text", "fault"),
+    [
+        ("gyro-bias-step:14.5,0.5deg", GyroBiasStep(14.5, math.radians(0.5))),
+        ("gyro-bias-step:3,0.01", GyroBiasStep(3.0, 0.01)),
+        ("gyro-scale-step:14.5,0.05", GyroScaleStep(14.5, 0.05)),
+        ("displaced-marker:M4,0,0.05", DisplacedMarker("M4", 0.0, 0.05)),
+        ("displaced-marker:3,0.1,-0.02", DisplacedMarker(3, 0.1, -0.02)),
+        ("missing-marker:M4", MissingMarker("M4")),
+        ("track-width:0.05", TrackWidthError(0.05)),
+        ("radius:0.02,0.001", RadiusError(0.02, 0.001)),
+        ("radius-step:10,-0.02,0", RadiusStep(10.0, -0.02, 0.0)),
+        ("slip-bursts:0.1,0.05,0.5", SlipBursts(0.1, 0.05, 0.5)),
+    ],
+)
+def test_parse_fault(text, fault):
+    assert parse_fault(text) == fault
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("gyro-drift:1,2", "unknown fault 'gyro-drift'"),
+        ("gyro-bias-step:1", "takes 2 value(s) T,RATE, got 1"),
+        ("gyro-bias-step:1,nan", "non-finite"),
+        ("gyro-bias-step:-1,0.01", "t_s must be in [0"),
+        ("gyro-bias-step:1,1", "rate must be in [-0.1, 0.1]"),
+        ("track-width:5", "fraction must be in [-0.5, 0.5]"),
+        ("slip-bursts:0.1,1.5,0.5", "loss must be in [0, 0.99]"),
+        ("radius:0.02", "takes 2 value(s) R,L, got 1"),
+        ("missing-marker:", "takes 1 value(s) M, got 0"),
+    ],
+)
+def test_parse_fault_says_what_is_wrong(text, message):
+    with pytest.raises(ValueError) as err:
+        parse_fault(text)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_every_kind_parses_and_the_kinds_are_documented():
+    import smc.faults
+
+    examples = {
+        "gyro-bias-step": "1,0.01",
+        "gyro-scale-step": "1,0.01",
+        "displaced-marker": "M1,0,0.05",
+        "missing-marker": "M1",
+        "track-width": "0.05",
+        "radius": "0.01,0",
+        "radius-step": "1,0.01,0",
+        "slip-bursts": "0.1,0.05,0.5",
+    }
+    assert set(examples) == set(FAULT_KINDS)
+    for kind, args in examples.items():
+        parse_fault(f"{kind}:{args}")
+        assert kind in smc.faults.__doc__
+
+
+# --------------------------------------------------------------- injection
+def test_split_map_moves_the_map_entry_and_takes_the_missing_marker_off_the_floor():
+    m = (Marker("M1", 0, 0), Marker("M2", 5, 0), Marker("M3", 10, 0))
+    mp, floor = split_map(m, [DisplacedMarker("M2", 0.0, 0.1), MissingMarker(2)])
+    assert mp == (Marker("M1", 0, 0), Marker("M2", 5, 0.1), Marker("M3", 10, 0))
+    assert floor == (Marker("M1", 0, 0), Marker("M2", 5, 0))
+    with pytest.raises(ValueError, match="no marker named 'M9'"):
+        split_map(m, [MissingMarker("M9")])
+    with pytest.raises(ValueError, match="outside the map of 3 markers"):
+        split_map(m, [DisplacedMarker(3, 0.1, 0.0)])
+
+
+def test_two_injections_compose(routes):
+    _, markers = routes["path1"]
+    opts = with_faults(_options(markers), [DisplacedMarker("M4", 0.0, 0.05)])
+    opts = with_faults(opts, [MissingMarker("M2"), GyroBiasStep(3.0, 0.01)])
+    nav = opts.estimator
+    assert [m.y for m in nav.markers if m.name == "M4"] == [
+        next(m.y for m in markers if m.name == "M4") + 0.05
+    ]
+    assert "M2" not in {m.name for m in nav.world} and "M2" in {m.name for m in nav.markers}
+    assert next(m for m in nav.world if m.name == "M4") == next(m for m in markers if m.name == "M4")
+    assert nav.gyro_faults == (GyroBiasStep(3.0, 0.01),)
+
+
+def test_faults_that_need_markers_or_a_gyro_say_so(routes):
+    _, markers = routes["path1"]
+    with pytest.raises(ValueError, match="need marker navigation"):
+        with_faults(TrackOptions(), [MissingMarker("M2")])
+    with pytest.raises(ValueError, match="needs a gyro"):
+        with_faults(_options(markers, gyro=False), [GyroBiasStep(1.0, 0.01)])
+    with pytest.raises(ValueError, match="not a fault"):
+        with_faults(TrackOptions(), ["radius"])
+    # plant faults need neither
+    opts = with_faults(TrackOptions(), [TrackWidthError(0.05), RadiusStep(2.0, -0.02)])
+    assert opts.plant.errors.track_width == 0.05
+    assert opts.plant.errors.radius_steps == (RadiusStep(2.0, -0.02),)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(st.floats(1.2, 2.0), st.floats(-0.05, 0.05))
+def test_a_radius_step_changes_the_ground_travel_from_its_instant(t_step, right):
+    """Driving straight at constant wheel speed: the right wheel's ground travel per
+    cycle is R·ω before the step and R·(1 + right)·ω after it (no slip, ideal chair)."""
+    plant = plant_with_faults(PlantParameters(), [RadiusStep(t_step, right, 0.0)])
+    dev = WheelchairPlant(plant, 1, np.random.default_rng(0))
+    dev.reset(np.zeros((1, 3)))
+    steps = int(round(0.05 / plant.tc))
+    travel = []
+    for _ in range(int((t_step + 2.5) / 0.05)):
+        before = dev.pose.copy()
+        dev.advance(np.array([[2.0, 2.0]]), steps)
+        travel.append(np.hypot(*(dev.pose[0, :2] - before[0, :2])))
+    t_end = np.arange(1, len(travel) + 1) * 0.05
+    late = t_end > t_step + 1.0  # the wheel loops have settled on the new radius
+    early = (t_end > 1.0) & (t_end <= t_step)
+    assert early.any() and late.any()
+    # the mean of both wheels' radii scales the straight-line travel
+    ratio = np.mean(np.array(travel)[late]) / np.mean(np.array(travel)[early])
+    assert ratio == pytest.approx(1.0 + right / 2.0, abs=2e-3)
+
+
+def test_a_gyro_step_applies_from_the_first_period_at_its_instant():
+    ideal = YawGyro(noise_density=0.0, bias_std=0.0, bias_walk=0.0, scale_std=0.0)
+    sensor = YawGyroSensor(ideal, (GyroBiasStep(0.5, 0.02), GyroScaleStep(1.0, 0.1)))
+    sensor.reset(np.zeros((1, 3)))
+    rng = np.random.default_rng(0)
+    dt, turn = 0.05, 0.01
+    sensor.sense(np.zeros((1, 3)), None, rng)
+    out, theta = [], 0.0
+    for _ in range(40):
+        theta += turn
+        out.append(float(sensor.sense(np.array([[0.0, 0.0, theta]]), dt, rng)[0]))
+    t_start = np.arange(40) * dt  # each period starts here
+    want = np.where(t_start >= 0.5 - 1e-9, 0.02 * dt, 0.0) + turn * np.where(
+        t_start >= 1.0 - 1e-9, 1.1, 1.0
+    )
+    np.testing.assert_allclose(out, want, atol=1e-12)
+
+
+def test_a_missing_marker_is_logged_by_its_map_index(routes):
+    ref, markers = routes["path1"]
+    opts = with_faults(_options(markers), [MissingMarker("M2")])
+    runs = track_batch(ref, opts, 2)
+    log = runs[0].estimator.log
+    true = log.truth[log.truth != FALSE_MARKER]
+    names = {runs[0].estimator.markers[i].name for i in true}
+    assert "M2" not in names and {"M1", "M3"} <= names  # map indices, M2's skipped
+
+
+def test_fault_set_is_the_issues_list(routes):
+    ref, markers = routes["path1"]
+    cases = fault_set(ref, markers)
+    names = [c.name for c in cases]
+    assert len(names) == len(set(names)) == 24
+    for want in ("none", "+2 % right radius", "+2 % both radii", "5 % slip bursts",
+                 "track width +5 %", "gyro bias +0.5 °/s", "gyro scale +5 %",
+                 "marker 5 cm lateral", "marker 10 cm lateral", "marker missing"):  # fmt: skip
+        assert want in names
+    assert sum(c.combination for c in cases) == 10
+    assert all(len(c.faults) == 2 for c in cases if c.combination)
+    mid = next(c for c in cases if c.name == "marker 5 cm lateral")
+    (f,) = mid.faults
+    assert math.hypot(f.dx, f.dy) == pytest.approx(0.05)
+    # lateral: along the reference's normal at the marker (perpendicular to the path)
+    m = markers[mid.marker]
+    k = int(np.argmin(np.hypot(ref.x - m.x, ref.y - m.y)))
+    assert abs(f.dx * math.cos(ref.theta[k]) + f.dy * math.sin(ref.theta[k])) < 1e-9
+    bias = next(c for c in cases if c.name == "gyro bias +0.5 °/s")
+    assert bias.onset_s == pytest.approx(ref.duration / 2) and bias.needs_gyro
+
+
+# ------------------------------------------------------ each fault, a target
+#: (fault, route): every run of a seeded 3-run batch reaches a target. The route is the
+#: one of path1/path2 where the fault's mid-route marker or step is exercised.
+TARGETS = [
+    ("none", "path1"),
+    ("+2 % right radius", "path1"),
+    ("+2 % both radii", "path2"),
+    ("5 % slip bursts", "path1"),
+    ("track width +5 %", "path2"),
+    ("gyro bias +0.5 °/s", "path1"),
+    ("gyro bias −0.5 °/s", "path2"),
+    ("gyro scale +5 %", "path1"),
+    ("gyro scale −2 %", "path2"),
+    ("marker 5 cm lateral", "path2"),
+    ("marker 10 cm lateral", "path1"),
+    ("marker 10 cm along", "path2"),
+    ("marker missing", "path1"),
+    ("radius step −2 % right", "path2"),
+    ("bias + marker 5 cm", "path1"),
+    ("bias + slip bursts", "path2"),
+    ("scale +5 % + marker 5 cm", "path1"),
+]
+
+
+@pytest.mark.parametrize(("fault", "route"), TARGETS)
+def test_each_fault_reaches_a_target(routes, fault, route):
+    ref, markers = routes[route]
+    case = next(c for c in fault_set(ref, markers) if c.name == fault)
+    _, outcomes = _run(routes, route, case)
+    assert all(o.met for o in outcomes), [o.as_dict() for o in outcomes]
+    if fault in ("none", "+2 % right radius", "+2 % both radii", "5 % slip bursts"):
+        # the tuned faults: bounded, and the monitor raises no alarm
+        assert all(o.bounded and o.worst_state == "ok" for o in outcomes)
+
+
+def test_a_bias_step_needs_the_monitor(routes):
+    """Without the integrity monitor the same bias step is neither bounded nor reported:
+    the target above is reached by the monitor, not by the fault being harmless."""
+    ref, markers = routes["path1"]
+    case = next(c for c in fault_set(ref, markers) if c.name == "gyro bias +0.5 °/s")
+    _, off = _run(routes, "path1", case, params=EKFParameters(integrity=None))
+    assert not any(o.bounded for o in off)
+    assert all(o.worst_state == "unmonitored" and not o.detected for o in off)
+    _, on = _run(routes, "path1", case)
+    assert all(o.detected for o in on)
+    assert all(o.reported_s >= o.onset_s for o in on)
+
+
+def test_assess_run_recomputes_from_the_truth(routes):
+    ref, markers = routes["path2"]
+    case = next(c for c in fault_set(ref, markers) if c.name == "marker 10 cm lateral")
+    runs, outcomes = _run(routes, "path2", case, trials=2)
+    for r, o in zip(runs, outcomes, strict=True):
+        sim = r.simulation
+        err = np.hypot(sim.x_true[0] - sim.x_est[0], sim.y_true[0] - sim.y_est[0])
+        assert o.max_error_m == pytest.approx(err.max())
+        assert o.lost == (err.max() > 0.5)
+        # the onset is the chair's first pass over the faulty marker (its ruler crossing)
+        m = next(m for m in r.estimator.sensor.markers if m.name == markers[case.marker].name)
+        d = r.estimator.ruler.offset
+        ell = (m.x - sim.x_true[0]) * np.cos(sim.theta_true[0]) + (
+            m.y - sim.y_true[0]
+        ) * np.sin(sim.theta_true[0]) - d
+        k = int(np.flatnonzero((ell[:-1] > 0) & (ell[1:] <= 0))[0]) + 1
+        assert o.onset_s == pytest.approx(sim.t[k] - sim.t[0])
+
+
+def test_the_plausible_variation_is_validated():
+    from smc.variation import TrialVariation
+
+    with pytest.raises(ValueError, match="radius_std must be >= 0"):
+        TrialVariation(radius_std=-0.1)
+    assert not TrialVariation().active and TrialVariation.plausible().active
+    assert dataclasses.replace(TrialVariation(), command_jitter=0.005).active

@@ -1,0 +1,218 @@
+"""Navigation integrity (issue 24 item 1): the heading-rate monitor, the navigation state
+in the report, the verdict, the trials table, the figure and the CLIs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+import comfort_planner
+from comfort_planner.cli.track import main as track_main
+from comfort_planner.trajectory.csv_io import write_trajectory_csv
+from smc.ekf_parameters import EKFParameters
+from smc.faults import GyroBiasStep, with_faults
+from smc.gyro import YawGyro
+from smc.integrity import HeadingRateMonitor, IntegrityParameters, NavState
+from smc.navigation import NavigationMode, run_trials, with_navigation
+from smc.plant import PlantParameters
+from smc.plots import _nav_intervals, tracking_figure
+from smc.reference import Reference
+from smc.track import TrackOptions, track_batch, track_trajectory
+from smc.verdict import NavigationStatus
+from waypoints import bundled, load_markers
+
+
+@pytest.fixture(scope="module")
+def path1():
+    traj = comfort_planner.plan(bundled("path1.csv"))
+    return traj, Reference.from_trajectory(traj, dt=0.01), load_markers(bundled("path1_markers.csv"))
+
+
+def _opts(markers, faults=(), seed=0, gyro=True):
+    o = with_navigation(
+        TrackOptions(plant=PlantParameters.realistic(), seed=seed),
+        NavigationMode.MARKERS,
+        markers,
+        gyro=YawGyro() if gyro else None,
+    )
+    return with_faults(o, faults)
+
+
+def test_thresholds_are_the_documented_chi2_quantiles():
+    p = IntegrityParameters()
+    assert p.rate_threshold == pytest.approx(chi2.ppf(1 - 1e-6, 1))
+    assert p.gyro_threshold == pytest.approx(chi2.ppf(1 - 1e-3, 1))
+    assert p.exclude_threshold == pytest.approx(chi2.ppf(1 - 1e-3, 2))
+    assert p.nis_threshold == pytest.approx(chi2.ppf(1 - 1e-3, 6))
+    assert p.consistent_level == pytest.approx(chi2.ppf(0.99, 2))
+    assert p.branch_threshold == pytest.approx(chi2.ppf(1 - 1e-3, 1))
+    with pytest.raises(ValueError, match="rate_alpha"):
+        IntegrityParameters(rate_alpha=0.0)
+    with pytest.raises(ValueError, match="lost_misses"):
+        IntegrityParameters(degraded_misses=3, lost_misses=2)
+    assert NavState.from_label("degraded") is NavState.DEGRADED
+    assert NavState.LOST > NavState.DEGRADED > NavState.OK
+
+
+def _monitor_inputs(n, rng, bias_step=0.0, t_step=np.inf, dt=0.05, v=1.0, track=0.6):
+    """Straight driving: encoders with random slip, a gyro with white noise."""
+    d = v * dt
+    t = np.arange(n) * dt
+    slip = 1.0 + 0.006 * rng.standard_normal((n, 2))  # 2 % per 5 ms step, over 10 steps
+    d_r, d_l = d * slip[:, 0], d * slip[:, 1]
+    gyro = 2e-4 * math.sqrt(dt) * rng.standard_normal(n) + np.where(t >= t_step, bias_step, 0) * dt
+    return d_r, d_l, gyro, dt, track
+
+
+def test_the_rate_monitor_is_quiet_without_a_fault_and_sees_a_step():
+    rng = np.random.default_rng(3)
+    n = 2000  # 100 s
+    quiet = HeadingRateMonitor(1, noise_density=2e-4, track_m=0.6, bias_prior=2e-3)
+    d_r, d_l, g, dt, _ = _monitor_inputs(n, rng)
+    alarms = sum(bool(quiet.step(d_r[k : k + 1], d_l[k : k + 1], g[k : k + 1], dt)[0][0])
+                 for k in range(n))  # fmt: skip
+    assert alarms == 0
+    step = HeadingRateMonitor(1, noise_density=2e-4, track_m=0.6, bias_prior=2e-3)
+    d_r, d_l, g, dt, _ = _monitor_inputs(n, rng, bias_step=math.radians(2.0), t_step=30.0)
+    first = next(
+        (k for k in range(n) if step.step(d_r[k : k + 1], d_l[k : k + 1], g[k : k + 1], dt)[0][0]),
+        None,
+    )
+    assert first is not None and 30.0 <= first * dt <= 40.0
+
+
+def test_the_integrity_state_is_in_the_report_and_the_verdict(path1):
+    traj, ref, markers = path1
+    res = track_trajectory(ref, _opts(markers, [GyroBiasStep(ref.duration / 2, 0.0087)]))
+    rep = res.report()
+    integ = rep["navigation"]["integrity"]
+    assert set(integ) >= {"state", "worst", "degraded_at_s", "first_reason", "events",
+                          "excluded_markers", "rate_alarms", "parameters"}  # fmt: skip
+    assert integ["worst"] in ("degraded", "lost")
+    assert integ["degraded_at_s"] >= ref.duration / 2
+    v = res.verdict()
+    assert not v.clean
+    assert rep["verdict"]["navigation"]["state"] == integ["worst"]
+    assert rep["verdict"]["clean"] is False
+    assert rep["verdict"]["navigation"]["reason"] == integ["first_reason"]
+    if v.ok:  # degraded, not lost: flagged, not failed
+        assert v.describe().startswith("ok, navigation DEGRADED at ")
+    # settling on the truth as well
+    assert set(rep["settling"]) >= {"entered_s", "entered_true_s", "true_error_after_entry_m"}
+
+
+def test_a_clean_run_is_clean_and_odometry_is_unmonitored(path1):
+    traj, ref, markers = path1
+    res = track_trajectory(ref, _opts(markers))
+    v = res.verdict()
+    assert v.ok and v.clean and v.navigation.monitored
+    assert v.describe() == "ok"
+    odo = track_trajectory(ref, TrackOptions(plant=PlantParameters.realistic()))
+    assert not odo.verdict().navigation.monitored
+    assert odo.report()["verdict"]["navigation"]["monitored"] is False
+    off = with_navigation(TrackOptions(), NavigationMode.MARKERS, markers,
+                          params=EKFParameters(integrity=None))  # fmt: skip
+    assert track_trajectory(ref, off).report()["navigation"]["integrity"] is None
+
+
+def test_lost_fails_the_verdict_and_exits_5(path1, tmp_path, capsys):
+    traj, ref, markers = path1
+    step = GyroBiasStep(3.0, math.radians(3.0))  # 3 °/s: markers pass unseen
+    runs = track_batch(ref, _opts(markers, [step]), 2)
+    for r in runs:
+        v = r.verdict()
+        assert v.navigation.worst is NavState.LOST
+        assert not v.ok and any(x.startswith("navigation lost at ") for x in v.reasons)
+    csv = tmp_path / "p1.csv"
+    write_trajectory_csv(traj, csv)
+    report = tmp_path / "r.json"
+    code = track_main([str(csv), "--navigation", "markers", "--markers",
+                       str(bundled("path1_markers.csv")), "--gyro",
+                       "--fault", "gyro-bias-step:3,3deg", "--report", str(report)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 5 and "navigation lost at" in err and "\n" == err[-1] and err.count("\n") == 1
+    assert json.loads(report.read_text())["verdict"]["navigation"]["state"] == "lost"
+
+
+def test_fault_options_on_the_cli(path1, tmp_path, capsys):
+    traj, _, _ = path1
+    csv = tmp_path / "p1.csv"
+    write_trajectory_csv(traj, csv)
+    mk = str(bundled("path1_markers.csv"))
+    # a gyro fault needs the gyro: one line, exit 2
+    code = track_main([str(csv), "--navigation", "markers", "--markers", mk,
+                       "--fault", "gyro-bias-step:10,0.5deg"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "needs a gyro" in err and err.count("\n") == 1
+    code = track_main([str(csv), "--fault", "missing-marker:M4"])
+    assert code == 2 and "need marker navigation" in capsys.readouterr().err
+    code = track_main([str(csv), "--fault", "warp-drive:1"])
+    assert code == 2 and "unknown fault 'warp-drive'" in capsys.readouterr().err
+    code = track_main([str(csv), "--integrity", "off"])
+    assert code == 2 and "--integrity needs --navigation markers" in capsys.readouterr().err
+    # repeatable, and applied: the report's map has M4 moved, the floor has no M2
+    report = tmp_path / "r.json"
+    code = track_main([str(csv), "--navigation", "markers", "--markers", mk, "--gyro",
+                       "--fault", "displaced-marker:M4,0,0.05", "--fault", "missing-marker:M2",
+                       "--trials", "2", "--report", str(report)])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code in (0, 5)
+    assert " nav" in out.splitlines()[1]
+    rep = json.loads(report.read_text())
+    assert {t["table_row"]["navigation"] for t in rep["trials"]} <= {"ok", "degraded", "lost"}
+
+
+def test_plan_track_takes_the_fault_option(tmp_path, capsys):
+    from comfort_planner.cli.plan import main as plan_main
+
+    report = tmp_path / "r.json"
+    code = plan_main([str(bundled("path1.csv")), "--track", "--navigation", "markers",
+                      "--gyro", "--fault", "gyro-bias-step:12,0.5deg",
+                      "--fault", "track-width:0.05", "--report", str(report)])  # fmt: skip
+    capsys.readouterr()
+    assert code in (0, 5)
+    rep = json.loads(report.read_text())["track"]
+    assert rep["navigation"]["integrity"]["worst"] != "ok"
+    assert rep["odometry_errors"]["track_width"] == 0.05
+
+
+def test_trials_table_and_figure_show_the_navigation(path1):
+    traj, ref, markers = path1
+    trials = run_trials(ref, _opts(markers, [GyroBiasStep(ref.duration / 2, 0.0087)]), 3)
+    rows = trials.rows()
+    assert all(r["navigation"] in ("degraded", "lost") for r in rows)
+    assert trials.average()["navigation"] == max(
+        (r["navigation"] for r in rows), key=NavState.from_label
+    )
+    table = trials.table("t")
+    assert all(r["navigation"] in line for r, line in zip(rows, table.splitlines()[3:6],
+                                                              strict=True))  # fmt: skip
+    assert "verdict: " in table and "navigation" in table.splitlines()[-1]
+    v = trials.verdict()
+    assert not v.clean and v.navigation.reason.startswith("trial ")
+    # the figure shades the intervals the navigation was not ok
+    res = trials.results[0]
+    spans = _nav_intervals(res.estimator, res.run, float(res.simulation.t[-1]))
+    assert spans and spans[0][0] >= ref.duration / 2 - 1e-9
+    fig = tracking_figure(res)
+    ax_e = fig.axes[1]
+    labels = {p.get_label() for p in ax_e.patches}
+    assert any(lbl.startswith("navigation ") for lbl in labels)
+
+
+def test_navigation_status_from_a_summary():
+    s = {"state": "ok", "worst": "lost", "degraded_at_s": 4.0, "first_reason": "why",
+         "events": [{"t_s": 4.0, "state": "degraded", "reason": "why"},
+                    {"t_s": 9.5, "state": "lost", "reason": "gone"}]}  # fmt: skip
+    n = NavigationStatus.from_summary(s)
+    assert n.worst is NavState.LOST and n.final is NavState.OK
+    assert n.failure == "navigation lost at 9.50 s: gone"
+    assert n.flag == "navigation LOST at 4.00 s: why"
+    ok = NavigationStatus.from_summary({**s, "worst": "ok", "events": []})
+    assert ok.failure is None and ok.flag is None
+    assert NavigationStatus.worst_of([ok, n, ok]) is n
+    assert NavigationStatus.worst_of([]).monitored is False
