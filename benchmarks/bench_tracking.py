@@ -16,7 +16,8 @@ Issue 11 adds two figures, in CPU time (the machine is shared):
   plan (CasADi, default limits) and on a ruckig timing of a ``path_from_polyline``
   zig-zag, one batch each, for the default SM-TT, SM-TT with the unbounded lateral term
   (lateral_scale = ∞) and Kanayama: starts settled within 15 s, worst settling time,
-  CPU time.
+  the starts in which a tyre reached the traction limit (``traction``: what a recovery
+  from up to 2 m costs; issue 24), CPU time.
 
 Usage::
 
@@ -163,6 +164,14 @@ def reach_rows() -> list[dict]:
                     "starts": len(REACH_GRID),
                     "worst_settle_s": float(np.nanmax(st)) if np.any(ok) else None,
                     "max_yaw_rate": float(np.max(np.abs(sim.omega_fast))),
+                    # starts in which a tyre reached the traction limit (slipped)
+                    "traction_limited_starts": int(
+                        np.sum(
+                            np.asarray(sim.traction_limited_fast)
+                            .reshape(len(REACH_GRID), -1)
+                            .any(axis=1)
+                        )
+                    ),  # fmt: skip
                     "cpu_s": cpu,
                 }
             )
@@ -188,13 +197,13 @@ def main() -> None:
         print(f"{r['trials']:>7} {r['cpu_s']:>8.3f} {r['ratio']:>6.2f}")
     reach = reach_rows()
     print(f"\n{'reference':<15} {'controller':<15} {'settled':>8} {'worst [s]':>9} "
-          f"{'max |ω| [rad/s]':>15} {'CPU [s]':>8}")  # fmt: skip
+          f"{'max |ω| [rad/s]':>15} {'traction':>8} {'CPU [s]':>8}")  # fmt: skip
     for r in reach:
         worst = "-" if r["worst_settle_s"] is None else f"{r['worst_settle_s']:.2f}"
         print(
             f"{r['reference']:<15} {r['controller']:<15} "
             f"{str(r['settled_15s']) + '/' + str(r['starts']):>8} {worst:>9} "
-            f"{r['max_yaw_rate']:>15.2f} {r['cpu_s']:>8.2f}"
+            f"{r['max_yaw_rate']:>15.2f} {r['traction_limited_starts']:>8} {r['cpu_s']:>8.2f}"
         )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:

@@ -221,15 +221,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from comfort_planner.limits import ROBCHAIR
 from smc.ekf_parameters import EKFParameters
 from smc.gyro import GyroBiasStep, GyroScaleStep, YawGyro, YawGyroSensor
-from smc.integrity import HeadingRateMonitor, IntegrityEvent, IntegrityParameters, NavState
-from smc.msr import FALSE_MARKER, MagneticRuler, MagneticRulerSensor, RulerReading
+from smc.integrity import HeadingRateMonitor, IntegrityEvent, NavState
+from smc.msr import (
+    FALSE_MARKER,
+    MagneticRuler,
+    MagneticRulerSensor,
+    RulerReading,
+    ruler_coordinates,
+)
 from smc.odometry import arc_step, arc_step_jacobian
 from waypoints import Marker
 
@@ -662,9 +668,13 @@ class MarkerEKF:
             # an event only: a slip burst looks the same (the markers decide, see update)
             for b in np.flatnonzero(fire):
                 self._rate_alarms[b] += 1
-                self._note(b, NavState.OK, "rate-alarm",
-                           f"gyro and encoder heading rates disagree: {D[b]:+.4f} rad over "
-                           f"{w[b]:.1f} s (T = {T[b]:.1f} > chi2_1 {self._mon.thr:.1f})")  # fmt: skip
+                self._note(
+                    b,
+                    NavState.OK,
+                    "rate-alarm",
+                    f"gyro and encoder heading rates disagree: {D[b]:+.4f} rad over "
+                    f"{w[b]:.1f} s (T = {T[b]:.1f} > chi2_1 {self._mon.thr:.1f})",
+                )
             if fire.any():
                 self._mon.restart(fire)
 
@@ -944,8 +954,6 @@ class MarkerEKF:
                 todo = retry
             retract = np.zeros_like(valid)
             sw = np.zeros_like(valid)
-            h1 = np.zeros_like(valid)
-            excl = np.zeros_like(valid)
             cand = valid & ~accept & (t - self._snap_t <= p.retract_window) & (p.retract_window > 0)
             if cand.any():
                 retract, amb, bst, d2t, nut, prior_r = self._retract(
@@ -967,101 +975,20 @@ class MarkerEKF:
                     self._rejects = np.where(retract, 0, self._rejects)
                     for b in np.flatnonzero(retract):
                         self._retracted.add(int(self._snap_event[b]))
+            repaired = np.zeros_like(valid)
             if ip is not None:
-                lat_j, age_j = lateral_all[rows, j], age_all[rows, j]
-                cand = valid & ~accept
-                # an accepted fix that fits badly is tested too, from its prior (issue 24)
-                sus = valid & accept & ~retract & (d2b > ip.gyro_test_level)
-                # a displaced last marker, if it explains the detection better, comes first
-                cand_x = (valid & ~retract & (~accept | (d2b > ip.consistent_level))
-                          & (t - self._snap_t <= ip.exclude_window) & (self._snap_marker >= 0))  # fmt: skip
-                T_x = np.full(valid.shape, -np.inf)
-                if cand_x.any() and self._xe is not None:
-                    ok_x, _, _, _, _, T_x = self._exclusion(
-                        cand_x, lat_j, age_j, res, dt, used, d2b, ldb, accept, best, dry=True
-                    )
-                    T_x = np.where(ok_x, T_x, -np.inf)
-                if self._mon is not None and (cand.any() or sus.any()):
-                    post, d2_plain = (self._x, self._P, self._Q), d2b.copy()
-                    if sus.any():
-                        self._x = np.where(sus[:, None], prior[0], self._x)
-                        self._P = np.where(sus[:, None, None], prior[1], self._P)
-                        self._Q = np.where(sus[:, None, None], prior[2], self._Q)
-                        used[rows[sus], best[sus]] = False
-                    sw = np.zeros_like(valid)
-                    if self._xe is not None:  # the markers choose the encoders' heading
-                        sw, bst_e, d2_e, nu_e, lam = self._branch_choice(
-                            cand | sus, lat_j, age_j, res, dt, used, d2_plain, ldb, T_x
-                        )
-                    h1, bst, d2t, nut, info = self._gyro_hypothesis(
-                        (cand | sus) & ~sw, lat_j, age_j, res, dt, used
-                    )
-                    if sw.any():
-                        h1 = h1 | sw
-                        bst, d2t = np.where(sw, bst_e, bst), np.where(sw, d2_e, d2t)
-                        nut = np.where(sw[:, None], nu_e, nut)
-                        for b in np.flatnonzero(sw):
-                            info[int(b)] = None
-                    back = sus & ~h1  # the plain update stands (h1 includes the switches)
-                    if back.any():
-                        self._x = np.where(back[:, None], post[0], self._x)
-                        self._P = np.where(back[:, None, None], post[1], self._P)
-                        self._Q = np.where(back[:, None, None], post[2], self._Q)
-                        used[rows[back], best[back]] = True
-                    if h1.any():
-                        used[rows[h1], bst[h1]] = True
-                        best = np.where(h1, bst, best)
-                        d2b = np.where(h1, d2t, d2b)
-                        nub = np.where(h1[:, None], nut, nub)
-                        accept |= h1
-                        self._rejects = np.where(h1, 0, self._rejects)
-                        self._mon.restart(h1)
-                        for b in np.flatnonzero(h1):
-                            how = f"fits badly (d² {d2_plain[b]:.1f})" if sus[b] else "rejected"
-                            if info[b] is None:
-                                self._note(b, NavState.DEGRADED, "gyro-fault",
-                                           f"marker {self.markers[bst[b]].name} {how}; it fits "
-                                           f"the encoders' heading (d² {d2t[b]:.1f}, log-likelihood "
-                                           f"ratio {lam[b]:.1f} > {ip.branch_threshold:.1f}): "
-                                           f"gyro heading replaced, bias and scale widened",
-                                           int(bst[b]))  # fmt: skip
-                                continue
-                            glr, z, db, dsc = info[b]
-                            self._note(b, NavState.DEGRADED, "gyro-fault",
-                                       f"marker {self.markers[bst[b]].name} {how}, explained by a "
-                                       f"gyro change (GLR {glr:.1f} > {ip.gyro_threshold:.1f}, "
-                                       f"encoders agree z = {z:+.1f}): bias {db:+.2e} rad/s, "
-                                       f"scale {dsc:+.4f} re-estimated", int(bst[b]))  # fmt: skip
-                cand = (valid & ~h1 & ~retract & (~accept | (d2b > ip.consistent_level))
-                        & (t - self._snap_t <= ip.exclude_window) & (self._snap_marker >= 0))  # fmt: skip
-                if cand.any():
-                    excl, bst, d2t, nut, prior_x, T = self._exclusion(
-                        cand, lat_j, age_j, res, dt, used, d2b, ldb, accept, best
-                    )
-                    if excl.any():
-                        prior = tuple(
-                            np.where(excl.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
-                            for r, a in zip(prior_x, prior, strict=True)
-                        )
-                        for b in np.flatnonzero(excl & accept):  # undo this detection's plain use
-                            used[b, best[b]] = False
-                        used[rows[excl], bst[excl]] = True
-                        for b in np.flatnonzero(excl):
-                            bad = int(self._snap_marker[b])
-                            self._excluded[b, bad] = True
-                            self._note(b, NavState.DEGRADED, "marker-excluded",
-                                       f"marker {self.markers[bad].name} excluded: marker "
-                                       f"{self.markers[bst[b]].name} fits without its fix "
-                                       f"(T = {T[b]:.1f} > {ip.exclude_threshold:.1f})", bad)  # fmt: skip
-                        best = np.where(excl, bst, best)
-                        d2b = np.where(excl, d2t, d2b)
-                        nub = np.where(excl[:, None], nut, nub)
-                        accept |= excl
-                        self._rejects = np.where(excl, 0, self._rejects)
+                accept, best, d2b, nub, prior, repaired, sw = self._integrity_tests(
+                    t, valid, accept, retract, best, d2b, nub, ldb, prior, used,
+                    lateral_all[rows, j], age_all[rows, j], res, dt,
+                )  # fmt: skip
             if self._xe is not None:  # the branch takes the fixes the filter took
-                self._branch_update(accept & ~sw, best, lateral_all[rows, j], age_all[rows, j], res, dt)
+                self._branch_update(
+                    accept & ~sw, best, lateral_all[rows, j], age_all[rows, j], res, dt
+                )
             if ip is not None:  # a marker seen but refused: the map or the estimate is wrong
-                near = valid & ~accept & (np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance)
+                near = (
+                    valid & ~accept & (np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance)
+                )
                 self._near_t[rows[near], best[near]] = t
                 self._near_d2[rows[near], best[near]] = d2b[near]
             for b in np.flatnonzero(valid):
@@ -1078,7 +1005,7 @@ class MarkerEKF:
                     for a, v in zip(self._snap, prior, strict=True):
                         a[b] = v[b]
                     if ip is not None:
-                        self._after_fix(b, t, int(best[b]), float(d2b[b]), bool(h1[b] or excl[b]))
+                        self._after_fix(b, t, int(best[b]), float(d2b[b]), bool(repaired[b]))
                 self._events.append(
                     (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
                      bool(accept[b]), int(self._floor_to_map[reading.truth[b, j[b]]]),
@@ -1089,6 +1016,126 @@ class MarkerEKF:
             self._cal_hist.append((t, self._x[:, 3:6].copy()))
 
     # ---------------------------------------------------------------- integrity
+
+    def _integrity_tests(self, t, valid, accept, retract, best, d2b, nub, ldb, prior, used,
+                         lat_j, age_j, res, dt):  # fmt: skip
+        """The integrity tests of one detection slot (module notes, "Navigation
+        integrity"): the encoder branch, the gyro-change hypothesis and the marker
+        exclusion, on the detections the plain update refused or fitted badly. Returns
+        the updated ``accept, best, d2b, nub, prior`` and which chairs were repaired (a
+        re-estimate, a switch or an exclusion) and switched to the branch."""
+        ip = self.params.integrity
+        rows = np.arange(valid.shape[0])
+        sw = np.zeros_like(valid)
+        h1 = np.zeros_like(valid)
+        excl = np.zeros_like(valid)
+        cand = valid & ~accept
+        # an accepted fix that fits badly is tested too, from its prior (issue 24)
+        sus = valid & accept & ~retract & (d2b > ip.gyro_test_level)
+        # a displaced last marker, if it explains the detection better, comes first
+        # (only detections near a map marker: a far false marker cannot be the
+        # evidence of a displaced one, and the replay costs)
+        near_mk = np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance
+        cand_x = (valid & ~retract & (~accept | (d2b > ip.consistent_level)) & near_mk
+                  & (t - self._snap_t <= ip.exclude_window) & (self._snap_marker >= 0))  # fmt: skip
+        T_x = np.full(valid.shape, -np.inf)
+        if cand_x.any() and self._xe is not None:
+            ok_x, _, _, _, _, T_x = self._exclusion(
+                cand_x, lat_j, age_j, res, dt, used, d2b, ldb, accept, best, dry=True
+            )
+            T_x = np.where(ok_x, T_x, -np.inf)
+        if self._mon is not None and (cand.any() or sus.any()):
+            post, d2_plain = (self._x, self._P, self._Q), d2b.copy()
+            if sus.any():
+                self._x = np.where(sus[:, None], prior[0], self._x)
+                self._P = np.where(sus[:, None, None], prior[1], self._P)
+                self._Q = np.where(sus[:, None, None], prior[2], self._Q)
+                used[rows[sus], best[sus]] = False
+            sw = np.zeros_like(valid)
+            if self._xe is not None:  # the markers choose the encoders' heading
+                sw, bst_e, d2_e, nu_e, lam = self._branch_choice(
+                    cand | sus, lat_j, age_j, res, dt, used, d2_plain, ldb, T_x
+                )
+            h1, bst, d2t, nut, info = self._gyro_hypothesis(
+                (cand | sus) & ~sw, lat_j, age_j, res, dt, used
+            )
+            if sw.any():
+                h1 = h1 | sw
+                bst, d2t = np.where(sw, bst_e, bst), np.where(sw, d2_e, d2t)
+                nut = np.where(sw[:, None], nu_e, nut)
+                for b in np.flatnonzero(sw):
+                    info[int(b)] = None
+            back = sus & ~h1  # the plain update stands (h1 includes the switches)
+            if back.any():
+                self._x = np.where(back[:, None], post[0], self._x)
+                self._P = np.where(back[:, None, None], post[1], self._P)
+                self._Q = np.where(back[:, None, None], post[2], self._Q)
+                used[rows[back], best[back]] = True
+            if h1.any():
+                used[rows[h1], bst[h1]] = True
+                best = np.where(h1, bst, best)
+                d2b = np.where(h1, d2t, d2b)
+                nub = np.where(h1[:, None], nut, nub)
+                accept |= h1
+                self._rejects = np.where(h1, 0, self._rejects)
+                self._mon.restart(h1)
+                for b in np.flatnonzero(h1):
+                    how = f"fits badly (d² {d2_plain[b]:.1f})" if sus[b] else "rejected"
+                    if info[b] is None:
+                        self._note(
+                            b,
+                            NavState.DEGRADED,
+                            "gyro-fault",
+                            f"marker {self.markers[bst[b]].name} {how}; it fits "
+                            f"the encoders' heading (d² {d2t[b]:.1f}, log-likelihood "
+                            f"ratio {lam[b]:.1f} > {ip.branch_threshold:.1f}): "
+                            f"gyro heading replaced, bias and scale widened",
+                            int(bst[b]),
+                        )
+                        continue
+                    glr, z, db, dsc = info[b]
+                    self._note(
+                        b,
+                        NavState.DEGRADED,
+                        "gyro-fault",
+                        f"marker {self.markers[bst[b]].name} {how}, explained by a "
+                        f"gyro change (GLR {glr:.1f} > {ip.gyro_threshold:.1f}, "
+                        f"encoders agree z = {z:+.1f}): bias {db:+.2e} rad/s, "
+                        f"scale {dsc:+.4f} re-estimated",
+                        int(bst[b]),
+                    )
+        cand = cand_x & ~h1
+        if cand.any():
+            excl, bst, d2t, nut, prior_x, T = self._exclusion(
+                cand, lat_j, age_j, res, dt, used, d2b, ldb, accept, best
+            )
+            if excl.any():
+                prior = tuple(
+                    np.where(excl.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
+                    for r, a in zip(prior_x, prior, strict=True)
+                )
+                for b in np.flatnonzero(excl & accept):  # undo this detection's plain use
+                    used[b, best[b]] = False
+                used[rows[excl], bst[excl]] = True
+                for b in np.flatnonzero(excl):
+                    bad = int(self._snap_marker[b])
+                    self._excluded[b, bad] = True
+                    self._note(
+                        b,
+                        NavState.DEGRADED,
+                        "marker-excluded",
+                        f"marker {self.markers[bad].name} excluded: marker "
+                        f"{self.markers[bst[b]].name} fits without its fix "
+                        f"(T = {T[b]:.1f} > {ip.exclude_threshold:.1f})",
+                        bad,
+                    )
+                best = np.where(excl, bst, best)
+                d2b = np.where(excl, d2t, d2b)
+                nub = np.where(excl[:, None], nut, nub)
+                accept |= excl
+                self._rejects = np.where(excl, 0, self._rejects)
+        return accept, best, d2b, nub, prior, h1 | excl, sw
+
     def _note(self, b, level, code, reason, marker=-1):
         level = NavState(level)
         if level > self._nav[b]:
@@ -1118,11 +1165,15 @@ class MarkerEKF:
         hist = self._nis[b]
         hist.append(d2)
         if len(hist) >= ip.nis_window:
-            nis = float(sum(hist[-ip.nis_window:]))
+            nis = float(sum(hist[-ip.nis_window :]))
             if nis > ip.nis_threshold:
-                self._note(b, NavState.DEGRADED, "nis",
-                           f"NIS of the last {ip.nis_window} fixes {nis:.1f} > "
-                           f"{ip.nis_threshold:.1f}", marker)  # fmt: skip
+                self._note(
+                    b,
+                    NavState.DEGRADED,
+                    "nis",
+                    f"NIS of the last {ip.nis_window} fixes {nis:.1f} > {ip.nis_threshold:.1f}",
+                    marker,
+                )
                 hist.clear()
         if repaired or d2 > ip.consistent_level:
             self._good[b] = 0
@@ -1131,15 +1182,18 @@ class MarkerEKF:
         self._good[b] += 1
         if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
             self._nav[b] = int(NavState.OK)
-            self._note(b, NavState.OK, "recovered",
-                       f"{self._good[b]} consecutive consistent fixes (d² ≤ "
-                       f"{ip.consistent_level:.1f})", marker)  # fmt: skip
+            self._note(
+                b,
+                NavState.OK,
+                "recovered",
+                f"{self._good[b]} consecutive consistent fixes (d² ≤ {ip.consistent_level:.1f})",
+                marker,
+            )
 
     def _watch_expected(self, t):
         """Map markers the estimate passed under the bar without a detection of them."""
         ip = self.params.integrity
-        h, _, _ = _measure(self._x, self._xy, self.ruler.offset, 0.0, 0.0)
-        ell, lam = h[..., 0], h[..., 1]
+        ell, lam = ruler_coordinates(self._x[:, :3], self._xy, self.ruler.offset)
         crossed = ((self._exp_ell > 0.0) & (ell <= 0.0)
                    & (np.abs(lam) <= self.ruler.half_length - 0.03) & ~self._excluded
                    & (t - self._fixed_at > 2.0))  # fmt: skip
@@ -1157,15 +1211,25 @@ class MarkerEKF:
                 level = NavState.LOST
             seen = t - self._near_t[b, m] <= self.params.missed_after + 2.0
             if seen:  # it was detected, and refused: not the ruler's miss
-                self._note(b, max(level, NavState.DEGRADED), "marker-inconsistent",
-                           f"marker {self.markers[m].name} detected but refused (d² "
-                           f"{self._near_d2[b, m]:.1f} > gate {self._gate:.1f}): the map or "
-                           f"the estimate is wrong ({k} without a fix in a row"
-                           + (", while degraded)" if was else ")"), int(m))  # fmt: skip
+                self._note(
+                    b,
+                    max(level, NavState.DEGRADED),
+                    "marker-inconsistent",
+                    f"marker {self.markers[m].name} detected but refused (d² "
+                    f"{self._near_d2[b, m]:.1f} > gate {self._gate:.1f}): the map or "
+                    f"the estimate is wrong ({k} without a fix in a row"
+                    + (", while degraded)" if was else ")"),
+                    int(m),
+                )
                 continue
-            self._note(b, level, "marker-not-detected",
-                       f"marker {self.markers[m].name} passed under the bar without a fix "
-                       f"({k} in a row" + (", while degraded)" if was else ")"), int(m))  # fmt: skip
+            self._note(
+                b,
+                level,
+                "marker-not-detected",
+                f"marker {self.markers[m].name} passed under the bar without a fix "
+                f"({k} in a row" + (", while degraded)" if was else ")"),
+                int(m),
+            )
         self._exp_t = np.where(late, np.nan, self._exp_t)
 
     def _check_lost(self, t):
@@ -1188,10 +1252,14 @@ class MarkerEKF:
         self._uncertain_noted |= lost
         level = NavState.OK  # informational: the encoders-only filter is wide by design
         for b in np.flatnonzero(lost):
-            self._note(b, level, "uncertain",
-                       f"lateral position at the bar {ip.lost_sigma:g}σ = "
-                       f"{ip.lost_sigma * sig[b]:.2f} m beyond the ruler's half-length "
-                       f"{self.ruler.half_length:.2f} m")  # fmt: skip
+            self._note(
+                b,
+                level,
+                "uncertain",
+                f"lateral position at the bar {ip.lost_sigma:g}σ = "
+                f"{ip.lost_sigma * sig[b]:.2f} m beyond the ruler's half-length "
+                f"{self.ruler.half_length:.2f} m",
+            )
 
     def _branch_swap(self):
         """Exchange the filter's state with the encoder branch's (for _propagate and

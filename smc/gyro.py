@@ -146,9 +146,7 @@ class YawGyroSensor:
         the first period that starts at or after its ``t_s`` (s since :meth:`reset`).
     """
 
-    def __init__(
-        self, gyro: YawGyro, steps: tuple[GyroBiasStep | GyroScaleStep, ...] = ()
-    ) -> None:
+    def __init__(self, gyro: YawGyro, steps: tuple[GyroBiasStep | GyroScaleStep, ...] = ()) -> None:
         self.gyro = gyro
         #: Injected faults (:class:`GyroBiasStep`, :class:`GyroScaleStep`), in time order.
         self.steps = tuple(sorted(steps, key=lambda f: f.t_s))

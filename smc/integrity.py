@@ -173,7 +173,9 @@ class IntegrityParameters:
             raise ValueError(f"rate_windows must be 2 to 10000 periods, got {self.rate_windows!r}")
         object.__setattr__(self, "rate_windows", windows)
         if not max(windows) <= self.rate_lag <= 10_000:
-            raise ValueError(f"rate_lag must be from the longest window to 10000, got {self.rate_lag}")
+            raise ValueError(
+                f"rate_lag must be from the longest window to 10000, got {self.rate_lag}"
+            )
         for name in ("nis_window", "recover_fixes", "degraded_misses", "lost_misses"):
             v = getattr(self, name)
             if int(v) != v or v < 1:
@@ -423,7 +425,9 @@ class HeadingRateMonitor:
             V = (np.einsum("bi,bij,bj->b", d[:, 1:4], P_lag, d[:, 1:4]) + self.N2 * d[:, 5]
                  + self.sw * d[:, 4])  # fmt: skip
             T = np.where(self.since_restart >= n, D**2 / np.maximum(V, 1e-30), 0.0)
-            self.window_z[n] = np.where(self.since_restart >= n, D / np.sqrt(np.maximum(V, 1e-30)), 0.0)
+            self.window_z[n] = np.where(
+                self.since_restart >= n, D / np.sqrt(np.maximum(V, 1e-30)), 0.0
+            )
             better = T > best_T
             best_T = np.where(better, T, best_T)
             best_D = np.where(better, D, best_D)

@@ -291,7 +291,6 @@ def estimation_metrics(
     )
 
 
-
 def settle_entry_times(
     result: SimulationResult,
     threshold: float = SETTLE_THRESHOLD_M,

@@ -258,9 +258,7 @@ class TrackResult:
         nav = self.navigation_status()
         if nav.failure is not None:  # lost navigation is not a pass, whatever the errors say
             reasons.append(nav.failure)
-        return TrackVerdict(
-            ok=not reasons, reasons=tuple(reasons), thresholds=th, navigation=nav
-        )
+        return TrackVerdict(ok=not reasons, reasons=tuple(reasons), thresholds=th, navigation=nav)
 
     def truth_settling(self) -> TruthSettling:
         """When the estimate and the truth enter the settling band, and how far the true

@@ -207,7 +207,8 @@ def castor_forces(
     along = np.sign(ux * head[..., 0] + uy * head[..., 1])
     f = -c.rolling * N * head * (along * moving)[..., None]
     side = np.stack([-np.sin(psi_new), np.cos(psi_new)], -1)
-    f += -(c.swivel_friction / c.trail) * side * (np.sign(dpsi) * moving)[..., None]
+    turning = np.where(np.abs(dpsi) > 1e-6, np.sign(dpsi), 0.0)  # Coulomb: only while it swivels
+    f += -(c.swivel_friction / c.trail) * side * (turning * moving)[..., None]
     if c.scrub > 0.0:  # sliding friction across the castor wheel, against its side velocity
         vside = -ux * np.sin(psi_new) + uy * np.cos(psi_new)
         f += -(c.scrub * N) * side * (np.sign(vside) * scrub * moving)[..., None]

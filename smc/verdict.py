@@ -151,10 +151,7 @@ class NavigationStatus:
         """One line when the navigation left ``ok`` at some instant (None otherwise)."""
         if self.worst is NavState.OK:
             return None
-        return (
-            f"navigation {self.worst.label.upper()} at {self.degraded_at_s:.2f} s: "
-            f"{self.reason}"
-        )
+        return f"navigation {self.worst.label.upper()} at {self.degraded_at_s:.2f} s: {self.reason}"
 
     def as_dict(self) -> dict:
         """Plain-JSON form (the verdict's ``navigation``)."""

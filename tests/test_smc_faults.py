@@ -155,7 +155,9 @@ def test_two_injections_compose(routes):
         next(m.y for m in markers if m.name == "M4") + 0.05
     ]
     assert "M2" not in {m.name for m in nav.world} and "M2" in {m.name for m in nav.markers}
-    assert next(m for m in nav.world if m.name == "M4") == next(m for m in markers if m.name == "M4")
+    assert next(m for m in nav.world if m.name == "M4") == next(
+        m for m in markers if m.name == "M4"
+    )
     assert nav.gyro_faults == (GyroBiasStep(3.0, 0.01),)
 
 
@@ -306,9 +308,11 @@ def test_assess_run_recomputes_from_the_truth(routes):
         # the onset is the chair's first pass over the faulty marker (its ruler crossing)
         m = next(m for m in r.estimator.sensor.markers if m.name == markers[case.marker].name)
         d = r.estimator.ruler.offset
-        ell = (m.x - sim.x_true[0]) * np.cos(sim.theta_true[0]) + (
-            m.y - sim.y_true[0]
-        ) * np.sin(sim.theta_true[0]) - d
+        ell = (
+            (m.x - sim.x_true[0]) * np.cos(sim.theta_true[0])
+            + (m.y - sim.y_true[0]) * np.sin(sim.theta_true[0])
+            - d
+        )
         k = int(np.flatnonzero((ell[:-1] > 0) & (ell[1:] <= 0))[0]) + 1
         assert o.onset_s == pytest.approx(sim.t[k] - sim.t[0])
 

@@ -29,7 +29,11 @@ from waypoints import bundled, load_markers
 @pytest.fixture(scope="module")
 def path1():
     traj = comfort_planner.plan(bundled("path1.csv"))
-    return traj, Reference.from_trajectory(traj, dt=0.01), load_markers(bundled("path1_markers.csv"))
+    return (
+        traj,
+        Reference.from_trajectory(traj, dt=0.01),
+        load_markers(bundled("path1_markers.csv")),
+    )
 
 
 def _opts(markers, faults=(), seed=0, gyro=True):
