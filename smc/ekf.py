@@ -211,6 +211,39 @@ false marker lies far from every map marker along the track, so its ℓ-innovati
 many standard deviations and it is rejected. The update uses the Joseph form
 P = (I − KH) P (I − KH)ᵀ + K R Kᵀ.
 
+Navigation integrity (``EKFParameters.integrity``, :mod:`smc.integrity`)
+-----------------------------------------------------------------------
+The gate protects the filter from false markers, not from its own faults: a gyro bias
+that steps by 0.5 °/s mid-route, a marker 5 cm from its map entry. After the plain gating
+of a detection, the detections the filter refused, or accepted with d² above χ²₂(0.95)
+(then undone to their prior first), are tested against three explanations, in this
+order, and the first that holds repairs the state:
+
+1. *The encoders' heading is right* (with a gyro). An encoders-only filter (pose and
+   wheel calibration, 6 states) runs beside this one on the same travels and takes the
+   same fixes. Λ = (d²_g + ln det S_g) − (d²_e + ln det S_e), summed over the detections
+   of distinct markers since the last consistent fix, above χ²₁(1 − 1e-3); the two
+   headings at least 0.02 rad apart; the branch's own d² ≤ 9.21 and along-track σ
+   ≤ 0.1 m; Λ above the exclusion statistic below if that one holds. Then the pose and
+   calibration are the branch's (updated with the detection), the gyro bias and scale
+   variances grow by one step (1 °/s, 5 %) and the bias moves by the encoders'
+   discrepancy since the last fix over its duration when that is significant.
+2. *The gyro changed since the last fix* (or the one before): the prior widened by
+   a G, G = g gᵀ the covariance of one bias and one scale step propagated by F since
+   that fix (two columns, carried through the fix's update for the one before); a fitted
+   by golden section on log a ∈ [1e-4, 1]; GLR = [d²(0) + ln det S(0)] − [d²(â) +
+   ln det S(â)] plus the encoders' log-likelihood ratio; accepted above χ²₁(1 − 1e-3)
+   with d²(â) ≤ 9.21 and the encoders' discrepancy of the predicted sign (|z| ≥ 2).
+3. *The last fix's marker is displaced*: the travels since the last fix are replayed from
+   its prior without it and the detection re-associated; T = d²_fix + min(d², gate) +
+   ln det S − d²_without − ln det S_without > χ²₂(1 − 1e-3) (the present detection's d²
+   capped at the gate: beyond it, it may just be false) excludes that marker for the run.
+
+Each repair degrades the navigation. Expected markers (the estimate's ℓ crossing 0 under
+the bar), the windowed NIS and the recovery rule are in :mod:`smc.integrity`. The
+monitor's CPU (path1, 8 runs, gyro): ×1.40 of the filter without it, of which the
+branch ×0.12.
+
 :class:`MarkerEKF` implements the :class:`~smc.odometry.Estimator` protocol: its
 ``observe`` simulates the ruler over the true pose (:class:`~smc.msr.MagneticRulerSensor`)
 and feeds the reading to :meth:`MarkerEKF.update`, which only sees what a real ruler
@@ -595,7 +628,6 @@ class MarkerEKF:
             self._Qe = np.zeros((b, 6, 6))
             self._dse, self._dthe = np.zeros(b), np.zeros(b)
         self._lam_acc = np.zeros(b)  # the branch's accumulated log-likelihood ratio (×2)
-        self._lam_n = np.zeros(b, dtype=int)
         self._lam_marker = np.full(b, -1)
         self._mon = None
         if self.gyro is not None and ip is not None:
@@ -1178,7 +1210,7 @@ class MarkerEKF:
         if repaired or d2 > ip.consistent_level:
             self._good[b] = 0
             return
-        self._lam_acc[b], self._lam_n[b], self._lam_marker[b] = 0.0, 0, -1
+        self._lam_acc[b], self._lam_marker[b] = 0.0, -1
         self._good[b] += 1
         if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
             self._nav[b] = int(NavState.OK)
@@ -1328,7 +1360,6 @@ class MarkerEKF:
         fits = cand & (d2e <= ip.consistent_level) & (lam > 0.0) & tight
         new = fits & (bst != self._lam_marker)
         self._lam_acc = np.where(new, self._lam_acc + lam, self._lam_acc)
-        self._lam_n = np.where(new, self._lam_n + 1, self._lam_n)
         self._lam_marker = np.where(new, bst, self._lam_marker)
         D, z, _, _ = self._mon.since(1)
         gap = np.remainder(self._x[:, 2] - self._xe[:, 2] + math.pi, 2 * math.pi) - math.pi
@@ -1338,7 +1369,6 @@ class MarkerEKF:
         sw = fits & (self._lam_acc > ip.branch_threshold) & agree & (self._lam_acc > rival)
         lam = np.where(sw, self._lam_acc, lam)
         self._lam_acc = np.where(sw, 0.0, self._lam_acc)
-        self._lam_n = np.where(sw, 0, self._lam_n)
         if not sw.any():
             return sw, bst, d2e, nu[rows, bst], lam
         self._branch_update(sw, bst, lateral, age, res, dt, force=True)

@@ -1,23 +1,31 @@
-r"""Navigation integrity of the marker EKF (issue 24): states, tests, heading-rate monitor.
+r"""Navigation integrity of the marker EKF (issue 24): states, parameters, the rate monitor.
 
-The filter (:class:`smc.ekf.MarkerEKF`) runs these tests on what a real chair has — the
-ruler's detections, the encoders and the gyro — never on the simulated truth:
+The filter (:class:`smc.ekf.MarkerEKF`, "Navigation integrity" in its notes) runs these
+tests on what a real chair has — the ruler's detections, the encoders and the gyro —
+never on the simulated truth:
 
-* **Gyro/odometry heading-rate consistency** (:class:`HeadingRateMonitor`, with a gyro):
-  per period r_k = g_k − (d_R − d_L)/L against a lagged baseline; window tests χ²₁.
-* **Gyro-fault hypothesis at a marker**: a detection the gate rejects is tested against
-  the prior widened by an unknown gyro bias/scale change since the last fix
-  (generalised likelihood ratio, one free factor, χ²₁), accepted only if the encoders
-  agree (the discrepancy since the last fix has the sign the correction implies).
+* **Gyro/encoder heading rate** (:class:`HeadingRateMonitor`, with a gyro): per period
+  r_k = g_k − (d_R − d_L)/L against a baseline learnt ``rate_lag`` periods late, window
+  tests χ²₁. An alarm is an event only: a slip burst's heading jump looks the same.
+* **Encoder-heading branch** (with a gyro): the encoders-only filter runs beside the gyro
+  one; when a detection the gyro filter refuses or fits badly fits the branch by a
+  likelihood ratio above χ²₁(1 − α), summed over the markers since the last consistent
+  fix, and the two headings differ, the filter takes the branch's pose — the markers
+  choose the heading source.
+* **Gyro-change hypothesis**: the same detections against the prior widened by a gyro
+  bias/scale change since the last fix or the one before (generalised likelihood ratio,
+  one fitted factor), accepted only if the encoders agree.
 * **Marker exclusion**: a detection inconsistent with the last fix but consistent with
-  the state without it (replayed from that fix's prior) shows the last fix's marker is
-  displaced: T = d²_fix + d²_new − d²_new|without > χ²₂(1 − α) excludes it for the run.
-* **Expected markers**: a map marker the estimate passed under the bar without a
-  detection of it within ``missed_after`` is "not detected"; consecutive ones degrade.
-* **Position uncertainty**: 3σ of the position beyond the ruler's half-length: lost.
+  the state replayed without it shows the last fix's marker displaced; it is ignored
+  from then on.
+* **Expected markers**: a map marker passed without a fix; seen within 0.5 m and refused,
+  the map or the estimate is wrong (degraded at once), not seen, degraded at 2 in a row
+  and lost at 3, lost at once when already degraded.
+* **Windowed NIS** over the last fixes.
 
-Every decision is an :class:`IntegrityEvent`; the chair's :class:`NavState` is the worst
-unresolved one (OK → DEGRADED → LOST; back to OK after ``recover_fixes`` consistent fixes).
+Every decision is an :class:`IntegrityEvent`; the chair's :class:`NavState` is OK,
+DEGRADED or LOST, back to OK after ``recover_fixes`` consistent fixes (the run's worst
+is kept). Thresholds are false-alarm probabilities (:class:`IntegrityParameters`).
 """
 
 from __future__ import annotations

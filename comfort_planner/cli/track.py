@@ -21,7 +21,12 @@ simulated chair has typical odometry errors unless ``--odometry-errors ideal``.
 The run is judged against documented, configurable thresholds
 (:class:`smc.verdict.TrackThresholds`: ``--settle-max``, ``--error-max``, ``--aw-max``
 with ``--aw-tolerance``, the tracked a_w with ``--k-factor``); the printed line and the
-JSON ``verdict`` carry the outcome and the reasons.
+JSON ``verdict`` carry the outcome and the reasons. With markers the EKF's integrity
+monitor (``--integrity on|off``, :mod:`smc.integrity`) reports the navigation as ok /
+degraded / lost: lost fails the run, degraded passes and is said on stderr.
+``--fault KIND:ARGS`` (repeatable, :func:`smc.faults.parse_fault`) injects a fault the
+filter is not told of; ``--trial-variation plausible`` draws per trial what a real
+trial does not control (:mod:`smc.variation`).
 Exit codes: 0 the run holds its thresholds; 2 bad input (one line on stderr naming the
 file and row, nothing written); 5 the run does not settle or exceeds a threshold (the
 outputs are written, the reason is printed on stderr). Outputs are written all together,
