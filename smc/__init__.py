@@ -14,7 +14,9 @@ Closed-loop verification of planned trajectories, after Solea et al. §1.2–1.3
   magnetic sensing ruler (missed and false markers) and marker placement;
   :mod:`smc.gyro` — a yaw-rate gyro's error model and simulation;
   :mod:`smc.ekf` — :class:`~smc.ekf.MarkerEKF`, odometry (and optionally the gyro) fused
-  with ruler detections, with innovation gating; :mod:`smc.navigation` —
+  with ruler detections, with innovation gating and an integrity monitor
+  (:mod:`smc.integrity`: ok / degraded / lost); :mod:`smc.faults` — injectable faults and
+  the fault set; :mod:`smc.variation` — per-trial variation; :mod:`smc.navigation` —
   odometry/markers modes and the repeated trials of Tables 2 and 3;
 * :mod:`smc.simulation` — :func:`~smc.simulation.simulate`, fixed-step, seeded, batched
   over B runs, with the :class:`~smc.simulation.CommandShaping` the drives receive (the
@@ -25,7 +27,9 @@ Closed-loop verification of planned trajectories, after Solea et al. §1.2–1.3
 * :mod:`smc.track` — :func:`~smc.track.track_trajectory` and
   :func:`~smc.track.track_batch` (what ``track`` and ``plan --track`` run; k, aw_max and
   a_max from the plan, :class:`~smc.reference.PlanInfo`), the verdict
-  (:mod:`smc.verdict`: every check with its value and limit, exit 5 when one fails);
+  (:mod:`smc.verdict`: every check with its value and limit — with markers also
+  "navigation not lost" and the :class:`~smc.verdict.NavigationStatus` —, exit 5 when
+  one fails);
   :mod:`smc.plots` — Figs. 9, 11, 12 and the per-segment panel;
   :mod:`comfort_planner.cli.track` — ``track``;
 * :mod:`smc.synthetic` — analytic wheelchair routes for tests and benchmarks.

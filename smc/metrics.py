@@ -14,7 +14,10 @@
   error ‖(xe, ye)‖ of the true pose (:func:`estimation_metrics`).
 * Settling time: the first instant after which ‖(xe, ye)‖ stays below a threshold
   (5 cm) to the end of the run; ``None`` (NaN in arrays) if the error is above it at the
-  end.
+  end (:func:`settle_times`). The verdict uses the first instant *inside* the band
+  (:func:`settle_entry_times`): with markers a late fix that moves the estimate by more
+  than 5 cm pushes the first time to the end of the run (47 s on A–L against an entry at
+  5.1 s, issue 24), so the entry is the one that means "reached the reference".
 * Tracked comfort per waypoint segment (:func:`segment_tracked_comfort`): eq. 15 with
   the plan's k of the chair's *true* body accelerations at every Tc = 5 ms plant step —
   ``a_long_fast`` (dv/dt of the drive state, analytic, not a difference) and
@@ -31,6 +34,10 @@
   true footprint sticks out sideways beyond the reference footprint — what a doorway on
   the reference path sees (the along-track error does not narrow a door; the heading
   does, 0.85·θe at the front corners).
+* Settling on the truth (:func:`truth_settling`): the same instants for the true pose,
+  and how far the true pose is from the reference after the *controller* counts the run
+  as settled — with odometry on path1 from a (−1, −1, 0) start the estimate enters the
+  band at 5.45 s while the true pose is 0.44–0.90 m off for the rest of the run.
 """
 
 from __future__ import annotations
@@ -57,6 +64,9 @@ __all__ = [
     "estimation_metrics",
     "position_error",
     "settle_times",
+    "settle_entry_times",
+    "TruthSettling",
+    "truth_settling",
     "tracking_metrics",
     "SegmentTrackedComfort",
     "segment_tracked_comfort",
@@ -303,6 +313,129 @@ def estimation_metrics(
         max_true_tracking=float(np.max(te)),
         start_s=float(start),
         end_s=end,
+    )
+
+
+def settle_entry_times(
+    result: SimulationResult,
+    threshold: float = SETTLE_THRESHOLD_M,
+    source: ErrorSource = ErrorSource.ESTIMATED,
+) -> np.ndarray:
+    """The first instant at which ‖(xe, ye)‖ is below ``threshold``, s after the start,
+    per run; NaN where it never is. This is the settling instant of the verdict
+    (:class:`smc.verdict.TrackThresholds`), where :func:`settle_times` asks the error to
+    stay below the threshold to the end of the run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    threshold : float
+        Bound on ‖(xe, ye)‖, m.
+    source : ErrorSource
+        Error of the estimated or the true pose.
+    """
+    xe, ye, _ = _errors(result, source)
+    inside = np.hypot(xe, ye) < threshold
+    t = result.t - result.t[0]
+    first = np.argmax(inside, axis=1)
+    return np.where(inside.any(axis=1), t[first], np.nan)
+
+
+@dataclass(frozen=True)
+class TruthSettling:
+    """Settling judged on the estimate and on the truth (issue 24; simulation only).
+
+    The controller counts a run as settled when *its* error (estimated pose) enters the
+    band; a real chair cannot know how far its true pose then is from the reference.
+    This says it. Times in s after the start, distances in m; None where an instant
+    never comes.
+
+    Attributes
+    ----------
+    threshold_m : float
+        The band on ‖(xe, ye)‖, m.
+    entered_s : float or None
+        The controller's error first inside the band (the verdict's settling instant).
+    entered_true_s : float or None
+        The true pose's error first inside the band.
+    settled_s : float or None
+        The controller's error inside the band from then to the end (the report's
+        ``settle_time_s``).
+    settled_true_s : float or None
+        The same for the true pose.
+    estimate_error_at_entry_m : float or None
+        ‖true − estimated position‖ at ``entered_s``.
+    true_error_after_entry_m : float or None
+        Max ‖(xe, ye)‖ of the true pose from ``entered_s`` to the end.
+    true_max_xe_after_entry_m, true_max_ye_after_entry_m : float or None
+        Max |xe| and |ye| of the true pose from ``entered_s`` on.
+    true_error_after_true_entry_m : float or None
+        Max ‖(xe, ye)‖ of the true pose from ``entered_true_s`` on.
+    """
+
+    threshold_m: float
+    entered_s: float | None
+    entered_true_s: float | None
+    settled_s: float | None
+    settled_true_s: float | None
+    estimate_error_at_entry_m: float | None
+    true_error_after_entry_m: float | None
+    true_max_xe_after_entry_m: float | None
+    true_max_ye_after_entry_m: float | None
+    true_error_after_true_entry_m: float | None
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the report's ``settling``)."""
+        return asdict(self)
+
+
+def truth_settling(
+    result: SimulationResult, threshold: float = SETTLE_THRESHOLD_M, run: int = 0
+) -> TruthSettling:
+    """:class:`TruthSettling` of run ``run`` of ``result``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The batch.
+    threshold : float
+        Bound on ‖(xe, ye)‖, m.
+    run : int
+        Which run.
+    """
+
+    def opt(v: float) -> float | None:
+        return None if not np.isfinite(v) else float(v)
+
+    t = result.t - result.t[0]
+    entry = settle_entry_times(result, threshold)[run]
+    entry_true = settle_entry_times(result, threshold, ErrorSource.TRUE)[run]
+    te = np.hypot(result.xe_true[run], result.ye_true[run])
+    pe = position_error(result)[run]
+    after = {}
+    if np.isfinite(entry):
+        k = int(np.searchsorted(t, entry))
+        after = dict(
+            estimate_error_at_entry_m=float(pe[k]),
+            true_error_after_entry_m=float(te[k:].max()),
+            true_max_xe_after_entry_m=float(np.abs(result.xe_true[run, k:]).max()),
+            true_max_ye_after_entry_m=float(np.abs(result.ye_true[run, k:]).max()),
+        )
+    true_after = None
+    if np.isfinite(entry_true):
+        true_after = float(te[int(np.searchsorted(t, entry_true)) :].max())
+    return TruthSettling(
+        threshold_m=float(threshold),
+        entered_s=opt(entry),
+        entered_true_s=opt(entry_true),
+        settled_s=opt(settle_times(result, threshold)[run]),
+        settled_true_s=opt(settle_times(result, threshold, ErrorSource.TRUE)[run]),
+        estimate_error_at_entry_m=after.get("estimate_error_at_entry_m"),
+        true_error_after_entry_m=after.get("true_error_after_entry_m"),
+        true_max_xe_after_entry_m=after.get("true_max_xe_after_entry_m"),
+        true_max_ye_after_entry_m=after.get("true_max_ye_after_entry_m"),
+        true_error_after_true_entry_m=true_after,
     )
 
 

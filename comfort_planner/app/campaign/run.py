@@ -107,6 +107,12 @@ def result_row(params: _Params, result: CaseResult) -> dict[str, Any]:
             row["tracked_worst_segment_a_w"] = float(worst.a_w)
             row["tracked_worst_segment_planned"] = float(worst.planned_a_w)
             row["tracked_segments_over"] = sum(1 for s in first.segments if not s.ok)
+        row["true_error_after_settling_m"] = first.truth_settling().true_error_after_entry_m
+        nav = first.navigation_status()  # the navigation integrity (issue 24)
+        if nav.monitored:
+            row["nav_state"] = nav.worst.label
+            row["nav_degraded_at_s"] = nav.degraded_at_s
+            row["nav_reason"] = nav.reason
     cert = result.certification
     if cert is not None:
         row["certified"] = bool(cert.ok)
