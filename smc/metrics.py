@@ -16,8 +16,9 @@
   (5 cm) to the end of the run; ``None`` (NaN in arrays) if the error is above it at the
   end (:func:`settle_times`). The verdict uses the first instant *inside* the band
   (:func:`settle_entry_times`): with markers a late fix that moves the estimate by more
-  than 5 cm pushes the first time to the end of the run (47 s on A–L against an entry at
-  5.1 s, issue 24), so the entry is the one that means "reached the reference".
+  than 5 cm pushes the first time to the end of the run (on A–L with markers 32 s median
+  against an entry at 5.2 s; 47 s with the held 50 ms command, issue 24), so the entry is
+  the one that means "reached the reference".
 * Tracked comfort per waypoint segment (:func:`segment_tracked_comfort`): eq. 15 with
   the plan's k of the chair's *true* body accelerations at every Tc = 5 ms plant step —
   ``a_long_fast`` (dv/dt of the drive state, analytic, not a difference) and
