@@ -211,6 +211,39 @@ false marker lies far from every map marker along the track, so its ℓ-innovati
 many standard deviations and it is rejected. The update uses the Joseph form
 P = (I − KH) P (I − KH)ᵀ + K R Kᵀ.
 
+Navigation integrity (``EKFParameters.integrity``, :mod:`smc.integrity`)
+------------------------------------------------------------------------
+The gate protects the filter from false markers, not from its own faults: a gyro bias
+that steps by 0.5 °/s mid-route, a marker 5 cm from its map entry. After the plain gating
+of a detection, the detections the filter refused, or accepted with d² above χ²₂(0.95)
+(then undone to their prior first), are tested against three explanations, in this
+order, and the first that holds repairs the state:
+
+1. *The encoders' heading is right* (with a gyro). An encoders-only filter (pose and
+   wheel calibration, 6 states) runs beside this one on the same travels and takes the
+   same fixes. Λ = (d²_g + ln det S_g) − (d²_e + ln det S_e), summed over the detections
+   of distinct markers since the last consistent fix, above χ²₁(1 − 1e-3); the two
+   headings at least 0.02 rad apart; the branch's own d² ≤ 9.21 and along-track σ
+   ≤ 0.1 m; Λ above the exclusion statistic below if that one holds. Then the pose and
+   calibration are the branch's (updated with the detection), the gyro bias and scale
+   variances grow by one step (1 °/s, 5 %) and the bias moves by the encoders'
+   discrepancy since the last fix over its duration when that is significant.
+2. *The gyro changed since the last fix* (or the one before): the prior widened by
+   a G, G = g gᵀ the covariance of one bias and one scale step propagated by F since
+   that fix (two columns, carried through the fix's update for the one before); a fitted
+   by golden section on log a ∈ [1e-4, 1]; GLR = [d²(0) + ln det S(0)] − [d²(â) +
+   ln det S(â)] plus the encoders' log-likelihood ratio; accepted above χ²₁(1 − 1e-3)
+   with d²(â) ≤ 9.21 and the encoders' discrepancy of the predicted sign (|z| ≥ 2).
+3. *The last fix's marker is displaced*: the travels since the last fix are replayed from
+   its prior without it and the detection re-associated; T = d²_fix + min(d², gate) +
+   ln det S − d²_without − ln det S_without > χ²₂(1 − 1e-3) (the present detection's d²
+   capped at the gate: beyond it, it may just be false) excludes that marker for the run.
+
+Each repair degrades the navigation. Expected markers (the estimate's ℓ crossing 0 under
+the bar), the windowed NIS and the recovery rule are in :mod:`smc.integrity`. The
+monitor's CPU (path1, 8 runs, gyro): ×1.40 of the filter without it, of which the
+branch ×0.12.
+
 :class:`MarkerEKF` implements the :class:`~smc.odometry.Estimator` protocol: its
 ``observe`` simulates the ruler over the true pose (:class:`~smc.msr.MagneticRulerSensor`)
 and feeds the reading to :meth:`MarkerEKF.update`, which only sees what a real ruler
@@ -227,8 +260,15 @@ import numpy as np
 
 from comfort_planner.limits import ROBCHAIR
 from smc.ekf_parameters import EKFParameters
-from smc.gyro import YawGyro, YawGyroSensor
-from smc.msr import FALSE_MARKER, MagneticRuler, MagneticRulerSensor, RulerReading
+from smc.gyro import GyroBiasStep, GyroScaleStep, YawGyro, YawGyroSensor
+from smc.integrity import HeadingRateMonitor, IntegrityEvent, NavState
+from smc.msr import (
+    FALSE_MARKER,
+    MagneticRuler,
+    MagneticRulerSensor,
+    RulerReading,
+    ruler_coordinates,
+)
 from smc.odometry import arc_step, arc_step_jacobian
 from waypoints import Marker
 
@@ -456,6 +496,9 @@ class MarkerEKF:
         and the propagation waits for it; reading :attr:`pose` or calling :meth:`update`
         in between raises. Needs ``params.calibrate`` (without the wheel-scale states a
         radius error is learnt as gyro bias and scale: measured pose NEES ≈ 100).
+    gyro_faults : tuple of GyroBiasStep or GyroScaleStep
+        Faults of the *simulated* gyro (:mod:`smc.faults`); the filter's model of it
+        (``gyro``) is not told.
 
     Raises
     ------
@@ -473,6 +516,7 @@ class MarkerEKF:
         world: Sequence[Marker] | None = None,
         rng: np.random.Generator | None = None,
         gyro: YawGyro | None = None,
+        gyro_faults: tuple[GyroBiasStep | GyroScaleStep, ...] = (),
     ) -> None:
         if not track_m > 0.0:
             raise ValueError(f"track_m must be positive, got {track_m!r}")
@@ -484,6 +528,12 @@ class MarkerEKF:
         self.track_m = float(track_m)
         self.sensor = MagneticRulerSensor(self.ruler, self.markers if world is None else world)
         self._xy = np.array([[m.x, m.y] for m in self.markers], dtype=float)
+        # the floor's marker i is the map's marker _floor_to_map[i] (by name; -3 if the map
+        # has no such marker), so that the log's ground truth is a map index
+        names = {m.name: i for i, m in enumerate(self.markers)}
+        self._floor_to_map = np.array(
+            [names.get(m.name, -3) for m in self.sensor.markers] + [FALSE_MARKER], dtype=int
+        )
         self._noise = self.params.resolved()
         self._gate = self.params.gate
         self._adapt = self.params.adapt_level
@@ -494,7 +544,7 @@ class MarkerEKF:
                 "the wheel-scale states a radius error is learnt as gyro bias and scale"
             )
         self.gyro = gyro
-        self.gyro_sensor = None if gyro is None else YawGyroSensor(gyro)
+        self.gyro_sensor = None if gyro is None else YawGyroSensor(gyro, gyro_faults)
         # state: pose, then (δ_R, δ_L, δ_T) when calibrating, then the gyro's (b, s)
         self._n = 3 + 3 * self._cal + 2 * (gyro is not None)
         self._rng_given = rng
@@ -559,6 +609,52 @@ class MarkerEKF:
         self._retracted: set[int] = set()
         self.sensor.reset(pose0)
         self._events: list[tuple] = []
+        # ---- integrity (issue 24)
+        m = self._xy.shape[0]
+        ip = self.params.integrity
+        # a gyro bias/scale change at the last fix propagated since: covariance g gᵀ of
+        # one bias step and one scale step (columns), and g2 for a change at the fix
+        # before (carried through that fix's update)
+        self._g = self._g2 = self._g0 = None
+        if self.gyro is not None and ip is not None:
+            self._g0 = np.zeros((n, 2))
+            self._g0[n - 2, 0] = ip.gyro_bias_step
+            self._g0[n - 1, 1] = ip.gyro_scale_step
+            self._g = np.broadcast_to(self._g0, (b, n, 2)).copy()
+            self._g2 = self._g.copy()
+        self._ikh = np.broadcast_to(np.eye(n), (b, n, n)).copy()
+        # the encoder-heading branch: the encoders-only filter run beside the gyro one
+        # (pose and wheel calibration, no gyro states), for the markers to choose
+        self._xe = self._Pe = self._Qe = None
+        if self.gyro is not None and ip is not None and ip.encoder_branch:
+            self._xe = self._x[:, :6].copy()
+            self._Pe = self._P[:, :6, :6].copy()
+            self._Qe = np.zeros((b, 6, 6))
+            self._dse, self._dthe = np.zeros(b), np.zeros(b)
+        self._lam_acc = np.zeros(b)  # the branch's accumulated log-likelihood ratio (×2)
+        self._lam_marker = np.full(b, -1)
+        self._mon = None
+        if self.gyro is not None and ip is not None:
+            self._mon = HeadingRateMonitor(
+                b, noise_density=self.gyro.noise_density, track_m=self.track_m,
+                bias_prior=self._gyro_bias_prior(), bias_walk=self.gyro.bias_walk,
+                windows=ip.rate_windows, threshold=ip.rate_threshold, outlier_z=ip.rate_outlier_z,
+                lag=ip.rate_lag,
+            )  # fmt: skip
+        self._nav = np.zeros(b, dtype=int)
+        self._worst = np.zeros(b, dtype=int)
+        self._good = np.zeros(b, dtype=int)
+        self._misses = np.zeros(b, dtype=int)
+        self._excluded = np.zeros((b, m), dtype=bool)
+        self._exp_t = np.full((b, m), np.nan)
+        self._near_t = np.full((b, m), -np.inf)  # last rejected detection near a map marker
+        self._near_d2 = np.full((b, m), np.inf)
+        self._exp_ell = np.full((b, m), np.nan)
+        self._fixed_at = np.full((b, m), -np.inf)
+        self._nis: list[list[float]] = [[] for _ in range(b)]
+        self._nav_events: list[IntegrityEvent] = []
+        self._rate_alarms = np.zeros(b, dtype=int)
+        self._uncertain_noted = np.zeros(b, dtype=bool)
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
         """Propagate state and covariance by the wheel travels (B,), m.
@@ -591,17 +687,36 @@ class MarkerEKF:
         t_prev = -np.inf if self._t_prev is None else self._t_prev
         with np.errstate(invalid="ignore"):  # -inf - -inf before the first fix: no snapshot
             age = t_prev - self._snap_t
-        live = np.isfinite(self._snap_t) & (age <= self.params.retract_window)
+        window = self.params.retract_window
+        if self.params.integrity is not None:
+            window = max(window, self.params.integrity.exclude_window)
+        live = np.isfinite(self._snap_t) & (age <= window)
         if live.any():
             self._travels.append((self._step, d_right.copy(), d_left.copy(), gyro, dt))
             keep = int(np.min(np.where(live, self._snap_step, self._step)))
             while self._travels and self._travels[0][0] <= keep:
                 self._travels.pop(0)
         self._propagate(d_right, d_left, gyro, dt)
+        if self._xe is not None:
+            self._branch_propagate(d_right, d_left)
+        if self._mon is not None:
+            fire, T, D, w = self._mon.step(d_right, d_left, gyro, dt)
+            # an event only: a slip burst looks the same (the markers decide, see update)
+            for b in np.flatnonzero(fire):
+                self._rate_alarms[b] += 1
+                self._note(
+                    b,
+                    NavState.OK,
+                    "rate-alarm",
+                    f"gyro and encoder heading rates disagree: {D[b]:+.4f} rad over "
+                    f"{w[b]:.1f} s (T = {T[b]:.1f} > chi2_1 {self._mon.thr:.1f})",
+                )
+            if fire.any():
+                self._mon.restart(fire)
 
     def _propagate(self, d_right, d_left, gyro=None, dt=None) -> None:
-        n, L, cal = self._n, self.track_m, self._cal
         x = self._x
+        n, L, cal = x.shape[1], self.track_m, self._cal  # n: 6 for the encoder branch
         if cal:  # calibrated travels and track
             d_r, d_l, lt = d_right * (1 + x[:, 3]), d_left * (1 + x[:, 4]), L * (1 + x[:, 5])
         else:
@@ -659,6 +774,9 @@ class MarkerEKF:
             P[:, 3:6, 3:6] += self.params.calibration_walk * np.abs(ds)[:, None, None] * np.eye(3)
         if gyro is not None:
             P[:, n - 2, n - 2] += self.gyro.bias_walk**2 * dt
+            if self._g is not None:  # the gyro-change columns (integrity)
+                self._g = f @ self._g
+                self._g2 = f @ self._g2
         xn, yn, tn = arc_step(x[:, 0], x[:, 1], th, ds, dth)
         self._x = x.copy()
         self._x[:, 0], self._x[:, 1], self._x[:, 2] = xn, yn, tn
@@ -726,7 +844,7 @@ class MarkerEKF:
     def _prior_replayed(self, chairs: np.ndarray) -> np.ndarray:
         """Poses (B, 3) of ``chairs`` dead-reckoned from their last fix's prior through
         the wheel travels since (the state is left as it was)."""
-        save = (self._x, self._P, self._Q, self._ds, self._dth)
+        save = (self._x, self._P, self._Q, self._ds, self._dth, self._g, self._g2)
         try:
             self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
             for k, d_r, d_l, g, dt in self._travels:
@@ -738,7 +856,7 @@ class MarkerEKF:
                 self._x = np.where(m[:, None], self._x, keep)
             return self._x[:, :3].copy()
         finally:
-            self._x, self._P, self._Q, self._ds, self._dth = save
+            self._x, self._P, self._Q, self._ds, self._dth, self._g, self._g2 = save
 
     @property
     def covariance(self) -> np.ndarray:
@@ -787,6 +905,10 @@ class MarkerEKF:
         self._t_prev = t
         if self.params.adapt_max > 1.0:
             self._watch_passes(t)
+        ip = self.params.integrity
+        if ip is not None:
+            self._watch_expected(t)
+            self._check_lost(t)
         if reading.valid.shape[1] == 0 or not reading.valid.any():
             return
         if dt is None or not dt > 0.0:
@@ -825,6 +947,7 @@ class MarkerEKF:
             d2b = np.full(valid.shape, np.inf)
             nub = np.zeros((valid.shape[0], 2))
             alph = np.ones(valid.shape)
+            ldb = np.zeros(valid.shape)
             for attempt in (0, 1):
                 H, R, nu, S, d2 = self._innovations(lateral_all[rows, j], age_all[rows, j], res, dt)
                 d2 = np.where(used, np.inf, d2)
@@ -837,6 +960,7 @@ class MarkerEKF:
                     P_use = self._P + (alpha - 1.0)[:, None, None] * self._Q
                 Hb, nut, Rb = H[rows, bst], nu[rows, bst], R[rows, bst]
                 Sb, d2t = _mahalanobis(Hb, Rb, nut, P_use)
+                ldb = np.where(todo, np.log(np.linalg.det(Sb)), ldb)
                 acc = todo & self._within_gate(d2t)
                 used[rows[acc], bst[acc]] = True
                 K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)  # P Hᵀ S⁻¹
@@ -847,6 +971,8 @@ class MarkerEKF:
                 self._x = np.where(acc[:, None], x_new, self._x)
                 self._P = np.where(acc[:, None, None], P_new, self._P)
                 self._Q = np.where(acc[:, None, None], 0.0, self._Q)
+                if ip is not None:
+                    self._ikh = np.where(acc[:, None, None], ikh, self._ikh)
                 self._armed &= ~acc
                 self._passed[rows[acc], bst[acc]] = np.nan
                 alph = np.where(todo, alpha, alph)
@@ -863,6 +989,7 @@ class MarkerEKF:
                 self._P[retry, :3, :3] += widen
                 todo = retry
             retract = np.zeros_like(valid)
+            sw = np.zeros_like(valid)
             cand = valid & ~accept & (t - self._snap_t <= p.retract_window) & (p.retract_window > 0)
             if cand.any():
                 retract, amb, bst, d2t, nut, prior_r = self._retract(
@@ -884,6 +1011,22 @@ class MarkerEKF:
                     self._rejects = np.where(retract, 0, self._rejects)
                     for b in np.flatnonzero(retract):
                         self._retracted.add(int(self._snap_event[b]))
+            repaired = np.zeros_like(valid)
+            if ip is not None:
+                accept, best, d2b, nub, prior, repaired, sw = self._integrity_tests(
+                    t, valid, accept, retract, best, d2b, nub, ldb, prior, used,
+                    lateral_all[rows, j], age_all[rows, j], res, dt,
+                )  # fmt: skip
+            if self._xe is not None:  # the branch takes the fixes the filter took
+                self._branch_update(
+                    accept & ~sw, best, lateral_all[rows, j], age_all[rows, j], res, dt
+                )
+            if ip is not None:  # a marker seen but refused: the map or the estimate is wrong
+                near = (
+                    valid & ~accept & (np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance)
+                )
+                self._near_t[rows[near], best[near]] = t
+                self._near_d2[rows[near], best[near]] = d2b[near]
             for b in np.flatnonzero(valid):
                 if accept[b]:  # this fix's prior, to retract it if a later one fits better
                     self._snap_event[b] = len(self._events)
@@ -897,13 +1040,530 @@ class MarkerEKF:
                     self._snap_step[b] = self._step
                     for a, v in zip(self._snap, prior, strict=True):
                         a[b] = v[b]
+                    if ip is not None:
+                        self._after_fix(b, t, int(best[b]), float(d2b[b]), bool(repaired[b]))
                 self._events.append(
                     (t, int(b), float(reading.lateral[b, j[b]]), int(best[b]), float(d2b[b]),
-                     bool(accept[b]), int(reading.truth[b, j[b]]), nub[b].copy(), before[b],
+                     bool(accept[b]), int(self._floor_to_map[reading.truth[b, j[b]]]),
+                     nub[b].copy(), before[b],
                      self._x[b, :3].copy(), float(alph[b]))
                 )  # fmt: skip
         if self._cal:
             self._cal_hist.append((t, self._x[:, 3:6].copy()))
+
+    # ---------------------------------------------------------------- integrity
+
+    def _integrity_tests(self, t, valid, accept, retract, best, d2b, nub, ldb, prior, used,
+                         lat_j, age_j, res, dt):  # fmt: skip
+        """The integrity tests of one detection slot (module notes, "Navigation
+        integrity"): the encoder branch, the gyro-change hypothesis and the marker
+        exclusion, on the detections the plain update refused or fitted badly. Returns
+        the updated ``accept, best, d2b, nub, prior`` and which chairs were repaired (a
+        re-estimate, a switch or an exclusion) and switched to the branch."""
+        ip = self.params.integrity
+        rows = np.arange(valid.shape[0])
+        sw = np.zeros_like(valid)
+        h1 = np.zeros_like(valid)
+        excl = np.zeros_like(valid)
+        cand = valid & ~accept
+        # an accepted fix that fits badly is tested too, from its prior (issue 24)
+        sus = valid & accept & ~retract & (d2b > ip.gyro_test_level)
+        # a displaced last marker, if it explains the detection better, comes first
+        # (only detections near a map marker: a far false marker cannot be the
+        # evidence of a displaced one, and the replay costs)
+        near_mk = np.hypot(nub[:, 0], nub[:, 1]) <= ip.inconsistent_distance
+        cand_x = (valid & ~retract & (~accept | (d2b > ip.consistent_level)) & near_mk
+                  & (t - self._snap_t <= ip.exclude_window) & (self._snap_marker >= 0))  # fmt: skip
+        T_x = np.full(valid.shape, -np.inf)
+        if cand_x.any() and self._xe is not None:
+            ok_x, _, _, _, _, T_x = self._exclusion(
+                cand_x, lat_j, age_j, res, dt, used, d2b, ldb, accept, best, dry=True
+            )
+            T_x = np.where(ok_x, T_x, -np.inf)
+        if self._mon is not None and (cand.any() or sus.any()):
+            post, d2_plain = (self._x, self._P, self._Q), d2b.copy()
+            if sus.any():
+                self._x = np.where(sus[:, None], prior[0], self._x)
+                self._P = np.where(sus[:, None, None], prior[1], self._P)
+                self._Q = np.where(sus[:, None, None], prior[2], self._Q)
+                used[rows[sus], best[sus]] = False
+            sw = np.zeros_like(valid)
+            if self._xe is not None:  # the markers choose the encoders' heading
+                sw, bst_e, d2_e, nu_e, lam = self._branch_choice(
+                    cand | sus, lat_j, age_j, res, dt, used, d2_plain, ldb, T_x
+                )
+            h1, bst, d2t, nut, info = self._gyro_hypothesis(
+                (cand | sus) & ~sw, lat_j, age_j, res, dt, used
+            )
+            if sw.any():
+                h1 = h1 | sw
+                bst, d2t = np.where(sw, bst_e, bst), np.where(sw, d2_e, d2t)
+                nut = np.where(sw[:, None], nu_e, nut)
+                for b in np.flatnonzero(sw):
+                    info[int(b)] = None
+            back = sus & ~h1  # the plain update stands (h1 includes the switches)
+            if back.any():
+                self._x = np.where(back[:, None], post[0], self._x)
+                self._P = np.where(back[:, None, None], post[1], self._P)
+                self._Q = np.where(back[:, None, None], post[2], self._Q)
+                used[rows[back], best[back]] = True
+            if h1.any():
+                used[rows[h1], bst[h1]] = True
+                best = np.where(h1, bst, best)
+                d2b = np.where(h1, d2t, d2b)
+                nub = np.where(h1[:, None], nut, nub)
+                accept |= h1
+                self._rejects = np.where(h1, 0, self._rejects)
+                self._mon.restart(h1)
+                for b in np.flatnonzero(h1):
+                    how = f"fits badly (d² {d2_plain[b]:.1f})" if sus[b] else "rejected"
+                    if info[b] is None:
+                        self._note(
+                            b,
+                            NavState.DEGRADED,
+                            "gyro-fault",
+                            f"marker {self.markers[bst[b]].name} {how}; it fits "
+                            f"the encoders' heading (d² {d2t[b]:.1f}, log-likelihood "
+                            f"ratio {lam[b]:.1f} > {ip.branch_threshold:.1f}): "
+                            f"gyro heading replaced, bias and scale widened",
+                            int(bst[b]),
+                        )
+                        continue
+                    glr, z, db, dsc = info[b]
+                    self._note(
+                        b,
+                        NavState.DEGRADED,
+                        "gyro-fault",
+                        f"marker {self.markers[bst[b]].name} {how}, explained by a "
+                        f"gyro change (GLR {glr:.1f} > {ip.gyro_threshold:.1f}, "
+                        f"encoders agree z = {z:+.1f}): bias {db:+.2e} rad/s, "
+                        f"scale {dsc:+.4f} re-estimated",
+                        int(bst[b]),
+                    )
+        cand = cand_x & ~h1
+        if cand.any():
+            excl, bst, d2t, nut, prior_x, T = self._exclusion(
+                cand, lat_j, age_j, res, dt, used, d2b, ldb, accept, best
+            )
+            if excl.any():
+                prior = tuple(
+                    np.where(excl.reshape((-1,) + (1,) * (a.ndim - 1)), r, a)
+                    for r, a in zip(prior_x, prior, strict=True)
+                )
+                for b in np.flatnonzero(excl & accept):  # undo this detection's plain use
+                    used[b, best[b]] = False
+                used[rows[excl], bst[excl]] = True
+                for b in np.flatnonzero(excl):
+                    bad = int(self._snap_marker[b])
+                    self._excluded[b, bad] = True
+                    self._note(
+                        b,
+                        NavState.DEGRADED,
+                        "marker-excluded",
+                        f"marker {self.markers[bad].name} excluded: marker "
+                        f"{self.markers[bst[b]].name} fits without its fix "
+                        f"(T = {T[b]:.1f} > {ip.exclude_threshold:.1f})",
+                        bad,
+                    )
+                best = np.where(excl, bst, best)
+                d2b = np.where(excl, d2t, d2b)
+                nub = np.where(excl[:, None], nut, nub)
+                accept |= excl
+                self._rejects = np.where(excl, 0, self._rejects)
+        return accept, best, d2b, nub, prior, h1 | excl, sw
+
+    def _note(self, b, level, code, reason, marker=-1):
+        level = NavState(level)
+        if level > self._nav[b]:
+            self._nav[b] = int(level)
+        if level > NavState.OK:
+            self._good[b] = 0
+        self._worst[b] = max(self._worst[b], self._nav[b])
+        self._nav_events.append(
+            IntegrityEvent(float(self._t_prev), int(b), NavState(int(self._nav[b])), code, reason,
+                           int(marker))
+        )  # fmt: skip
+
+    def _after_fix(self, b, t, marker, d2, repaired):
+        ip = self.params.integrity
+        if self._g is not None:
+            self._g2[b] = self._ikh[b] @ self._g[b]
+            self._g[b] = self._g0
+        self._ikh[b] = np.eye(self._n)
+        if self._mon is not None:
+            sel = np.zeros(self._x.shape[0], dtype=bool)
+            sel[b] = True
+            self._mon.mark(sel)
+        self._fixed_at[b, marker] = t
+        self._uncertain_noted[b] = False
+        self._exp_t[b, marker] = np.nan
+        self._misses[b] = 0
+        hist = self._nis[b]
+        hist.append(d2)
+        if len(hist) >= ip.nis_window:
+            nis = float(sum(hist[-ip.nis_window :]))
+            if nis > ip.nis_threshold:
+                self._note(
+                    b,
+                    NavState.DEGRADED,
+                    "nis",
+                    f"NIS of the last {ip.nis_window} fixes {nis:.1f} > {ip.nis_threshold:.1f}",
+                    marker,
+                )
+                hist.clear()
+        if repaired or d2 > ip.consistent_level:
+            self._good[b] = 0
+            return
+        self._lam_acc[b], self._lam_marker[b] = 0.0, -1
+        self._good[b] += 1
+        if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
+            self._nav[b] = int(NavState.OK)
+            self._note(
+                b,
+                NavState.OK,
+                "recovered",
+                f"{self._good[b]} consecutive consistent fixes (d² ≤ {ip.consistent_level:.1f})",
+                marker,
+            )
+
+    def _watch_expected(self, t):
+        """Map markers the estimate passed under the bar without a detection of them."""
+        ip = self.params.integrity
+        ell, lam = ruler_coordinates(self._x[:, :3], self._xy, self.ruler.offset)
+        crossed = ((self._exp_ell > 0.0) & (ell <= 0.0)
+                   & (np.abs(lam) <= self.ruler.half_length - 0.03) & ~self._excluded
+                   & (t - self._fixed_at > 2.0))  # fmt: skip
+        self._exp_t = np.where(crossed, t, self._exp_t)
+        self._exp_ell = ell
+        with np.errstate(invalid="ignore"):
+            late = t - self._exp_t > self.params.missed_after
+        for b, m in zip(*np.nonzero(late), strict=True):
+            self._misses[b] += 1
+            k = int(self._misses[b])
+            level = (NavState.LOST if k >= ip.lost_misses else
+                     NavState.DEGRADED if k >= ip.degraded_misses else NavState.OK)  # fmt: skip
+            was = NavState(int(self._nav[b]))
+            if was >= NavState.DEGRADED:  # already in doubt and now without a fix: lost
+                level = NavState.LOST
+            seen = t - self._near_t[b, m] <= self.params.missed_after + 2.0
+            if seen:  # it was detected, and refused: not the ruler's miss
+                self._note(
+                    b,
+                    max(level, NavState.DEGRADED),
+                    "marker-inconsistent",
+                    f"marker {self.markers[m].name} detected but refused (d² "
+                    f"{self._near_d2[b, m]:.1f} > gate {self._gate:.1f}): the map or "
+                    f"the estimate is wrong ({k} without a fix in a row"
+                    + (", while degraded)" if was else ")"),
+                    int(m),
+                )
+                continue
+            self._note(
+                b,
+                level,
+                "marker-not-detected",
+                f"marker {self.markers[m].name} passed under the bar without a fix "
+                f"({k} in a row" + (", while degraded)" if was else ")"),
+                int(m),
+            )
+        self._exp_t = np.where(late, np.nan, self._exp_t)
+
+    def _check_lost(self, t):
+        ip = self.params.integrity
+        # lateral uncertainty at the bar (what decides whether the next marker is seen)
+        th = self._x[:, 2]
+        nrm = np.stack([-np.sin(th), np.cos(th)], axis=1)
+        d = self.ruler.offset
+        lat = (np.einsum("bi,bij,bj->b", nrm, self._P[:, :2, :2], nrm)
+               + 2.0 * d * np.einsum("bi,bi->b", nrm, self._P[:, :2, 2])
+               + d * d * self._P[:, 2, 2])  # fmt: skip
+        sig = np.sqrt(np.maximum(lat, 0.0))
+        # beyond the bar the next marker may pass unseen: the accuracy is not assured
+        # (degraded); lost needs evidence (expected markers not detected, lost_misses)
+        # only once the filter has had the markers to learn its calibration (3 fixes): before,
+        # a wide prior (the radius difference's) is the design, not a degradation
+        settled = np.array([len(h) >= 3 for h in self._nis])
+        lost = ((ip.lost_sigma * sig > self.ruler.half_length) & ~self._uncertain_noted
+                & settled)  # fmt: skip
+        self._uncertain_noted |= lost
+        level = NavState.OK  # informational: the encoders-only filter is wide by design
+        for b in np.flatnonzero(lost):
+            self._note(
+                b,
+                level,
+                "uncertain",
+                f"lateral position at the bar {ip.lost_sigma:g}σ = "
+                f"{ip.lost_sigma * sig[b]:.2f} m beyond the ruler's half-length "
+                f"{self.ruler.half_length:.2f} m",
+            )
+
+    def _branch_swap(self):
+        """Exchange the filter's state with the encoder branch's (for _propagate and
+        _innovations, which act on the filter's state)."""
+        self._x, self._xe = self._xe, self._x
+        self._P, self._Pe = self._Pe, self._P
+        self._Q, self._Qe = self._Qe, self._Q
+        self._ds, self._dse = self._dse, self._ds
+        self._dth, self._dthe = self._dthe, self._dth
+
+    def _branch_propagate(self, d_right, d_left):
+        self._branch_swap()
+        try:
+            self._propagate(d_right, d_left, None, None)
+        finally:
+            self._branch_swap()
+
+    def _branch_innovations(self, lateral, age, res, dt):
+        self._branch_swap()
+        try:
+            return self._innovations(lateral, age, res, dt)
+        finally:
+            self._branch_swap()
+
+    def _branch_update(self, which, marker, lateral, age, res, dt, force=False):
+        """Update the branch with the detection associated with ``marker`` (B,) where
+        ``which``; within its own gate unless ``force``."""
+        if not which.any():
+            return
+        rows = np.arange(which.shape[0])
+        H, R, nu, S, d2 = self._branch_innovations(lateral, age, res, dt)
+        Hb, Rb, nub, Sb = H[rows, marker], R[rows, marker], nu[rows, marker], S[rows, marker]
+        ok = which & (force | (d2[rows, marker] <= self._gate))
+        if not ok.any():
+            return
+        P = self._Pe
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ P), 1, 2)
+        x_new = self._xe + (K @ nub[..., None])[..., 0]
+        ikh = np.eye(6) - K @ Hb
+        P_new = ikh @ P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        self._xe = np.where(ok[:, None], x_new, self._xe)
+        self._Pe = np.where(ok[:, None, None], 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), self._Pe)
+        self._Qe = np.where(ok[:, None, None], 0.0, self._Qe)
+
+    def _branch_choice(self, cand, lateral, age, res, dt, used, d2_g, ld_g, rival):
+        """Chairs whose detection the gyro filter refuses or fits badly but the encoder
+        branch fits, by a log-likelihood ratio above ``branch_threshold``: their pose and
+        wheel calibration are replaced by the branch's (updated with the detection), the
+        gyro bias and scale widened by one step each."""
+        ip = self.params.integrity
+        bsz = cand.shape[0]
+        rows = np.arange(bsz)
+        H, R, nu, S, d2 = self._branch_innovations(lateral, age, res, dt)
+        d2 = np.where(used, np.inf, d2)
+        bst = np.argmin(d2, axis=1)
+        d2e = d2[rows, bst]
+        lde = np.log(np.linalg.det(S[rows, bst]))
+        lam = (d2_g + ld_g) - (d2e + lde)  # 2 × log-likelihood ratio, branch over filter
+        # evidence for the branch, accumulated over detections of distinct markers since
+        # the filter's last consistent fix: a false marker that happens to fit the branch's
+        # wider prior is one detection, a gyro fault shows at every marker
+        # and only where the branch knows how far along it is: after a long gap without
+        # fixes its along-track spread lets a false marker fit (measured: 0.23–0.29 m
+        # then, against 0.02–0.05 m at the gyro faults' true markers)
+        tight = np.sqrt(S[rows, bst, 0, 0]) <= ip.branch_max_along_std
+        fits = cand & (d2e <= ip.consistent_level) & (lam > 0.0) & tight
+        new = fits & (bst != self._lam_marker)
+        self._lam_acc = np.where(new, self._lam_acc + lam, self._lam_acc)
+        self._lam_marker = np.where(new, bst, self._lam_marker)
+        D, z, _, _ = self._mon.since(1)
+        gap = np.remainder(self._x[:, 2] - self._xe[:, 2] + math.pi, 2 * math.pi) - math.pi
+        # the two headings must differ (a false marker that fits the branch's wider prior
+        # does not need it), the way the encoders have seen since the last fix
+        agree = np.abs(gap) >= ip.branch_min_gap
+        sw = fits & (self._lam_acc > ip.branch_threshold) & agree & (self._lam_acc > rival)
+        lam = np.where(sw, self._lam_acc, lam)
+        self._lam_acc = np.where(sw, 0.0, self._lam_acc)
+        if not sw.any():
+            return sw, bst, d2e, nu[rows, bst], lam
+        self._branch_update(sw, bst, lateral, age, res, dt, force=True)
+        n = self._n
+        x, P = self._x.copy(), self._P.copy()
+        x[sw, :6] = self._xe[sw]
+        P[sw] = 0.0
+        P[sw, :6, :6] = self._Pe[sw]
+        P[sw, n - 2, n - 2] = self._P[sw, n - 2, n - 2] + ip.gyro_bias_step**2
+        P[sw, n - 1, n - 1] = self._P[sw, n - 1, n - 1] + ip.gyro_scale_step**2
+        if self._mon is not None:  # the bias change the encoders saw since the last fix
+            D, z, dT, _ = self._mon.since(1)
+            est = sw & (np.abs(z) >= ip.gyro_agree_z) & (dT > 0)
+            x[est, n - 2] += D[est] / dT[est]
+        self._x, self._P = x, P
+        self._Q = np.where(sw[:, None, None], 0.0, self._Q)
+        self._mon.restart(sw)
+        return sw, bst, d2e, nu[rows, bst], lam
+
+    def _gyro_hypothesis(self, cand, lateral, age, res, dt, used):
+        """Rejected detections tested against a gyro bias/scale change since the last fix
+        or the one before (a fitted factor a on the propagated change covariance G; GLR
+        against a = 0, plus the encoders' log-likelihood ratio)."""
+        best = None
+        for back, g in ((1, self._g), (2, self._g2)):
+            G = g @ np.swapaxes(g, 1, 2)
+            res_k = self._gyro_test(cand, lateral, age, res, dt, used, G, back)
+            if best is None:
+                best = res_k
+            else:
+                better = res_k[5] > best[5]
+                best = tuple(np.where(better.reshape((-1,) + (1,) * (a.ndim - 1)), a, o)
+                             for a, o in zip(res_k, best, strict=True))  # fmt: skip
+        ok, bst, d21, nub, dx, glr, z, P_new = best
+        n = self._n
+        self._x = np.where(ok[:, None], self._x + dx, self._x)
+        self._P = np.where(ok[:, None, None], P_new, self._P)
+        self._Q = np.where(ok[:, None, None], 0.0, self._Q)
+        info = {int(b): (float(glr[b]), float(z[b]), float(dx[b, n - 2]), float(dx[b, n - 1]))
+                for b in np.flatnonzero(ok)}  # fmt: skip
+        return ok, bst, d21, nub, info
+
+    def _gyro_test(self, cand, lateral, age, res, dt, used, G, back):
+        ip = self.params.integrity
+        bsz = self._x.shape[0]
+        rows = np.arange(bsz)
+        H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
+        amax = ip.gyro_max_factor
+        _, d2m = _mahalanobis(H, R, nu, (self._P + amax * G)[:, None])
+        d2m = np.where(used | self._excluded, np.inf, d2m)
+        bst = np.argmin(d2m, axis=1)
+        # d² falls as the change's factor grows: beyond the largest change it cannot fit
+        cand = cand & (d2m[rows, bst] <= ip.consistent_level)
+        n = self._n
+        if not cand.any():
+            z = np.zeros(bsz)
+            return (cand, bst, np.full(bsz, np.inf), nu[rows, bst], np.zeros((bsz, n)),
+                    np.full(bsz, -np.inf), z, self._P)  # fmt: skip
+        Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
+
+        def f(a):
+            Sa, d2a = _mahalanobis(Hb, Rb, nub, self._P + a[:, None, None] * G)
+            return d2a + np.log(np.linalg.det(Sa)), d2a
+
+        f0, _ = f(np.zeros(bsz))
+        lo, up = np.full(bsz, math.log(1e-4)), np.full(bsz, math.log(amax))
+        gr = (math.sqrt(5.0) - 1.0) / 2.0
+        c, d = up - gr * (up - lo), lo + gr * (up - lo)
+        fc, fd = f(np.exp(c))[0], f(np.exp(d))[0]
+        for _ in range(24):  # golden section on log a (to 1e-4 of its range)
+            left = fc < fd
+            up = np.where(left, d, up)
+            lo = np.where(left, lo, c)
+            c, d = up - gr * (up - lo), lo + gr * (up - lo)
+            fc, fd = f(np.exp(c))[0], f(np.exp(d))[0]
+        a_hat = np.exp(0.5 * (lo + up))
+        f1, d21 = f(a_hat)
+        glr = f0 - f1
+        P_use = self._P + a_hat[:, None, None] * G
+        Sb, _ = _mahalanobis(Hb, Rb, nub, P_use)
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ P_use), 1, 2)
+        dx = (K @ nub[..., None])[..., 0]
+        n = self._n
+        D, z, dT, sg = self._mon.since(back)
+        d_pred = dx[:, n - 2] * dT + dx[:, n - 1] * sg
+        # the encoders' evidence: under the gyro change their discrepancy since the fix is
+        # ≈ d_pred, otherwise ≈ 0 (variance V = (D/z)²): log-likelihood ratio term
+        zz = np.where(np.abs(z) > 1e-9, z, 1.0)
+        V = np.where(np.abs(z) > 1e-9, (D / zz) ** 2, np.inf)
+        enc = np.where(np.isfinite(V), (2.0 * D * d_pred - d_pred**2) / V, 0.0)
+        glr = glr + enc
+        agree = (z * d_pred > 0.0) & (np.abs(z) >= ip.gyro_agree_z)
+        ok = (cand & (glr > ip.gyro_threshold) & (d21 <= ip.consistent_level)
+              & agree)  # fmt: skip
+        ikh = np.eye(n) - K @ Hb
+        P_new = ikh @ P_use @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        score = np.where(ok, glr, -np.inf)
+        return ok, bst, d21, nub, dx, score, z, P_new
+
+    def _exclusion(self, cand, lateral, age, res, dt, used, d2_h0, ld_h0, accepted, own,
+                   dry=False):  # fmt: skip
+        """Detections tested against the state without the last fix (replayed from its
+        prior): T = d²_fix + d²_now − d²_now|without; the last fix's marker is excluded
+        when T > χ²₂(1 − α) and the detection fits without it."""
+        ip = self.params.integrity
+        save = (self._x, self._P, self._Q, self._ds, self._dth)
+        save_g = (self._g, self._g2)
+        self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
+        for k, d_r, d_l, g, dt_k in self._travels:
+            m = cand & (k > self._snap_step)
+            if not m.any():
+                continue
+            keep = (self._x, self._P, self._Q, self._ds, self._dth)
+            self._propagate(d_r, d_l, g, dt_k)
+            self._x = np.where(m[:, None], self._x, keep[0])
+            self._P = np.where(m[:, None, None], self._P, keep[1])
+            self._Q = np.where(m[:, None, None], self._Q, keep[2])
+            self._ds, self._dth = np.where(m, self._ds, keep[3]), np.where(m, self._dth, keep[4])
+        rows = np.arange(cand.shape[0])
+        H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
+        # this detection's own plain association is free again; the suspect marker is not
+        mask = used.copy()
+        mask[rows, own] &= ~accepted  # this detection's own plain association is free again
+        d2 = np.where(mask, np.inf, d2)
+        d2[rows, np.maximum(self._snap_marker, 0)] = np.inf
+        bst = np.argmin(d2, axis=1)
+        d2t = d2[rows, bst]
+        # GLR of "the last fix's marker is off by an unknown (dx, dy)": its own term drops
+        # out, the new detection's d² (capped at the gate: beyond it the detection may
+        # just be a false marker) and log-det are compared under both priors
+        ld1 = np.log(np.linalg.det(S[rows, bst]))
+        T = self._snap_d2 + np.minimum(d2_h0, self._gate) + ld_h0 - d2t - ld1
+        ok = cand & (T > ip.exclude_threshold) & (d2t <= ip.consistent_level)
+        if dry:
+            self._x, self._P, self._Q, self._ds, self._dth = save
+            self._g, self._g2 = save_g
+            return ok, None, None, None, None, T
+        prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
+        Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
+        x_new = self._x + (K @ nut[..., None])[..., 0]
+        ikh = np.eye(self._n) - K @ Hb
+        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        self._x = np.where(ok[:, None], x_new, save[0])
+        self._P = np.where(ok[:, None, None], P_new, save[1])
+        self._Q = np.where(ok[:, None, None], 0.0, save[2])
+        self._ds = np.where(ok, self._ds, save[3])
+        self._dth = np.where(ok, self._dth, save[4])
+        self._g, self._g2 = save_g
+        if self._g is not None:  # the state is now this detection's fix
+            self._g = np.where(ok[:, None, None], self._g0, self._g)
+        return ok, bst, d2t, nut, prior, T
+
+    @property
+    def nav_state(self) -> np.ndarray:
+        """Current :class:`~smc.integrity.NavState` per chair (B,), as ints."""
+        return self._nav.copy()
+
+    @property
+    def integrity_events(self) -> tuple[IntegrityEvent, ...]:
+        """Every integrity decision since :meth:`reset`."""
+        return tuple(self._nav_events)
+
+    def integrity_summary(self, run: int = 0) -> dict | None:
+        """Plain-JSON integrity block of one chair (None without the monitor): final and
+        worst state, when and why it first left ``ok``, the excluded markers, the rate
+        alarms and slip periods of the heading-rate monitor, every event and the
+        parameters.
+
+        Parameters
+        ----------
+        run : int
+            The chair of the batch.
+        """
+        if self.params.integrity is None:
+            return None
+        ev = [e for e in self._nav_events if e.run == run]
+        first = next((e for e in ev if e.state > NavState.OK), None)
+        return {
+            "state": NavState(int(self._nav[run])).label,
+            "worst": NavState(int(self._worst[run])).label,
+            "degraded_at_s": None if first is None else first.t,
+            "first_reason": None if first is None else first.reason,
+            "excluded_markers": [self.markers[m].name for m in np.flatnonzero(self._excluded[run])],
+            "rate_alarms": int(self._rate_alarms[run]),
+            "slip_periods": None if self._mon is None else int(self._mon.outliers[run]),
+            "events": [e.as_dict() for e in ev],
+            "parameters": self.params.integrity.as_dict(),
+        }
 
     def _watch_passes(self, t: float) -> None:
         """Arm the inflation of chairs whose estimate passed a map marker under the bar
@@ -925,6 +1585,7 @@ class MarkerEKF:
         prior updated with this detection), and for them the marker, d², ν and the prior.
         """
         save = (self._x, self._P, self._Q, self._ds, self._dth)
+        save_g = (self._g, self._g2)
         self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
         for k, d_r, d_l, g, dt_k in self._travels:
             m = cand & (k > self._snap_step)
@@ -962,6 +1623,9 @@ class MarkerEKF:
         self._Q = np.where(keep[:, None, None], Q_new, save[2])
         self._ds = np.where(keep, self._ds, save[3])
         self._dth = np.where(keep, self._dth, save[4])
+        self._g, self._g2 = save_g
+        if self._g is not None:  # the state is now this detection's fix
+            self._g = np.where(keep[:, None, None], self._g0, self._g)
         return ok, amb, bst, d2t, nut, prior
 
     def _inflation(self, H, R, nu, used, bst, d2t, hi):
@@ -990,9 +1654,10 @@ class MarkerEKF:
         bds, bth = -bfrac * self._ds, -bfrac * self._dth
         h, hc, jb = _measure(self._x, self._xy, r.offset, bds, bth)
         H3 = hc @ jb[:, None]
-        if self._n > 3:  # the calibration and gyro states do not enter h (the back-step's
+        n = self._x.shape[1]  # 6 for the encoder branch
+        if n > 3:  # the calibration and gyro states do not enter h (the back-step's
             # dependence on them, through ds and dθ of one period, is neglected)
-            H = np.zeros(H3.shape[:-1] + (self._n,))
+            H = np.zeros(H3.shape[:-1] + (n,))
             H[..., :3] = H3
         else:
             H = H3
@@ -1007,6 +1672,8 @@ class MarkerEKF:
         z = np.stack([np.zeros_like(lateral), lateral], axis=1)
         nu = z[:, None, :] - h  # (B, M, 2)
         S, d2 = _mahalanobis(H, R, nu, self._P[:, None])
+        if self.params.integrity is not None:
+            d2 = np.where(self._excluded, np.inf, d2)  # markers found inconsistent (issue 24)
         return H, R, nu, S, d2
 
     # ---------------------------------------------------------------- bookkeeping
@@ -1077,4 +1744,5 @@ class MarkerEKF:
                 "estimated_bias_rad_s": float(self._x[run, -2]),
                 "estimated_scale": float(self._x[run, -1]),
             },
+            "integrity": self.integrity_summary(run),
         }

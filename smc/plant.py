@@ -46,6 +46,7 @@ step (tested).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,8 +54,10 @@ from scipy.signal import cont2discrete
 
 from comfort_planner.limits import ROBCHAIR, Wheelchair
 from smc.odometry import arc_step
+from smc.variation import TrialVariation, castor_forces
 
 __all__ = [
+    "RadiusStep",
     "MotorParameters",
     "BodyParameters",
     "WheelPI",
@@ -192,6 +195,37 @@ class EncoderParameters:
     counts_per_wheel_rev: int = 64000
 
 
+def _finite(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if not low <= v <= high:
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class RadiusStep:
+    """From ``t_s`` on the true radii are further multiplied by (1 + right), (1 + left):
+    a tyre losing pressure, a load shifted onto one wheel.
+
+    Parameters
+    ----------
+    t_s : float
+        When, s from the start (≥ 0).
+    right, left : float
+        Relative radius changes, in (−0.5, 0.5).
+    """
+
+    t_s: float
+    right: float = 0.0
+    left: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
+        for n in ("right", "left"):
+            object.__setattr__(self, n, _finite(n, getattr(self, n), low=-0.5, high=0.5))
+
+
 @dataclass(frozen=True)
 class OdometryErrors:
     """Differences between the real chair and the nominal model odometry uses.
@@ -223,6 +257,10 @@ class OdometryErrors:
         Relative loss of ground travel during a burst (0.05 = 5 %).
     slip_burst_duration : float
         Length of a burst, s.
+    radius_steps : tuple of RadiusStep
+        Radius changes during the run (a fault, :mod:`smc.faults`), in time order:
+        from each step's ``t_s`` on the true radii are further multiplied by
+        (1 + right), (1 + left).
 
     Raises
     ------
@@ -238,6 +276,7 @@ class OdometryErrors:
     slip_burst_rate: float = 0.0
     slip_burst: float = 0.05
     slip_burst_duration: float = 0.5
+    radius_steps: tuple[RadiusStep, ...] = ()
 
     def __post_init__(self) -> None:
         rel = (self.wheel_radius_right, self.wheel_radius_left, self.track_width)
@@ -284,6 +323,9 @@ class PlantParameters:
         See the respective classes.
     tc : float
         Low-level cycle time Tc, s.
+    variation : smc.variation.TrialVariation or None
+        What differs from one trial to the next (start placement, tyres, command
+        jitter, castors), drawn per chair of the batch; None (default): nothing.
     """
 
     wheelchair: Wheelchair = ROBCHAIR
@@ -293,6 +335,7 @@ class PlantParameters:
     encoder: EncoderParameters = field(default_factory=EncoderParameters)
     errors: OdometryErrors = field(default_factory=OdometryErrors)
     tc: float = 0.005
+    variation: TrialVariation | None = None
 
     def __post_init__(self) -> None:
         if not self.tc > 0.0:
@@ -459,6 +502,9 @@ class WheelchairPlant:
         self._emf = mo.torque_constant * mo.gear_ratio * self._eps
         self._ri = mo.resistance * mo.current_limit
         self._rR, self._rL, self._L = params.true_geometry
+        var = params.variation
+        self._var = var if var is not None and var.active else None
+        self._vrng = rng.spawn(1)[0] if self._var is not None else None
         self.reset(np.zeros((self.batch, 3)))
 
     # ------------------------------------------------------------------ state
@@ -483,6 +529,39 @@ class WheelchairPlant:
         self._burst = np.zeros((self.batch, 2))  # remaining slip-burst time per wheel, s
         self._vg = np.zeros((self.batch, 2))  # ground speed of each wheel, m/s
         self._trac_slip = np.zeros((self.batch, 2), dtype=bool)
+        self._time = 0.0  # since reset, s (for the radius steps)
+        self._rR, self._rL, self._L = self.params.true_geometry
+        self._trial_scale = np.ones((self.batch, 2))
+        self._psi = None
+        self._ref_prev = np.zeros((self.batch, 2))
+        var = self._var
+        if var is not None:
+            r = self._vrng
+            b = self.batch
+            if var.start_position_std or var.start_heading_std:
+                # the chair is not exactly on the start mark (the estimator does not know)
+                d = r.standard_normal((b, 3)) * np.array(
+                    [var.start_position_std, var.start_position_std, var.start_heading_std]
+                )
+                c, s_ = np.cos(self._pose[:, 2]), np.sin(self._pose[:, 2])
+                self._pose[:, 0] += c * d[:, 0] - s_ * d[:, 1]
+                self._pose[:, 1] += s_ * d[:, 0] + c * d[:, 1]
+                self._pose[:, 2] += d[:, 2]
+            if var.radius_std:
+                self._trial_scale = 1.0 + var.radius_std * r.standard_normal((b, 2))
+            if var.castor is not None:
+                self._psi = r.uniform(-np.pi, np.pi, (b, 2))
+        self._rR = self._rR * self._trial_scale[:, 0]
+        self._rL = self._rL * self._trial_scale[:, 1]
+
+    def _apply_radius_steps(self) -> None:
+        R = self.params.wheelchair.wheel_radius_m
+        e = self.params.errors
+        fr, fl = 1.0 + e.wheel_radius_right, 1.0 + e.wheel_radius_left
+        for st in e.radius_steps:
+            if self._time >= st.t_s - 1e-12:
+                fr, fl = fr * (1.0 + st.right), fl * (1.0 + st.left)
+        self._rR, self._rL = R * fr * self._trial_scale[:, 0], R * fl * self._trial_scale[:, 1]
 
     @property
     def pose(self) -> np.ndarray:
@@ -562,11 +641,37 @@ class WheelchairPlant:
             If a per-cycle ``wheel_ref`` does not have ``steps`` rows.
         """
         p = self.params
+        if p.errors.radius_steps:
+            self._apply_radius_steps()
+        self._time += steps * p.tc
         kp, vmax, G = self._kp, self._vmax, self._G
-        ref_counts = np.asarray(wheel_ref, dtype=float) * (p.tc * self._counts_per_rad)
+        wheel_ref = np.asarray(wheel_ref, dtype=float)
+        ref_counts = wheel_ref * (p.tc * self._counts_per_rad)
         per_cycle = ref_counts.ndim == 3  # (steps, B, 2): one set-point per Tc cycle
         if per_cycle and ref_counts.shape[0] != steps:
             raise ValueError(f"wheel_ref has {ref_counts.shape[0]} cycles, expected {steps}")
+        var = self._var
+        if var is not None and var.command_jitter > 0.0:
+            # the set-points arrive late by a uniform delay (quantised to Tc): until then
+            # the loops follow the previous ones (a per-cycle feed's rows keep their
+            # cycles: the late block starts at its row ``delay``)
+            k = int(round(var.command_jitter / p.tc))
+            delay = self._vrng.integers(0, k + 1, self.batch)
+            prev_c = self._ref_prev * (p.tc * self._counts_per_rad)
+            cyc = np.arange(steps)[:, None, None]
+            new = ref_counts if per_cycle else ref_counts[None]
+            ref_counts = np.where(cyc < delay[None, :, None], prev_c[None], new)
+            per_cycle = True
+        # the last set-point sent (the held one, or a per-cycle block's last row)
+        self._ref_prev = (wheel_ref[-1] if wheel_ref.ndim == 3 else wheel_ref).copy()
+        extra = None
+        if var is not None and var.castor is not None:
+            v0, w0 = self.body_velocity()
+            self._psi, q = castor_forces(
+                var.castor, self._psi, v0, w0, steps * p.tc, p.body.mass,
+                p.wheelchair.wheel_radius_m, p.wheelchair.track_m,
+            )  # fmt: skip
+            extra = -q / self._tau_rr  # in the units of the friction input (τ = −τ_rr (tanh + n))
         full, views = self._buffers(steps)
         full[0] = self._S
         cnt, prev = self._cnt_buf, self._pi_prev.copy()
@@ -598,6 +703,8 @@ class WheelchairPlant:
             np.tanh(w, out=th)
             if noise is not None:  # floor roughness: τ = −τ_rr (tanh + n)
                 np.add(th, noise[j], out=th)
+            if extra is not None:  # castor forces on the wheels
+                np.add(th, extra, out=th)
             np.matmul(S, G, out=nxt)
             cnt, prev = prev, cnt
         self._cnt_buf = cnt
@@ -613,7 +720,7 @@ class WheelchairPlant:
         if np.isfinite(trac):
             # traction: the ground speed of each wheel changes by at most a_trac·Tc per
             # cycle; beyond it the tyre slips (the wheel turns, the chair does not follow)
-            radii = np.array([self._rR, self._rL])
+            radii = np.stack(np.broadcast_arrays(self._rR, self._rL), axis=-1)
             v_wheel = full[1:, :, 2:4] * (self._eps * radii)  # ground speed if no slip
             step_lim = trac * p.tc
             vg = self._vg

@@ -34,9 +34,11 @@ from smc.metrics import (
     EstimationMetrics,
     SegmentTrackedComfort,
     TrackingMetrics,
+    TruthSettling,
     estimation_metrics,
     segment_tracked_comfort,
     settle_times,
+    truth_settling,
 )
 from smc.metrics import tracking_metrics as _metrics
 from smc.odometry import Estimator, Odometry
@@ -47,6 +49,7 @@ from smc.verdict import (
     FROM_PLAN,
     PAPER_AW_MAX,
     FromPlan,
+    NavigationStatus,
     TrackThresholds,
     TrackVerdict,
     judge_run,
@@ -379,7 +382,9 @@ class TrackResult:
         TrackVerdict
             Every check (:mod:`smc.verdict`: settling, error after settling, tracked a_w
             of every judged segment against the plan's bound, the true footprint's
-            lateral excursion), with its value and limit; ``ok`` when all hold.
+            lateral excursion, and the navigation not lost when the integrity monitor
+            ran), with its value and limit; ``ok`` when all hold. Its ``navigation`` says
+            whether the navigation degraded (a pass, not :attr:`~TrackVerdict.clean`).
         """
         th = self.options.thresholds if thresholds is None else thresholds
         used = resolve_limits(self.reference, self.options, th)
@@ -390,7 +395,19 @@ class TrackResult:
             settle_threshold=self.options.settle_threshold,
             aw_max=used.aw_max.value,
             k_factor=self.k_factor,
+            navigation=self.navigation_status(),
         )
+
+    def truth_settling(self) -> TruthSettling:
+        """When the estimate and the truth enter the settling band, and how far the true
+        pose is from the reference after the controller counts the run as settled
+        (:func:`smc.metrics.truth_settling`; simulation only)."""
+        return truth_settling(self.simulation, self.options.settle_threshold)
+
+    def navigation_status(self) -> NavigationStatus:
+        """The navigation integrity of this run (:class:`~smc.verdict.NavigationStatus`;
+        unmonitored without the marker EKF's integrity monitor)."""
+        return NavigationStatus.from_summary(self.navigation_summary().get("integrity"))
 
     def navigation_summary(self) -> dict:
         """Plain-JSON summary of the pose estimation (mode, marker detections)."""
@@ -438,6 +455,8 @@ class TrackResult:
                 "settle_time_s": self.settle_time_true_s,
                 "metrics": None if self.metrics_true is None else self.metrics_true.as_dict(),
             },
+            # settling judged on the estimate and on the truth (smc.metrics.TruthSettling)
+            "settling": self.truth_settling().as_dict(),
             "final_error": {
                 "xe": float(sim.xe[0, -1]),
                 "ye": float(sim.ye[0, -1]),

@@ -23,18 +23,39 @@ it holds — so a report states every check, and a new check is one more entry. 
   the default 0.68 m footprint (:data:`DOORWAY_CLEARANCE_M`). Doors are the binding
   openings of an indoor route (A–L's I–J–K enters one); a corridor (§403.5.1, 36 in =
   915 mm) leaves 0.1175 m (:data:`CORRIDOR_CLEARANCE_M`). This check judges the chair,
-  not its estimate: a dead-reckoning chair that drifts fails it honestly.
+  not its estimate: a dead-reckoning chair that drifts fails it honestly;
+* **navigation not lost** — with the marker EKF's integrity monitor, the navigation was
+  never *lost* (:class:`NavigationStatus`; the section below). Made only when a monitor
+  ran: a run without one has nothing to judge it by.
+
+Navigation integrity (issue 24)
+-------------------------------
+With the marker EKF's integrity monitor (:mod:`smc.integrity`) the verdict also carries
+the run's navigation state (:class:`NavigationStatus`: ok / degraded / lost, when and
+why). The decision:
+
+* **lost** at any instant fails the run (one more reason, so ``track`` and
+  ``plan --track`` exit 5): the chair did not know where it was, whatever the errors of
+  the estimate say;
+* **degraded** (and never lost) does not fail it — the monitor reacted, e.g. excluded
+  a displaced marker or re-estimated the gyro, and the thresholds held — but the run is
+  not a *clean* pass: :attr:`TrackVerdict.clean` is False, :meth:`TrackVerdict.describe`
+  says ``ok, navigation DEGRADED at … s: reason``, the CLIs print that on stderr and the
+  tables and campaign rows carry the state;
+* a run without a monitor (odometry, or ``EKFParameters(integrity=None)``) is
+  ``monitored = False``: its state reads ``ok`` because nothing judged it.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from smc.integrity import NavState
 from smc.metrics import SegmentTrackedComfort, footprint_lateral_excursion
 from smc.simulation import SimulationResult
 
@@ -44,6 +65,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 __all__ = [
     "FromPlan",
     "FROM_PLAN",
+    "NavigationStatus",
     "TrackThresholds",
     "TrackVerdict",
     "VerdictCheck",
@@ -54,6 +76,7 @@ __all__ = [
     "CORRIDOR_CLEAR_WIDTH_M",
     "DOORWAY_CLEARANCE_M",
     "CORRIDOR_CLEARANCE_M",
+    "NAVIGATION_CHECK",
 ]
 
 
@@ -80,6 +103,8 @@ CORRIDOR_CLEAR_WIDTH_M = 0.915
 DOORWAY_CLEARANCE_M = round(0.5 * (DOORWAY_CLEAR_WIDTH_M - DEFAULT_FOOTPRINT_WIDTH_M), 9)
 #: Room each side of the default footprint in that corridor, m (0.1175).
 CORRIDOR_CLEARANCE_M = round(0.5 * (CORRIDOR_CLEAR_WIDTH_M - DEFAULT_FOOTPRINT_WIDTH_M), 9)
+#: Name of the navigation-integrity check (:meth:`NavigationStatus.check`).
+NAVIGATION_CHECK = "navigation not lost"
 
 
 @dataclass(frozen=True)
@@ -231,6 +256,116 @@ class VerdictCheck:
 
 
 @dataclass(frozen=True)
+class NavigationStatus:
+    """The navigation-integrity part of a verdict (module notes).
+
+    Attributes
+    ----------
+    monitored : bool
+        Whether an integrity monitor ran (False: odometry, or the monitor off).
+    worst : NavState
+        The worst state of the run.
+    final : NavState
+        The state at the end of the run.
+    degraded_at_s : float or None
+        When the navigation first left ``ok``, s from the start (None if never).
+    reason : str or None
+        Why, one line (None if never).
+    lost_at_s : float or None
+        When it was first lost, s (None if never).
+    lost_reason : str or None
+        Why, one line.
+    """
+
+    monitored: bool = False
+    worst: NavState = NavState.OK
+    final: NavState = NavState.OK
+    degraded_at_s: float | None = None
+    reason: str | None = None
+    lost_at_s: float | None = None
+    lost_reason: str | None = None
+
+    @classmethod
+    def from_summary(cls, summary: dict | None) -> NavigationStatus:
+        """From a :meth:`smc.ekf.MarkerEKF.integrity_summary` block (None: unmonitored).
+
+        Parameters
+        ----------
+        summary : dict or None
+            The ``integrity`` block of a run's navigation summary.
+        """
+        if summary is None:
+            return cls()
+        lost = next((e for e in summary["events"] if e["state"] == "lost"), None)
+        return cls(
+            monitored=True,
+            worst=NavState.from_label(summary["worst"]),
+            final=NavState.from_label(summary["state"]),
+            degraded_at_s=summary["degraded_at_s"],
+            reason=summary["first_reason"],
+            lost_at_s=None if lost is None else float(lost["t_s"]),
+            lost_reason=None if lost is None else lost["reason"],
+        )
+
+    @property
+    def failure(self) -> str | None:
+        """The verdict's reason when the navigation was lost (None otherwise)."""
+        if self.worst is not NavState.LOST:
+            return None
+        return f"navigation lost at {self.lost_at_s:.2f} s: {self.lost_reason}"
+
+    @property
+    def flag(self) -> str | None:
+        """One line when the navigation left ``ok`` at some instant (None otherwise)."""
+        if self.worst is NavState.OK:
+            return None
+        return f"navigation {self.worst.label.upper()} at {self.degraded_at_s:.2f} s: {self.reason}"
+
+    def as_dict(self) -> dict:
+        """Plain-JSON form (the verdict's ``navigation``)."""
+        return {
+            "monitored": self.monitored,
+            "state": self.worst.label,
+            "final_state": self.final.label,
+            "degraded_at_s": self.degraded_at_s,
+            "reason": self.reason,
+            "lost_at_s": self.lost_at_s,
+            "lost_reason": self.lost_reason,
+        }
+
+    def check(self) -> VerdictCheck:
+        """The verdict's ``"navigation not lost"`` check (fails when the navigation was
+        lost at any instant; a degraded run passes it and carries the flag in its
+        detail)."""
+        lost = self.worst is NavState.LOST
+        if lost:
+            detail = self.failure
+        elif self.worst is NavState.DEGRADED:
+            detail = f"not lost; {self.flag}"
+        else:
+            detail = "navigation ok throughout"
+        return VerdictCheck(
+            NAVIGATION_CHECK, self.lost_at_s, None, not lost, "s" if lost else "", detail,
+            f"integrity monitor; worst state {self.worst.label}, final {self.final.label}"
+            + ("; degraded passes, flagged (not clean)" if self.worst is NavState.DEGRADED
+               else ""),
+        )  # fmt: skip
+
+    @staticmethod
+    def worst_of(statuses: list[NavigationStatus]) -> NavigationStatus:
+        """The status with the worst state (the first of equals; unmonitored if empty).
+
+        Parameters
+        ----------
+        statuses : list of NavigationStatus
+            E.g. one per trial.
+        """
+        if not statuses:
+            return NavigationStatus()
+        return max(statuses, key=lambda s: (s.worst, -statuses.index(s)))
+
+
+@dataclass(frozen=True)
 class TrackVerdict:
     """Whether a tracked run holds its thresholds: every check with its value and limit.
 
@@ -240,10 +375,19 @@ class TrackVerdict:
         Every check made, passed or not.
     thresholds : TrackThresholds
         What was checked.
+    navigation : NavigationStatus
+        The navigation integrity (module notes): lost fails its check (one of the
+        ``reasons``), degraded makes the pass not :attr:`clean`.
     """
 
     checks: tuple[VerdictCheck, ...]
     thresholds: TrackThresholds
+    navigation: NavigationStatus = field(default_factory=NavigationStatus)
+
+    @property
+    def clean(self) -> bool:
+        """Passed, and the navigation never left ``ok``."""
+        return self.ok and self.navigation.worst is NavState.OK
 
     @property
     def ok(self) -> bool:
@@ -269,14 +413,23 @@ class TrackVerdict:
         """Plain-JSON form (the report's ``verdict``)."""
         return {
             "ok": self.ok,
+            "clean": self.clean,
             "reasons": list(self.reasons),
             "checks": [c.as_dict() for c in self.checks],
+            "navigation": self.navigation.as_dict(),
             "thresholds": self.thresholds.as_dict(),
         }
 
     def describe(self) -> str:
-        """``"ok"`` or ``"OUTSIDE LIMITS: reason; reason"``."""
-        return "ok" if self.ok else "OUTSIDE LIMITS: " + "; ".join(self.reasons)
+        """``"ok"``, ``"ok, navigation DEGRADED at … s: reason"`` or
+        ``"OUTSIDE LIMITS: reason; reason"`` (with the navigation's flag after the
+        reasons when it left ``ok`` and is not already one of them)."""
+        flag = self.navigation.flag
+        if not self.ok:
+            text = "OUTSIDE LIMITS: " + "; ".join(self.reasons)
+            lost_only = flag is not None and self.navigation.failure in self.reasons
+            return text if flag is None or lost_only else f"{text}; {flag}"
+        return "ok" if flag is None else f"ok, {flag}"
 
 
 def settle_index(result: SimulationResult, band: float, run: int = 0) -> int | None:
@@ -305,6 +458,7 @@ def judge_run(
     aw_max: float | None,
     k_factor: float,
     run: int = 0,
+    navigation: NavigationStatus | None = None,
 ) -> TrackVerdict:
     """The checks of the module notes on run ``run`` of ``result``.
 
@@ -324,6 +478,9 @@ def judge_run(
         The eq.-15 factor the segments were computed with (for the note).
     run : int
         Which run of the batch.
+    navigation : NavigationStatus, optional
+        The run's navigation integrity; when monitored, the ``"navigation not lost"``
+        check is made (default: unmonitored, no check).
 
     Returns
     -------
@@ -378,7 +535,10 @@ def judge_run(
             + ("beyond" if over else "within") + f" the clearance {th.true_clearance_m:g} m",
             f"true pose, from the settling instant; max |ye_true| {ye_true:.3f} m",
         ))  # fmt: skip
-    return TrackVerdict(checks=tuple(checks), thresholds=th)
+    nav = NavigationStatus() if navigation is None else navigation
+    if nav.monitored:  # lost navigation is not a pass, whatever the errors say
+        checks.append(nav.check())
+    return TrackVerdict(checks=tuple(checks), thresholds=th, navigation=nav)
 
 
 def _segment_check(segments, aw_max: float, tolerance: float, k: float) -> VerdictCheck:

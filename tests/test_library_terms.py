@@ -60,6 +60,12 @@ def test_cli_terms_name_the_options():
     assert cli_terms("use dt=0.1 or more") == "use --dt 0.1 or more"
     assert cli_terms("raise it to v_max=0.2 m/s") == "raise it to --v-max 0.2 m/s"
     assert cli_terms("(drop degrees=True)") == "(drop --degrees)"
+    assert cli_terms("needs a gyro (with_navigation(..., gyro=YawGyro()))") == (
+        "needs a gyro (--gyro)"
+    )
+    assert cli_terms("need marker navigation (NavigationMode.MARKERS)") == (
+        "need marker navigation (--navigation markers)"
+    )
     # only the parameter itself: a longer name that ends the same way is left alone
     assert cli_terms("a_ds=1, x.dt=2, lower_v_max=3") == "a_ds=1, x.dt=2, lower_v_max=3"
     assert all(cli_terms(lib) != lib for lib, _ in LIBRARY_TERMS)

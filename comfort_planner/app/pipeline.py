@@ -88,7 +88,8 @@ class Status(Enum):
     COLLISION = "collision"
     #: The closed-loop run (or one of its trials) is outside its thresholds
     #: (:class:`smc.verdict.TrackThresholds`: settling, error after settling, tracked a_w
-    #: per segment, the true footprint's excursion), or closed-loop certification refused.
+    #: per segment, the true footprint's excursion, the navigation not lost with the
+    #: integrity monitor), or closed-loop certification refused.
     TRACKING_FAILED = "tracking_failed"
     #: A campaign case whose worker process died every time it was run
     #: (:data:`comfort_planner.app.campaign.run.MAX_ATTEMPTS` submissions).

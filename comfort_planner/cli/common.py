@@ -39,6 +39,8 @@ __all__ = [
 
 #: How library messages name a parameter, and the command-line option that sets it.
 LIBRARY_TERMS: tuple[tuple[str, str], ...] = (
+    ("(NavigationMode.MARKERS)", "(--navigation markers)"),
+    ("(with_navigation(..., gyro=YawGyro()))", "(--gyro)"),
     ("(CasadiTiming(ds=...))", "(--ds)"),
     ("ds=", "--ds "),
     ("dt=", "--dt "),

@@ -4,7 +4,8 @@ Exit codes: 0 success; 2 bad input (one line naming the file, row and problem);
 3 the timing method failed (with its diagnosis); 4 the swept footprint hits an
 obstacle; 5 the plan is outside its limits (the independent verification failed), the
 tracked run is outside its thresholds (settling, error after settling, tracked a_w per
-segment, the true footprint's excursion) or closed-loop certification refused
+segment, the true footprint's excursion, the navigation not lost with markers) or
+closed-loop certification refused
 (``--certify closed-loop``: the figures are printed and written in the report). On 2
 and 3 nothing is written; on 4 only the report and the figure (with the contact marked),
 so the user can see where it hits; on 0 and 5 all outputs (whose report carries the
