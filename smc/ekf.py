@@ -1473,12 +1473,11 @@ class MarkerEKF:
         score = np.where(ok, glr, -np.inf)
         return ok, bst, d21, nub, dx, score, z, P_new
 
-    def _exclusion(self, cand, lateral, age, res, dt, used, d2_h0, ld_h0, accepted, own,
-                   dry=False):  # fmt: skip
-        """Detections tested against the state without the last fix (replayed from its
-        prior): T = d²_fix + d²_now − d²_now|without; the last fix's marker is excluded
-        when T > χ²₂(1 − α) and the detection fits without it."""
-        ip = self.params.integrity
+    def _replay_from_snapshot(self, cand: np.ndarray):
+        """Put the filters of ``cand`` back to the snapshot taken before the last fix and
+        propagate them over the travels since (the fix left out); the others keep their
+        state. Returns the state before (``(x, P, Q, ds, dθ)``, ``(g, g2)``) for the caller
+        to restore or keep."""
         save = (self._x, self._P, self._Q, self._ds, self._dth)
         save_g = (self._g, self._g2)
         self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
@@ -1492,6 +1491,15 @@ class MarkerEKF:
             self._P = np.where(m[:, None, None], self._P, keep[1])
             self._Q = np.where(m[:, None, None], self._Q, keep[2])
             self._ds, self._dth = np.where(m, self._ds, keep[3]), np.where(m, self._dth, keep[4])
+        return save, save_g
+
+    def _exclusion(self, cand, lateral, age, res, dt, used, d2_h0, ld_h0, accepted, own,
+                   dry=False):  # fmt: skip
+        """Detections tested against the state without the last fix (replayed from its
+        prior): T = d²_fix + d²_now − d²_now|without; the last fix's marker is excluded
+        when T > χ²₂(1 − α) and the detection fits without it."""
+        ip = self.params.integrity
+        save, save_g = self._replay_from_snapshot(cand)
         rows = np.arange(cand.shape[0])
         H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
         # this detection's own plain association is free again; the suspect marker is not
@@ -1584,19 +1592,7 @@ class MarkerEKF:
         Returns the chairs whose last fix is retracted (the state is then the replayed
         prior updated with this detection), and for them the marker, d², ν and the prior.
         """
-        save = (self._x, self._P, self._Q, self._ds, self._dth)
-        save_g = (self._g, self._g2)
-        self._x, self._P, self._Q, self._ds, self._dth = (a.copy() for a in self._snap)
-        for k, d_r, d_l, g, dt_k in self._travels:
-            m = cand & (k > self._snap_step)
-            if not m.any():
-                continue
-            keep = (self._x, self._P, self._Q, self._ds, self._dth)
-            self._propagate(d_r, d_l, g, dt_k)
-            self._x = np.where(m[:, None], self._x, keep[0])
-            self._P = np.where(m[:, None, None], self._P, keep[1])
-            self._Q = np.where(m[:, None, None], self._Q, keep[2])
-            self._ds, self._dth = np.where(m, self._ds, keep[3]), np.where(m, self._dth, keep[4])
+        save, save_g = self._replay_from_snapshot(cand)
         rows = np.arange(cand.shape[0])
         H, R, nu, S, d2 = self._innovations(lateral, age, res, dt)
         bst = np.argmin(d2, axis=1)
