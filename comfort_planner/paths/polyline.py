@@ -570,11 +570,16 @@ class PolylinePath:
         ds : float
             Largest vertex spacing, m.
         """
-        if not (math.isfinite(ds) and ds > 0.0):
-            raise ValueError(f"ds must be a positive number of metres, got {ds!r}")
-        n = max(int(math.ceil(self.length / ds)), 1)
-        g = self.evaluate(np.linspace(0.0, self.length, n + 1))
-        return shapely.LineString(np.column_stack([g.x, g.y]))
+        return _linestring(self, ds)
+
+
+def _linestring(path, ds: float) -> shapely.LineString:
+    """``path`` (any ``PathLike``) as a shapely LineString, vertices at most ``ds`` m apart."""
+    if not (math.isfinite(ds) and ds > 0.0):
+        raise ValueError(f"ds must be a positive number of metres, got {ds!r}")
+    n = max(int(math.ceil(path.length / ds)), 1)
+    g = path.evaluate(np.linspace(0.0, path.length, n + 1))
+    return shapely.LineString(np.column_stack([g.x, g.y]))
 
 
 def _segments(
@@ -1087,11 +1092,7 @@ class CuspPolylinePath:
         ds : float
             Largest vertex spacing, m.
         """
-        if not (math.isfinite(ds) and ds > 0.0):
-            raise ValueError(f"ds must be a positive number of metres, got {ds!r}")
-        n = max(int(math.ceil(self.length / ds)), 1)
-        g = self.evaluate(np.linspace(0.0, self.length, n + 1))
-        return shapely.LineString(np.column_stack([g.x, g.y]))
+        return _linestring(self, ds)
 
     def with_segments(
         self, segment_at: Sequence[float] | np.ndarray | None, names: Sequence[str] | None = None
