@@ -221,6 +221,43 @@ def test_nesting_is_refused_one_level_beyond_the_maximum():
     sizing.check_nesting("[" * 20 + "]" + "[" * (sizing.MAX_NESTING - 19), "map.wkt")  # 32
 
 
+def test_nesting_counts_what_the_parser_reads():
+    """GeoJSON: brackets inside strings are skipped (escapes honoured); WKT: comment lines
+    are skipped, quotes mean nothing. 32 levels pass, 33 are refused."""
+    closing = '"' + "]" * 40 + '"'
+
+    def geojson(prefix: str, levels: int) -> str:  # the outer object is one level
+        return "{" + prefix + '"c": ' + "[" * (levels - 1) + "]" * (levels - 1) + "}"
+
+    sizing.check_nesting(geojson(f'"name": {closing}, ', 32), "map.json")
+    for prefix in (
+        f'"name": {closing}, ',
+        '"name": "\\"' + "]" * 40 + '", ',  # an escaped quote does not end the string
+    ):
+        with pytest.raises(SizeError):
+            sizing.check_nesting(geojson(prefix, 33), "map.json")
+    with pytest.raises(SizeError):  # blanks before the opening brace: still GeoJSON
+        sizing.check_nesting(" \n\t" + geojson(f'"name": {closing}, ', 33), "map.json")
+    # An escaped backslash ends the escape: the quote after it closes the string, so the
+    # brackets that follow are outside it.
+    with pytest.raises(SizeError):
+        sizing.check_nesting('{"a": "\\\\", "b": ' + "[" * 32 + "]" * 32 + "}", "map.json")
+    sizing.check_nesting('{"a": "\\\\", "b": ' + "[" * 31 + "]" * 31 + "}", "map.json")
+    sizing.check_nesting('{"name": "' + "[" * 40 + '"}', "map.json")  # opening ones neither
+    # WKT
+    deep = "(" * 33
+    for comment in ("# " + ")" * 40, "   # " + ")" * 40, "#"):
+        with pytest.raises(SizeError):
+            sizing.check_nesting(f"{comment}\n{deep}", "map.wkt")
+        sizing.check_nesting(f"{comment}\n{deep[:-1]}", "map.wkt")
+    with pytest.raises(SizeError):  # a quote in WKT starts nothing
+        sizing.check_nesting('"' + deep, "map.wkt")
+    with pytest.raises(SizeError):  # levels carry over from one line to the next
+        sizing.check_nesting("(" * 20 + "\n" + "(" * 13, "map.wkt")
+    with pytest.raises(SizeError):  # '#' starts no comment in GeoJSON
+        sizing.check_nesting('{"a":\n# ' + "[" * 32, "map.json")
+
+
 def test_obstacle_vertices_are_refused_one_beyond_the_maximum():
     sizing.check_vertices(sizing.MAX_OBSTACLE_VERTICES, "map.wkt")
     with pytest.raises(SizeError, match=r"map\.wkt: 200001 obstacle vertices, more than"):

@@ -148,6 +148,37 @@ def test_one_grammar_for_files_and_options(tmp_path, capsys, bad):
     assert code == 2 and "--v-max" in _one_line(err)
 
 
+def test_brackets_in_geojson_names_or_wkt_comments_do_not_hide_the_nesting(tmp_path):
+    """A name of closing brackets, or a comment line of them, used to take levels off the
+    count and let a deeper map through to the parsers (``RecursionError`` in JSON, a
+    segmentation fault in GEOS's WKT reader at 100,000 levels)."""
+    deep = 40
+    geojson = tmp_path / "map.geojson"
+    geojson.write_text(
+        '{"type": "FeatureCollection", "name": "' + "]" * deep + '", "features": '
+        + "[" * deep + "]" * deep + "}"
+    )  # fmt: skip
+    wkt = tmp_path / "map.wkt"
+    wkt.write_text(
+        "  # " + ")" * deep + "\n" + "GEOMETRYCOLLECTION (" * deep + "POINT (1 2)" + ")" * deep
+    )
+    for path in (geojson, wkt):
+        with pytest.raises(ObstacleFileError) as err:
+            load_obstacles(path)
+        assert str(err.value) == (
+            f"{path}: nested more than 32 levels deep; flatten the geometry collections"
+        )
+    # Brackets inside a name no longer count at all: a map named "[[[…" is fine.
+    square = "[[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]"
+    named = tmp_path / "named.geojson"
+    named.write_text(
+        '{"type": "FeatureCollection", "features": [{"type": "Feature", "properties": '
+        '{"name": "' + "[" * deep + '"}, "geometry": {"type": "Polygon", "coordinates": ['
+        + square + "]}}]}"
+    )  # fmt: skip
+    assert load_obstacles(named).labels == ("feature 1 (" + "[" * deep + ")",)
+
+
 def test_coordinates_coarser_than_the_resolution_are_refused():
     lim = sizing.MAX_ABS_COORDINATE_M
     assert float(__import__("numpy").spacing(lim)) <= sizing.COORDINATE_RESOLUTION_M * 2

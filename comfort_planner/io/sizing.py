@@ -198,9 +198,14 @@ def check_vertices(count: int, source: str) -> None:
 def check_nesting(text: str, source: str) -> None:
     """Refuse GeoJSON/WKT text nested deeper than :data:`MAX_NESTING` brackets.
 
-    One linear scan, before any parser recurses into it (a deeply nested document used
-    to end in ``RecursionError`` after gigabytes). Brackets inside JSON strings count
-    too, which can only over-estimate the depth.
+    One linear scan, before any parser recurses into it (a deeply nested document ends
+    in ``RecursionError`` in the JSON parser and in a segmentation fault in GEOS's WKT
+    reader). The scan counts what the parser reads: in GeoJSON (text whose first
+    non-blank character is ``{``) the brackets inside strings are skipped, in WKT the
+    comment lines (first non-blank character ``#``, skipped by
+    :func:`~comfort_planner.verification.obstacles.load_obstacles`); otherwise a name
+    such as ``"]]]"`` or a comment ``# )))`` would take levels off and let a deeper
+    document through. Every other bracket counts, which can only over-estimate the depth.
 
     Parameters
     ----------
@@ -209,19 +214,34 @@ def check_nesting(text: str, source: str) -> None:
     source : str
         Where it comes from (the map file), for messages.
     """
+    is_json = text.lstrip()[:1] == "{"
+    lines = (
+        [text] if is_json else [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]
+    )
     depth = worst = 0
-    for ch in text:
-        if ch in "[{(":
-            depth += 1
-            if depth > worst:
-                worst = depth
-                if worst > MAX_NESTING:
-                    raise SizeError(
-                        f"{source}: nested more than {MAX_NESTING} levels deep; flatten the "
-                        "geometry collections"
-                    )
-        elif ch in "]})":
-            depth -= 1
+    in_string = escaped = False
+    for line in lines:
+        for ch in line:
+            if in_string:  # only in GeoJSON
+                if escaped:
+                    escaped = False
+                elif ch == "\\":
+                    escaped = True
+                elif ch == '"':
+                    in_string = False
+            elif ch in "[{(":
+                depth += 1
+                if depth > worst:
+                    worst = depth
+                    if worst > MAX_NESTING:
+                        raise SizeError(
+                            f"{source}: nested more than {MAX_NESTING} levels deep; flatten the "
+                            "geometry collections"
+                        )
+            elif ch in "]})":
+                depth -= 1
+            elif ch == '"' and is_json:
+                in_string = True
 
 
 def _round_up(x: float) -> str:
