@@ -349,3 +349,20 @@ def test_trip_sizing_checks_both_steps_and_names_the_speed():
     assert "2e+06 samples at 0.01 s" in str(err.value) and "raise it to v_max=2 m/s" in str(
         err.value
     )
+
+
+def test_the_speed_the_trip_check_advises_is_enough_at_both_steps():
+    """Beyond the maximum at both steps, the finer one is reported: its speed satisfies
+    the coarser step too (reporting the coarser one advised a speed still refused)."""
+    with pytest.raises(SizeError) as err:  # 1000 km: 2e6 samples at 0.5 s, 1e8 at 10 ms
+        sizing.check_trip(1.0e6, 1.0, 0.5)
+    assert str(err.value) == (
+        "at v_max=1 m/s the 1e+06 m route lasts at least 1e+06 s, 1e+08 samples at 0.01 s, "
+        "more than the maximum 1000000; raise it to v_max=100 m/s or more, or shorten the route"
+    )
+    sizing.check_trip(1.0e6, 100.0, 0.5)  # the advice is enough
+    with pytest.raises(SizeError) as err:  # 200 km at 1 ms: 2e8 samples, 2e7 at 10 ms
+        sizing.check_trip(2.0e5, 1.0, 1e-3)
+    assert "2e+08 samples at 0.001 s" in str(err.value)
+    assert "raise it to v_max=200 m/s or more" in str(err.value)
+    sizing.check_trip(2.0e5, 200.0, 1e-3)

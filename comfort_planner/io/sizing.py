@@ -168,7 +168,8 @@ def check_trip(length_m: float, v_max: float, dt_s: float) -> None:
         Sampling step, s.
     """
     t_min = length_m / v_max
-    for dt in sorted({dt_s, 0.01}, reverse=True):
+    # The finer step first: the speed it asks for satisfies the coarser one too.
+    for dt in sorted({dt_s, 0.01}):
         if t_min / dt > MAX_SAMPLES:
             raise SizeError(
                 f"at v_max={v_max:g} m/s the {length_m:.6g} m route lasts at least "
