@@ -86,7 +86,43 @@ PROMISES: dict[str, tuple[str, ...]] = {
 
 #: Mutants that change nothing a caller can observe, with the reason (left out of the
 #: score). Filled from the surviving mutants of a full run, each read by hand.
-EQUIVALENT: dict[str, str] = {}
+_SZ = "comfort_planner.io.sizing.x_"
+_RD = "comfort_planner.io.inputs.x_read_input_text__mutmut_"
+_CLOEXEC = "O_CLOEXEC left out: os.open makes every descriptor non-inheritable itself (PEP 446)"
+_FALSY = "None instead of False: the flag is only ever truth-tested"
+_STRERROR = "str(None) only if strerror is empty: an OSError of os.{} always has the C strerror"
+_ALLOWANCE = (
+    "asks for {} than the allowance left: a file within the cap is still read whole, one "
+    "beyond it refused at the same read with the same message"
+)
+EQUIVALENT: dict[str, str] = {
+    f"{_SZ}check_coordinates__mutmut_21": 'float("INF") is float("inf") (case-insensitive)',
+    f"{_SZ}check_coordinates__mutmut_29": "1e+300 is the same literal as 1e300",
+    f"{_SZ}check_nesting__mutmut_15": f"in_string, escaped start as {_FALSY}",
+    f"{_SZ}check_nesting__mutmut_17": f"escaped reset to {_FALSY}",
+    f"{_SZ}check_nesting__mutmut_25": f"in_string reset to {_FALSY}",
+    f"{_SZ}check_nesting__mutmut_32": (
+        "depth >= worst: at depth == worst the assignment changes nothing, and worst > "
+        "MAX_NESTING raised already when worst first got there"
+    ),
+    "comfort_planner.io.inputs.x_parse_number__mutmut_15": (
+        'lstrip("XX+-XX") strips "X" too, which s.lower() never contains'
+    ),
+    f"{_RD}38": _CLOEXEC,
+    f"{_RD}44": _CLOEXEC,
+    f"{_RD}45": _CLOEXEC,
+    f"{_RD}49": _STRERROR.format("open"),
+    f"{_RD}88": _STRERROR.format("fstat and os.read"),
+    f"{_RD}71": "reads of 2 MiB instead of 1 MiB: the same bytes; the cap is on the total",
+    f"{_RD}72": "reads of 2 MiB instead of 1 MiB: the same bytes; the cap is on the total",
+    f"{_RD}73": _ALLOWANCE.format("more (up to 1 MiB)"),
+    f"{_RD}75": _ALLOWANCE.format("one byte more"),
+    f"{_RD}95": '"UTF-8-SIG" is the codec "utf-8-sig" (codec names are case-insensitive)',
+    "comfort_planner.app.campaign.run.x__resume__mutmut_3": (
+        "read_results(out) when out is not a folder: out/parts globs to nothing, so [] as "
+        "before (pyarrow, imported there, is a hard dependency)"
+    ),
+}
 
 
 def _patterns(names: list[str]) -> list[str]:

@@ -12,6 +12,7 @@ window off by one (``test_verify_honest.py``), the EKF gate ×10 (``test_smc_ekf
 from __future__ import annotations
 
 import math
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -98,6 +99,35 @@ def test_plan_refuses_a_route_beyond_the_coordinate_limit(tmp_path, capsys):
         assert main([str(f)]) == code
         err = capsys.readouterr().err
         assert (code == 0) == (err == ""), err
+
+
+def test_the_coordinate_message_names_the_figure_and_the_resolution():
+    tail = "(coarser than 1e-09 m); shift the coordinates to a local origin"
+    with pytest.raises(SizeError) as err:
+        sizing.check_coordinates([1.0, -1e8])
+    assert str(err.value) == (
+        f"coordinate 1e+08 m is too large: beyond ±8388608 m a float resolves only 1.5e-08 m {tail}"
+    )
+    with pytest.raises(SizeError) as err:  # no finite figure: infinity, at the coarsest spacing
+        sizing.check_coordinates([math.inf, -math.inf], "waypoint B x")
+    assert str(err.value) == (
+        f"waypoint B x inf m is too large: beyond ±8388608 m a float resolves only 1.5e+284 m "
+        f"{tail}"
+    )
+    with warnings.catch_warnings():  # only NaN: refused, without numpy's All-NaN warning
+        warnings.simplefilter("error")
+        with pytest.raises(SizeError, match="too large"):
+            sizing.check_coordinates(np.full(3, math.nan))
+
+
+def test_integer_coordinates_are_measured_as_floats():
+    """|int64 min| overflows to itself (negative) in integers, and a Python int beyond
+    int64 makes an object array: both are compared as floats."""
+    sizing.check_coordinates(np.array([2**23, -(2**23)], dtype=np.int64))
+    with pytest.raises(SizeError, match=r"^coordinate 9\.22337e\+18 m is too large"):
+        sizing.check_coordinates(np.array([0, -(2**63)], dtype=np.int64))
+    with pytest.raises(SizeError, match=r"^coordinate 1\.18059e\+21 m is too large"):
+        sizing.check_coordinates([0, 2**70])
 
 
 # --------------------------------------------------------------------------- verdict

@@ -8,6 +8,7 @@ namespace (``unshare -m`` with a tmpfs), skipped where that is not allowed.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import signal
@@ -146,6 +147,185 @@ def test_one_grammar_for_files_and_options(tmp_path, capsys, bad):
     g.write_text(SHORT)
     code, _, err = _plan([g, "--v-max", bad], capsys)
     assert code == 2 and "--v-max" in _one_line(err)
+
+
+def test_an_input_exactly_at_the_size_cap_is_read_one_byte_over_is_refused(tmp_path):
+    f = tmp_path / "ten.csv"
+    f.write_bytes(b"0123456789")
+    assert cio.read_input_text(f, max_bytes=10) == "0123456789"  # exactly the cap: whole
+    f.write_bytes(b"0123456789A")
+    with pytest.raises(cio.InputError) as err:
+        cio.read_input_text(f, max_bytes=10)
+    assert str(err.value) == f"{f}: cannot read file: 11 bytes, more than the maximum 10"
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as g:  # sparse: exactly the default cap, 8 reads of 1 MiB
+        g.truncate(sizing.MAX_INPUT_BYTES)
+    text = cio.read_input_text(big)
+    assert len(text) == sizing.MAX_INPUT_BYTES and text.count("\0") == len(text)
+
+
+def test_a_file_of_several_reads_comes_back_byte_for_byte(tmp_path):
+    body = "".join(f"W{i},{i}.5,-{i},0.25\n" for i in range(120_000))  # ~2.4 MB: 3 reads
+    assert len(body) > 2 << 20
+    f = tmp_path / "long.csv"
+    f.write_bytes(b"\xef\xbb\xbf" + body.encode())
+    assert cio.read_input_text(f) == body  # chunks joined as they are, the BOM removed
+
+
+def test_a_file_longer_than_its_size_says_is_cut_at_the_cap():
+    proc = Path("/proc/self/status")  # a regular file whose st_size is 0
+    if not proc.is_file() or proc.stat().st_size != 0:
+        pytest.skip("no /proc/self/status of size 0 here")
+    assert cio.read_input_text(proc).startswith("Name:")
+    with pytest.raises(cio.InputError) as err:
+        cio.read_input_text(proc, max_bytes=10, what="status")
+    assert str(err.value) == f"{proc}: cannot read status: more than the maximum 10 bytes"
+
+
+def test_short_reads_are_joined_and_counted_against_the_cap(tmp_path, monkeypatch):
+    """A read may return fewer bytes than asked (POSIX; network and FUSE file systems do):
+    the pieces are joined in order and their total, not the last one, meets the cap."""
+    real_read = os.read
+    monkeypatch.setattr(os, "read", lambda fd, n: real_read(fd, min(n, 3)))
+    f = tmp_path / "ten.csv"
+    f.write_bytes(b"0123456789")
+    assert cio.read_input_text(f, max_bytes=10) == "0123456789"
+    proc = Path("/proc/self/status")
+    if proc.is_file() and proc.stat().st_size == 0:
+        with pytest.raises(cio.InputError) as err:
+            cio.read_input_text(proc, max_bytes=100)
+        assert str(err.value) == f"{proc}: cannot read file: more than the maximum 100 bytes"
+
+
+def test_os_errors_are_one_line_with_the_reason(tmp_path, monkeypatch):
+    missing = tmp_path / "missing.csv"
+    with pytest.raises(cio.InputError) as err:
+        cio.read_input_text(missing, what="waypoint file")
+    assert str(err.value) == f"{missing}: cannot read waypoint file: No such file or directory"
+    f = tmp_path / "r.csv"
+    f.write_text(SHORT)
+    with pytest.raises(cio.InputError) as err:
+        cio.read_input_text(f / "x")
+    assert str(err.value) == f"{f / 'x'}: cannot read file: Not a directory"
+    # An error while reading: /proc/self/mem at offset 0 (never mapped) is EIO.
+    mem = "/proc/self/mem"
+    try:
+        fd = os.open(mem, os.O_RDONLY)
+    except OSError:
+        fd = None
+    if fd is not None:
+        try:
+            os.read(fd, 1)
+            eio = False
+        except OSError as exc:
+            eio = exc.errno == errno.EIO
+        finally:
+            os.close(fd)
+        if eio:
+            with pytest.raises(cio.InputError) as err:
+                cio.read_input_text(mem, what="memory")
+            assert str(err.value) == f"{mem}: cannot read memory: Input/output error"
+
+    # A file system that answers EAGAIN to a read (FUSE may): refused, never retried.
+    def would_block(fd, n):
+        raise BlockingIOError(errno.EAGAIN, os.strerror(errno.EAGAIN))
+
+    monkeypatch.setattr(os, "read", would_block)
+    with pytest.raises(cio.InputError) as err:
+        cio.read_input_text(f)
+    assert str(err.value) == f"{f}: cannot read file: reading would block"
+
+
+@pytest.mark.parametrize("flag", ["O_NONBLOCK", "O_NOCTTY", "O_CLOEXEC"])
+def test_a_platform_without_an_open_flag_still_reads(tmp_path, monkeypatch, flag):
+    """Where ``os`` lacks O_NONBLOCK, O_NOCTTY or O_CLOEXEC (Windows), the flag is left
+    out: the file is still opened for reading only."""
+    f = tmp_path / "r.csv"
+    f.write_text(SHORT)
+    f.chmod(0o444)
+    monkeypatch.delattr(os, flag)
+    assert cio.read_input_text(f) == SHORT
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or not hasattr(os, "setsid"), reason="POSIX only")
+def test_a_terminal_is_refused_and_never_becomes_the_controlling_terminal(tmp_path):
+    """Opening a terminal without O_NOCTTY makes it the controlling terminal of a session
+    leader that has none: the refused input would have taken over the process's terminal.
+    (The session leader is a forked child; the same call on a regular file in this process
+    lets mutmut see that this test calls read_input_text.)"""
+    import pty
+
+    f = tmp_path / "r.csv"
+    f.write_text(SHORT)
+    assert cio.read_input_text(f) == SHORT
+    try:
+        master, slave = pty.openpty()
+    except OSError:
+        pytest.skip("no pseudo-terminals here")
+    name = os.ttyname(slave)
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        code = 3
+        try:
+            os.setsid()  # a new session, without a controlling terminal
+            try:
+                cio.read_input_text(name, what="trajectory")
+                code = 4
+            except cio.InputError as exc:
+                code = 0 if "it is a character device, not a regular file" in str(exc) else 5
+            if code == 0:
+                try:
+                    os.close(os.open("/dev/tty", os.O_RDONLY | os.O_NOCTTY))
+                    code = 1  # the terminal became the session's
+                except OSError:
+                    pass
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    os.close(slave)
+    os.close(master)
+    assert os.waitstatus_to_exitcode(status) == 0
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("1e3", 1000.0), (" 2 ", 2.0), ("+1", 1.0), ("\t-0.5\n", -0.5), ("1e-400", 0.0)],
+)
+def test_number_grammar_edge_cases_accepted(text, value):
+    assert cio.parse_number(text) == value
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("1e400", "'1e400' overflows to inf"),
+        (" -1E999 ", "'-1E999' overflows to -inf"),
+        ("nan", "non-finite value 'nan' (NaN/inf not allowed)"),
+        (" NaN ", "non-finite value 'NaN' (NaN/inf not allowed)"),
+        ("-inf", "non-finite value '-inf' (NaN/inf not allowed)"),
+        ("+Infinity", "non-finite value '+Infinity' (NaN/inf not allowed)"),
+        ("inf-", "not a number: 'inf-' (plain ASCII decimal, e.g. 1.5 or 2e-3)"),
+        ("1_000", "not a number: '1_000' (plain ASCII decimal, e.g. 1.5 or 2e-3)"),
+        ("0x10", "not a number: '0x10' (plain ASCII decimal, e.g. 1.5 or 2e-3)"),
+        ("١", "not a number: '١' (plain ASCII decimal, e.g. 1.5 or 2e-3)"),
+        ("", "not a number: '' (plain ASCII decimal, e.g. 1.5 or 2e-3)"),
+        ("x" * 41, f"not a number: '{'x' * 37}...' (plain ASCII decimal, e.g. 1.5 or 2e-3)"),
+    ],
+)
+def test_number_grammar_messages(text, message):
+    with pytest.raises(ValueError) as err:
+        cio.parse_number(text)
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [(None, "not a number: None"), (1.5, "not a number: 1.5"), (b"1", "not a number: b'1'")],
+)
+def test_a_number_that_is_not_text_is_refused_by_name(value, message):
+    with pytest.raises(ValueError) as err:
+        cio.parse_number(value)
+    assert str(err.value) == message
 
 
 def test_brackets_in_geojson_names_or_wkt_comments_do_not_hide_the_nesting(tmp_path):
