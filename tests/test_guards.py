@@ -12,6 +12,7 @@ window off by one (``test_verify_honest.py``), the EKF gate ×10 (``test_smc_ekf
 from __future__ import annotations
 
 import math
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -98,6 +99,35 @@ def test_plan_refuses_a_route_beyond_the_coordinate_limit(tmp_path, capsys):
         assert main([str(f)]) == code
         err = capsys.readouterr().err
         assert (code == 0) == (err == ""), err
+
+
+def test_the_coordinate_message_names_the_figure_and_the_resolution():
+    tail = "(coarser than 1e-09 m); shift the coordinates to a local origin"
+    with pytest.raises(SizeError) as err:
+        sizing.check_coordinates([1.0, -1e8])
+    assert str(err.value) == (
+        f"coordinate 1e+08 m is too large: beyond ±8388608 m a float resolves only 1.5e-08 m {tail}"
+    )
+    with pytest.raises(SizeError) as err:  # no finite figure: infinity, at the coarsest spacing
+        sizing.check_coordinates([math.inf, -math.inf], "waypoint B x")
+    assert str(err.value) == (
+        f"waypoint B x inf m is too large: beyond ±8388608 m a float resolves only 1.5e+284 m "
+        f"{tail}"
+    )
+    with warnings.catch_warnings():  # only NaN: refused, without numpy's All-NaN warning
+        warnings.simplefilter("error")
+        with pytest.raises(SizeError, match="too large"):
+            sizing.check_coordinates(np.full(3, math.nan))
+
+
+def test_integer_coordinates_are_measured_as_floats():
+    """|int64 min| overflows to itself (negative) in integers, and a Python int beyond
+    int64 makes an object array: both are compared as floats."""
+    sizing.check_coordinates(np.array([2**23, -(2**23)], dtype=np.int64))
+    with pytest.raises(SizeError, match=r"^coordinate 9\.22337e\+18 m is too large"):
+        sizing.check_coordinates(np.array([0, -(2**63)], dtype=np.int64))
+    with pytest.raises(SizeError, match=r"^coordinate 1\.18059e\+21 m is too large"):
+        sizing.check_coordinates([0, 2**70])
 
 
 # --------------------------------------------------------------------------- verdict
@@ -221,6 +251,43 @@ def test_nesting_is_refused_one_level_beyond_the_maximum():
     sizing.check_nesting("[" * 20 + "]" + "[" * (sizing.MAX_NESTING - 19), "map.wkt")  # 32
 
 
+def test_nesting_counts_what_the_parser_reads():
+    """GeoJSON: brackets inside strings are skipped (escapes honoured); WKT: comment lines
+    are skipped, quotes mean nothing. 32 levels pass, 33 are refused."""
+    closing = '"' + "]" * 40 + '"'
+
+    def geojson(prefix: str, levels: int) -> str:  # the outer object is one level
+        return "{" + prefix + '"c": ' + "[" * (levels - 1) + "]" * (levels - 1) + "}"
+
+    sizing.check_nesting(geojson(f'"name": {closing}, ', 32), "map.json")
+    for prefix in (
+        f'"name": {closing}, ',
+        '"name": "\\"' + "]" * 40 + '", ',  # an escaped quote does not end the string
+    ):
+        with pytest.raises(SizeError):
+            sizing.check_nesting(geojson(prefix, 33), "map.json")
+    with pytest.raises(SizeError):  # blanks before the opening brace: still GeoJSON
+        sizing.check_nesting(" \n\t" + geojson(f'"name": {closing}, ', 33), "map.json")
+    # An escaped backslash ends the escape: the quote after it closes the string, so the
+    # brackets that follow are outside it.
+    with pytest.raises(SizeError):
+        sizing.check_nesting('{"a": "\\\\", "b": ' + "[" * 32 + "]" * 32 + "}", "map.json")
+    sizing.check_nesting('{"a": "\\\\", "b": ' + "[" * 31 + "]" * 31 + "}", "map.json")
+    sizing.check_nesting('{"name": "' + "[" * 40 + '"}', "map.json")  # opening ones neither
+    # WKT
+    deep = "(" * 33
+    for comment in ("# " + ")" * 40, "   # " + ")" * 40, "#"):
+        with pytest.raises(SizeError):
+            sizing.check_nesting(f"{comment}\n{deep}", "map.wkt")
+        sizing.check_nesting(f"{comment}\n{deep[:-1]}", "map.wkt")
+    with pytest.raises(SizeError):  # a quote in WKT starts nothing
+        sizing.check_nesting('"' + deep, "map.wkt")
+    with pytest.raises(SizeError):  # levels carry over from one line to the next
+        sizing.check_nesting("(" * 20 + "\n" + "(" * 13, "map.wkt")
+    with pytest.raises(SizeError):  # '#' starts no comment in GeoJSON
+        sizing.check_nesting('{"a":\n# ' + "[" * 32, "map.json")
+
+
 def test_obstacle_vertices_are_refused_one_beyond_the_maximum():
     sizing.check_vertices(sizing.MAX_OBSTACLE_VERTICES, "map.wkt")
     with pytest.raises(SizeError, match=r"map\.wkt: 200001 obstacle vertices, more than"):
@@ -312,3 +379,20 @@ def test_trip_sizing_checks_both_steps_and_names_the_speed():
     assert "2e+06 samples at 0.01 s" in str(err.value) and "raise it to v_max=2 m/s" in str(
         err.value
     )
+
+
+def test_the_speed_the_trip_check_advises_is_enough_at_both_steps():
+    """Beyond the maximum at both steps, the finer one is reported: its speed satisfies
+    the coarser step too (reporting the coarser one advised a speed still refused)."""
+    with pytest.raises(SizeError) as err:  # 1000 km: 2e6 samples at 0.5 s, 1e8 at 10 ms
+        sizing.check_trip(1.0e6, 1.0, 0.5)
+    assert str(err.value) == (
+        "at v_max=1 m/s the 1e+06 m route lasts at least 1e+06 s, 1e+08 samples at 0.01 s, "
+        "more than the maximum 1000000; raise it to v_max=100 m/s or more, or shorten the route"
+    )
+    sizing.check_trip(1.0e6, 100.0, 0.5)  # the advice is enough
+    with pytest.raises(SizeError) as err:  # 200 km at 1 ms: 2e8 samples, 2e7 at 10 ms
+        sizing.check_trip(2.0e5, 1.0, 1e-3)
+    assert "2e+08 samples at 0.001 s" in str(err.value)
+    assert "raise it to v_max=200 m/s or more" in str(err.value)
+    sizing.check_trip(2.0e5, 200.0, 1e-3)
