@@ -768,3 +768,11 @@ def test_an_ignored_sighup_stays_ignored(capsys):
 
     assert run_main("demo", parser, terminated, []) == 130
     assert "demo: interrupted" in capsys.readouterr().err
+
+
+def test_a_path_with_a_nul_character_is_an_input_error():
+    """A path read from a campaign spec may hold a NUL: one line naming it, never the
+    ValueError of os.open."""
+    with pytest.raises(cio.InputError) as err:
+        cio.read_input_text("route\0.csv", what="route")
+    assert str(err.value) == "route\0.csv: cannot read route: the path contains a NUL character"

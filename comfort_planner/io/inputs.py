@@ -89,7 +89,8 @@ def read_input_text(
     ------
     InputError
         ``"<path>: cannot read <what>: <reason>"`` if it does not exist, is not a regular
-        file (FIFO, device, socket, folder), is larger than ``max_bytes`` or is not UTF-8.
+        file (FIFO, device, socket, folder), is larger than ``max_bytes``, is not UTF-8, or
+        its path contains a NUL character.
     """
     from comfort_planner.io.sizing import MAX_INPUT_BYTES
 
@@ -99,6 +100,8 @@ def read_input_text(
     def fail(reason: str) -> InputError:
         return InputError(f"{name}: cannot read {what}: {reason}")
 
+    if "\0" in name:  # os.open's ValueError "embedded null byte" is not an input error
+        raise fail("the path contains a NUL character")
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     try:
         fd = os.open(name, flags | getattr(os, "O_CLOEXEC", 0))
