@@ -10,15 +10,19 @@ check off explicitly; the drift itself is tested in ``test_smc_verdict_truthful.
 from __future__ import annotations
 
 import json
+import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from comfort_planner.cli.track import main
 from comfort_planner.comfort.iso2631 import overall_aw
+from comfort_planner.verification.footprint import Footprint
+from smc.metrics import footprint_lateral_excursion
 from smc.synthetic import route_reference
 from smc.track import TrackOptions, track_trajectory
-from smc.verdict import TrackThresholds
+from smc.verdict import FROM_PLAN, TrackThresholds, VerdictCheck, _segment_check, judge_run
 
 
 @pytest.fixture(scope="module")
@@ -150,3 +154,244 @@ def test_recovery_comfort_limits_from_the_cli(csv, tmp_path, capsys):
     assert np.max(np.abs(np.diff(tab["v_c"]))) <= 0.5 * 0.05 + 1e-9
     for bad in (["--yaw-rate-max", "0"], ["--a-max", "-1"]):
         assert main([str(csv), *bad]) == 2
+
+
+# ----------------------------------------------------------- judge_run on synthetic runs
+#
+# What :func:`smc.verdict.judge_run` reads of a run, built by hand: every check compared
+# whole (name, value, limit, ok, unit, detail, note), on run 1 of a batch of two whose
+# run 0 is different, on a clock that does not start at 0.
+
+_FP = Footprint(length_front_m=0.5, length_rear_m=0.2, half_width_m=0.3)
+_AW = "tracked a_w per segment"
+_FOOT = "true footprint lateral excursion"
+
+
+def _seg(name, a_w, judged=True, samples=10):
+    return SimpleNamespace(name=name, a_w=a_w, judged=judged, samples=samples)
+
+
+def _batch(settles: bool = True, ye_dominates: bool = False) -> SimpleNamespace:
+    """Two runs, 40 instants 0.125 s apart from t = 5 s. Run 0 is on the reference from
+    the start; run 1 starts 0.36 m off, enters the 5 cm band at instant 10 (1.25 s) and
+    then stays within 4 cm (|xe|) or 6 cm (|ye|); its true pose is 0.5 m off before that
+    instant (0.55 m at the first), within 3 cm after it, turned 0.1 rad at instant 30.
+    With ``settles=False`` run 1 stays 0.35 m off, its final error (0.3, 0.4) m."""
+    n = 40
+    t = 5.0 + 0.125 * np.arange(n)
+    xe, ye = np.zeros((2, n)), np.zeros((2, n))
+    ye_true, theta_true = np.zeros((2, n)), np.zeros((2, n))
+    if settles:
+        xe[1, :10], ye[1, :10] = 0.3, 0.2
+        xe[1, 10:] = 0.01
+        xe[1, 25] = -0.04  # the largest |xe| after settling: negative
+        ye[1, 20] = -0.06 if ye_dominates else 0.03
+    else:
+        xe[1] = 0.35
+        xe[1, -1] = 0.3
+        ye[1] = np.linspace(0.2, 0.3, n)
+        ye[1, -1] = 0.4  # the final error is hypot(0.3, 0.4) = 0.5, not the one before
+    ye_true[1, :10] = 0.5
+    ye_true[1, 0] = 0.55  # its very first instant the farthest
+    ye_true[1, 10:] = 0.01
+    ye_true[1, 30], theta_true[1, 30] = -0.03, 0.1
+    ye_true[0] = 0.2  # run 0's footprint is well outside: never the one judged
+    return SimpleNamespace(
+        t=t, xe=xe, ye=ye, xe_true=np.zeros((2, n)), ye_true=ye_true, theta_e_true=theta_true
+    )
+
+
+def _excursion(sim, start):
+    exc = footprint_lateral_excursion(
+        sim.xe_true[1, start:], sim.ye_true[1, start:], sim.theta_e_true[1, start:], _FP
+    )
+    return float(np.max(exc))
+
+
+def _judge(sim, th, segments=(), aw_max=0.3, k=1.4):
+    return judge_run(sim, segments, th, settle_threshold=0.05, aw_max=aw_max, k_factor=k, run=1)
+
+
+def test_judge_run_reports_every_check_whole_on_the_run_asked_for():
+    sim = _batch()
+    th = TrackThresholds(settle_time_s=2.0, error_after_settling_m=0.05,
+                         true_clearance_m=0.1, footprint=_FP)  # fmt: skip
+    segments = (_seg("A", 0.9, judged=False), _seg("B", 0.2), _seg("C", 0.25))
+    value = _excursion(sim, 10)
+    # the chair's own outline, turned: not the default footprint's figure, nor |ye_true|
+    assert value != pytest.approx(_excursion_default(sim, 10)) and value > 0.03
+    res = _judge(sim, th, segments)
+    assert res.checks == (
+        VerdictCheck("settling", 1.25, 2.0, True, "s",
+                     "settles at 1.25 s (error below 0.05 m), within 2 s",
+                     "controller's error (estimated pose)"),
+        VerdictCheck("error after settling", 0.04, 0.05, True, "m",
+                     "error after settling 0.0400 m within 0.05 m",
+                     "max |xe|, |ye| of the controller's error"),
+        VerdictCheck(_AW, 0.25, 0.3, True, "m/s²",
+                     "tracked a_w of segment C 0.250 m/s² (k = 1.4) within the bound 0.3 m/s²",
+                     "worst segment C; 2/3 segments judged (1 before settling: recovery, "
+                     "shown not judged); eq. 15 unweighted, k = 1.4"),
+        VerdictCheck(_FOOT, value, 0.1, True, "m",
+                     f"true footprint {value:.3f} m beside the reference footprint, "
+                     "within the clearance 0.1 m",
+                     "true pose, from the settling instant; max |ye_true| 0.030 m"),
+    )  # fmt: skip
+    assert res.ok and res.thresholds is th
+    # |ye| the larger after settling: the error is the larger of the two
+    ye_big = _judge(_batch(ye_dominates=True), th, segments)
+    assert ye_big.check("error after settling") == VerdictCheck(
+        "error after settling", 0.06, 0.05, False, "m",
+        "error after settling 0.0600 m above 0.05 m", "max |xe|, |ye| of the controller's error",
+    )  # fmt: skip
+
+
+def _excursion_default(sim, start):
+    exc = footprint_lateral_excursion(
+        sim.xe_true[1, start:], sim.ye_true[1, start:], sim.theta_e_true[1, start:]
+    )
+    return float(np.max(exc))
+
+
+def test_judge_run_failing_every_check_says_which_and_by_how_much():
+    sim = _batch()
+    value = _excursion(sim, 10)
+    th = TrackThresholds(settle_time_s=1.0, error_after_settling_m=0.03,
+                         true_clearance_m=0.01, footprint=_FP)  # fmt: skip
+    res = _judge(sim, th, (_seg("B", 0.2), _seg("C", 0.25)), aw_max=0.22, k=1.0)
+    assert res.checks == (
+        VerdictCheck("settling", 1.25, 1.0, False, "s",
+                     "settles at 1.25 s (error below 0.05 m), later than 1 s",
+                     "controller's error (estimated pose)"),
+        VerdictCheck("error after settling", 0.04, 0.03, False, "m",
+                     "error after settling 0.0400 m above 0.03 m",
+                     "max |xe|, |ye| of the controller's error"),
+        VerdictCheck(_AW, 0.25, 0.22, False, "m/s²",
+                     "tracked a_w of segment C 0.250 m/s² (k = 1) above the bound 0.22 m/s² "
+                     "(1 of 2 segments above)",
+                     "worst segment C; 2/2 segments judged; eq. 15 unweighted, k = 1"),
+        VerdictCheck(_FOOT, value, 0.01, False, "m",
+                     f"true footprint {value:.3f} m beside the reference footprint, "
+                     "beyond the clearance 0.01 m",
+                     "true pose, from the settling instant; max |ye_true| 0.030 m"),
+    )  # fmt: skip
+    assert not res.ok and len(res.reasons) == 4
+
+
+def test_judge_run_bounds_are_inclusive_and_checks_can_be_switched_off():
+    sim = _batch()
+    value = _excursion(sim, 10)
+    th = TrackThresholds(settle_time_s=1.25, error_after_settling_m=0.04,
+                         true_clearance_m=value, footprint=_FP)  # fmt: skip
+    res = _judge(sim, th, (_seg("B", 0.3),), aw_max=0.3)
+    assert res.ok and [c.ok for c in res.checks] == [True] * 4
+    off = _judge(sim, TrackThresholds(true_clearance_m=None), (_seg("B", 9.0),), aw_max=None)
+    assert [c.name for c in off.checks] == ["settling", "error after settling"]
+    assert off.ok
+
+
+def test_judge_run_of_a_run_that_never_settles():
+    """Run 1 never enters the band (run 0 of the batch does, at once): not settled, the
+    error after settling not judged, every segment shown as recovery, the footprint
+    judged over the whole run."""
+    sim = _batch(settles=False)
+    th = TrackThresholds(true_clearance_m=0.6, footprint=_FP)
+    value = _excursion(sim, 0)
+    assert value > 0.5  # from the first instant on: there is no settling instant
+    res = _judge(sim, th, (_seg("A", 0.9, judged=False), _seg("B", 0.8, judged=False)))
+    assert res.checks == (
+        VerdictCheck("settling", None, 15.0, False, "s",
+                     "never settles (final error 0.500 m, threshold 0.05 m)"),
+        VerdictCheck("error after settling", None, 0.065, True, "m",
+                     "not judged: the run never settles", "not judged"),
+        VerdictCheck(_AW, None, 0.3, True, "m/s²",
+                     "not judged: no segment begins after the settling instant",
+                     "0/2 segments judged (2 before settling: recovery, shown not judged)"),
+        VerdictCheck(_FOOT, value, 0.6, True, "m",
+                     f"true footprint {value:.3f} m beside the reference footprint, "
+                     "within the clearance 0.6 m",
+                     "true pose, from the settling instant; max |ye_true| 0.550 m"),
+    )  # fmt: skip
+    assert res.reasons == ("never settles (final error 0.500 m, threshold 0.05 m)",)
+    # run 0 of the same batch settles at its first instant
+    first = judge_run(sim, (), th, settle_threshold=0.05, aw_max=None, k_factor=1.4)
+    assert first.check("settling").value == 0.0 and first.check("settling").ok
+
+
+def test_segment_check_with_a_tolerance_counts_the_segments_above():
+    segs = (_seg("B", 0.2), _seg("C", 0.34), _seg("E", 0.5), _seg("Z", 0.1))
+    res = _segment_check(segs, 0.3, 0.1, 1.0)
+    bound = 0.3 * 1.1
+    assert res == VerdictCheck(
+        _AW, 0.5, bound, False, "m/s²",
+        "tracked a_w of segment E 0.500 m/s² (k = 1) above the bound 0.3 m/s² + 10 % = 0.330 "
+        "(2 of 4 segments above)",
+        "worst segment E; 4/4 segments judged; eq. 15 unweighted, k = 1; tolerance 10 % applied",
+    )  # fmt: skip
+    # exactly the bound with its tolerance passes; a segment without samples is not judged
+    # (counted with the ones shown, not judged)
+    at = _segment_check((_seg("B", bound), _seg("X", 9.0, samples=0)), 0.3, 0.1, 1.4)
+    assert at == VerdictCheck(
+        _AW, bound, bound, True, "m/s²",
+        "tracked a_w of segment B 0.330 m/s² (k = 1.4) within the bound 0.3 m/s² + 10 % = 0.330",
+        "worst segment B; 1/2 segments judged (1 before settling: recovery, shown not judged); "
+        "eq. 15 unweighted, k = 1.4; tolerance 10 % applied",
+    )  # fmt: skip
+    none = _segment_check((_seg("A", 0.9, judged=False),), 0.3, 0.1, 1.4)
+    assert none == VerdictCheck(
+        _AW, None, bound, True, "m/s²", "not judged: no segment begins after the settling instant",
+        "0/1 segments judged (1 before settling: recovery, shown not judged); "
+        "tolerance 10 % applied",
+    )  # fmt: skip
+    assert _segment_check((), 0.3, 0.0, 1.4).note == "0/0 segments judged"
+    one = _segment_check((_seg("B", 0.5, samples=1),), 0.3, 0.0, 1.4)  # one sample is judged
+    assert not one.ok and one.value == 0.5
+
+
+def test_segment_check_a_nan_a_w_never_passes():
+    res = _segment_check((_seg("B", 0.1), _seg("C", math.nan)), 0.3, 0.0, 1.4)
+    assert not res.ok and res.detail.endswith("(1 of 2 segments above)")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"settle_time_s": "15"}, "settle_time_s must be a positive number, got '15'"),
+        ({"settle_time_s": -1.0}, "settle_time_s must be a positive number, got -1.0"),
+        ({"settle_time_s": math.nan}, "settle_time_s must be a positive number, got nan"),
+        ({"error_after_settling_m": "x"}, "error_after_settling_m must be a positive number, "
+                                          "got 'x'"),
+        ({"error_after_settling_m": 0.0}, "error_after_settling_m must be a positive number, "
+                                          "got 0.0"),
+        ({"error_after_settling_m": math.inf}, "error_after_settling_m must be a positive "
+                                               "number, got inf"),
+        ({"aw_max": "0.3"}, "aw_max must be a positive number, None or FROM_PLAN, got '0.3'"),
+        ({"aw_max": math.inf}, "aw_max must be a positive number, None or FROM_PLAN, got inf"),
+        ({"aw_max": -0.3}, "aw_max must be a positive number, None or FROM_PLAN, got -0.3"),
+        ({"aw_tolerance": math.nan}, "aw_tolerance must be >= 0, got nan"),
+        ({"true_clearance_m": "0.1"}, "true_clearance_m must be a positive number or None, "
+                                      "got '0.1'"),
+        ({"true_clearance_m": 0.0}, "true_clearance_m must be a positive number or None, "
+                                    "got 0.0"),
+        ({"true_clearance_m": math.inf}, "true_clearance_m must be a positive number or None, "
+                                         "got inf"),
+        ({"true_clearance_m": math.nan}, "true_clearance_m must be a positive number or None, "
+                                         "got nan"),
+    ],
+)  # fmt: skip
+def test_thresholds_name_the_bad_value_exactly(kwargs, message):
+    with pytest.raises(ValueError) as err:
+        TrackThresholds(**kwargs)
+    assert str(err.value) == message
+
+
+def test_thresholds_accept_small_positive_values_and_the_sentinels():
+    th = TrackThresholds(settle_time_s=0.5, error_after_settling_m=0.5, aw_max=0.5,
+                         aw_tolerance=0.5, true_clearance_m=0.5)  # fmt: skip
+    assert (th.settle_time_s, th.error_after_settling_m, th.aw_max, th.aw_tolerance,
+            th.true_clearance_m) == (0.5, 0.5, 0.5, 0.5, 0.5)  # fmt: skip
+    assert TrackThresholds(settle_time_s=1, aw_max=1, true_clearance_m=1).aw_max == 1  # ints
+    assert TrackThresholds(aw_max=None, true_clearance_m=None).true_clearance_m is None
+    assert (
+        TrackThresholds().aw_max is FROM_PLAN and TrackThresholds(aw_tolerance=0).aw_tolerance == 0
+    )
