@@ -511,9 +511,9 @@ def _pair(name: str, value) -> tuple[float, float]:
         if isinstance(part, bool) or not isinstance(part, numbers.Real):
             raise TypeError(f"{name} {what} must be a real number, got {type(part).__name__}")
         if not math.isfinite(part):
-            raise ValueError(f"{name} {what} must be finite, got {part!r}")
+            raise ValueError(f"{name} {what} must be finite, got {float(part)!r}")
     if v < 0.0:
-        raise ValueError(f"{name} speed must be >= 0 (forward only), got {v!r}")
+        raise ValueError(f"{name} speed must be >= 0 (forward only), got {float(v)!r}")
     return float(v), float(a)
 
 
@@ -552,7 +552,8 @@ def direction_checks(t, x, y, theta, direction=None, v_eps: float = _V_EPS):
     * the speed against the declared direction, max(−d·c·u, 0)/Δt with u the unit
       heading at the mean of the two θ (m/s): a chord that moves backwards on a forward
       leg (or forwards on a reverse one);
-    * for a chord moving the declared way, how far the chord's direction (+π in reverse)
+    * for a chord moving the declared way (or exactly sideways: a chair cannot slide, so
+      that chord is judged too), how far the chord's direction (+π in reverse)
       lies outside the headings θ_i … θ_{i+1} (rad): between two samples the path has a
       tangent parallel to the chord (the mean-value theorem), and the chair's heading is
       that tangent (+π in reverse), so the chord's direction lies within the headings it
@@ -711,7 +712,9 @@ def verify_samples(
     back = np.flatnonzero(~(step > 0.0))
     if back.size:
         i = int(back[0]) + 1
-        raise SampleError(f"t must increase strictly: t[{i}] = {t[i]!r} after {t[i - 1]!r}")
+        raise SampleError(
+            f"t must increase strictly: t[{i}] = {float(t[i])!r} after {float(t[i - 1])!r}"
+        )
     if segment_names is not None:
         if isinstance(segment_names, str):
             raise TypeError("segment_names must be a sequence of names, not one str")
@@ -981,7 +984,7 @@ def _direction_arrays(t, x, y, theta, d, moving):
     off = np.angle(np.exp(1j * (heading - a)))
     lo, hi = np.minimum(b - a, 0.0), np.maximum(b - a, 0.0)
     outside = np.maximum(np.maximum(lo - off, off - hi), 0.0)
-    offset = np.where(judged & (along > 0.0), outside, 0.0)
+    offset = np.where(judged & (along >= 0.0), outside, 0.0)  # sideways (along 0): judged
     return against, offset, judged
 
 
