@@ -86,7 +86,146 @@ PROMISES: dict[str, tuple[str, ...]] = {
 
 #: Mutants that change nothing a caller can observe, with the reason (left out of the
 #: score). Filled from the surviving mutants of a full run, each read by hand.
-EQUIVALENT: dict[str, str] = {}
+EQUIVALENT: dict[str, str] = {
+    "smc.verdict.x_judge_run__mutmut_147": (
+        "start = first when first is None: a[run, None:] is a[run, 0:], the same samples"
+    ),
+    "smc.verdict.x_judge_run__mutmut_152": (
+        "xe_true -> None: footprint_lateral_excursion never reads xe (along-track)"
+    ),
+    "comfort_planner.verification.checks.x__real_array__mutmut_31": (
+        'dtype kinds "XXiufXX": no dtype has kind "X", the same kinds pass'
+    ),
+    "comfort_planner.verification.checks.x__real_array__mutmut_42": (
+        "astype(None) is astype(float64)"
+    ),
+    "comfort_planner.verification.checks.x__segment_labels__mutmut_14": (
+        'dtype kinds "XXiufXX": no dtype has kind "X", the same kinds pass'
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_12": (
+        'searchsorted side defaults to "left"'
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_24": (
+        "forward: j > i already (t increases, gap > 0), max(j, i - 1) = max(j, i + 1) = j"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_49": (
+        "backward: j < i already (t increases, gap > 0), min(j, i + 1) = min(j, i - 1) = j"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_57": (
+        "forward(n - 1) is n - 1, the else branch"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_59": (
+        "forward(n - 1) is n - 1, the else branch"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_60": (
+        "forward(n - 1) is n - 1, the else branch (a1 <= n - 1 always)"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_61": (
+        "at a1 = n - 2, forward(a1) is n - 1 too"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_63": (
+        "a1 = n - 1: a2 = n - 2 or n - 1 both give a2 <= a1, the (1, 2) fallback"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_74": (
+        "backward(0) is 0, the else branch"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_76": (
+        "backward(0) is 0, the else branch"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_77": (
+        "at b1 = 1, backward(1) is 0 too"
+    ),
+    "comfort_planner.verification.checks.x__end_windows__mutmut_78": (
+        "b1 = 0: b0 = 1 or 0 both give b0 >= b1, the (n - 2, n - 3) fallback"
+    ),
+    "comfort_planner.verification.checks.x_verify_samples__mutmut_96": (
+        "direction None: ones as float instead of int, every comparison and product the same"
+    ),
+    "comfort_planner.verification.checks.x_verify_samples__mutmut_98": (
+        "direction None: ones as float instead of int, every comparison and product the same"
+    ),
+    "comfort_planner.verification.checks.x_verify_samples__mutmut_154": (
+        "with segment_names, _segment_labels made the last label len(names) - 1"
+    ),
+    "comfort_planner.verification.checks.x__boundary_checks__mutmut_36": (
+        "i1 never equals i0 (_end_windows: i1 >= i0 + 1 at the start, <= i0 - 1 at the end)"
+    ),
+    "comfort_planner.verification.checks.x__interior_checks__mutmut_22": (
+        "np.isin(labels, []) is all False, the zeros of the else branch"
+    ),
+    "comfort_planner.verification.checks.xǁ_Bookǁadd__mutmut_6": (
+        "every caller passes float values; minus the float noise they are float anyway"
+    ),
+    "comfort_planner.verification.checks.xǁ_Bookǁadd__mutmut_8": (
+        "every caller passes float values; minus the float noise they are float anyway"
+    ),
+    "comfort_planner.verification.checks.xǁ_Bookǁadd__mutmut_15": (
+        "an int atol gives the same differences and float(atol[i])"
+    ),
+    "comfort_planner.verification.checks.xǁ_Bookǁadd__mutmut_17": (
+        "an int atol gives the same differences and float(atol[i])"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_35": (
+        "no chord judged: zeros of length 1 or 2, float or int: the same check at sample 0"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_37": (
+        "no chord judged: zeros of length 1 or 2, float or int: the same check at sample 0"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_39": (
+        "no chord judged: zeros of length 1 or 2, float or int: the same check at sample 0"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_40": (
+        "no chord judged: zeros of length 1 or 2, float or int: the same check at sample 0"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_45": (
+        "no chord judged: where=None places the value at index 0, as where=[0] does"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_50": (
+        "no chord judged: where=None places the value at index 0, as where=[0] does"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_57": (
+        "no chord judged: where=None places the value at index 0, as where=[0] does"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_62": (
+        "no chord judged: where=None places the value at index 0, as where=[0] does"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_49": (
+        "no chord judged: value 0 <= limit holds whatever the atol (not in the Check)"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_52": (
+        "no chord judged: value 0 <= limit holds whatever the atol (not in the Check)"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_61": (
+        "no chord judged: value 0 <= limit holds whatever the atol (not in the Check)"
+    ),
+    "comfort_planner.verification.checks.x__heading_check__mutmut_63": (
+        "no chord judged: value 0 <= limit holds whatever the atol (not in the Check)"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_34": (
+        "the value appended after the pieces is in no [first, last) window ([::2])"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_41": (
+        "zip of four lists of the same length: strict changes nothing"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_46": (
+        "zip of four lists of the same length: strict changes nothing"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_47": (
+        "zip of four lists of the same length: strict changes nothing"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_65": (
+        "masks beyond 2^len(sides) repeat the same subsets (only bits below len(sides) are read)"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_90": (
+        "best is never inf: >= 4 samples, so every segment has a window of positive duration"
+    ),
+    "comfort_planner.verification.checks.x__segment_aw__mutmut_99": (
+        "best is never inf: >= 4 samples, so every segment has a window of positive duration"
+    ),
+    "comfort_planner.verification.checks.x_verify__mutmut_116": (
+        "_verify(..., None) is _verify(...): its limits default is None"
+    ),
+}
 
 
 def _patterns(names: list[str]) -> list[str]:
