@@ -222,9 +222,6 @@ EQUIVALENT: dict[str, str] = {
     "comfort_planner.verification.checks.x__segment_aw__mutmut_99": (
         "best is never inf: >= 4 samples, so every segment has a window of positive duration"
     ),
-    "comfort_planner.verification.checks.x_verify__mutmut_116": (
-        "_verify(..., None) is _verify(...): its limits default is None"
-    ),
 }
 
 
