@@ -95,6 +95,9 @@ _ALLOWANCE = (
     "asks for {} than the allowance left: a file within the cap is still read whole, one "
     "beyond it refused at the same read with the same message"
 )
+#: Keyed by mutmut's numbering, which follows the order of the mutations in a function:
+#: a change to a listed function renumbers its mutants, so re-read these (``mutmut show``)
+#: after one (the ``read_input_text`` keys moved by 6 with its NUL check).
 EQUIVALENT: dict[str, str] = {
     f"{_SZ}check_coordinates__mutmut_21": 'float("INF") is float("inf") (case-insensitive)',
     f"{_SZ}check_coordinates__mutmut_29": "1e+300 is the same literal as 1e300",
@@ -108,16 +111,15 @@ EQUIVALENT: dict[str, str] = {
     "comfort_planner.io.inputs.x_parse_number__mutmut_15": (
         'lstrip("XX+-XX") strips "X" too, which s.lower() never contains'
     ),
-    f"{_RD}38": _CLOEXEC,
-    f"{_RD}44": _CLOEXEC,
-    f"{_RD}45": _CLOEXEC,
-    f"{_RD}49": _STRERROR.format("open"),
-    f"{_RD}88": _STRERROR.format("fstat and os.read"),
-    f"{_RD}71": "reads of 2 MiB instead of 1 MiB: the same bytes; the cap is on the total",
-    f"{_RD}72": "reads of 2 MiB instead of 1 MiB: the same bytes; the cap is on the total",
-    f"{_RD}73": _ALLOWANCE.format("more (up to 1 MiB)"),
-    f"{_RD}75": _ALLOWANCE.format("one byte more"),
-    f"{_RD}95": '"UTF-8-SIG" is the codec "utf-8-sig" (codec names are case-insensitive)',
+    f"{_RD}50": _CLOEXEC,
+    f"{_RD}51": _CLOEXEC,
+    f"{_RD}55": _STRERROR.format("open"),
+    f"{_RD}94": _STRERROR.format("fstat and os.read"),
+    f"{_RD}77": "reads of 2 MiB instead of 1 MiB: the same bytes; the cap is on the total",
+    f"{_RD}78": "reads of 2 MiB instead of 1 MiB: the same bytes; the cap is on the total",
+    f"{_RD}79": _ALLOWANCE.format("more (up to 1 MiB)"),
+    f"{_RD}81": _ALLOWANCE.format("one byte more"),
+    f"{_RD}101": '"UTF-8-SIG" is the codec "utf-8-sig" (codec names are case-insensitive)',
     "comfort_planner.app.campaign.run.x__resume__mutmut_3": (
         "read_results(out) when out is not a folder: out/parts globs to nothing, so [] as "
         "before (pyarrow, imported there, is a hard dependency)"

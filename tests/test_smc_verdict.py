@@ -395,3 +395,52 @@ def test_thresholds_accept_small_positive_values_and_the_sentinels():
     assert (
         TrackThresholds().aw_max is FROM_PLAN and TrackThresholds(aw_tolerance=0).aw_tolerance == 0
     )
+
+
+def test_judge_run_carries_the_navigation_status_and_its_check():
+    """A monitored run that was lost fails "navigation not lost" (one more reason); the
+    verdict carries the status; an unmonitored run has no such check."""
+    from smc.integrity import NavState
+    from smc.verdict import NavigationStatus
+
+    sim = _batch()
+    th = TrackThresholds(settle_time_s=2.0, error_after_settling_m=0.05,
+                         true_clearance_m=0.1, footprint=_FP)  # fmt: skip
+    lost = NavigationStatus(
+        monitored=True, worst=NavState.LOST, final=NavState.LOST, degraded_at_s=3.0,
+        reason="marker M2 not detected", lost_at_s=4.5, lost_reason="3 markers not detected",
+    )  # fmt: skip
+    res = judge_run(sim, (), th, settle_threshold=0.05, aw_max=0.3, k_factor=1.4, run=1,
+                    navigation=lost)  # fmt: skip
+    assert res.navigation is lost and not res.ok and not res.clean
+    assert res.checks[-1] == lost.check() and res.checks[-1].value == 4.5
+    assert res.reasons == ("navigation lost at 4.50 s: 3 markers not detected",)
+    plain = _judge(sim, th)
+    assert plain.navigation == NavigationStatus() and plain.ok
+    assert [c.name for c in plain.checks] == [c.name for c in res.checks[:-1]]
+
+
+def test_track_result_verdict_judges_its_own_navigation():
+    """TrackResult.verdict passes the run's navigation status (from the EKF's integrity
+    summary) to the verdict."""
+    from smc.track import TrackResult
+    from smc.verdict import NavigationStatus
+
+    sim = _batch()
+    fake = SimpleNamespace(
+        options=SimpleNamespace(
+            thresholds=TrackThresholds(settle_time_s=2.0, error_after_settling_m=0.05,
+                                       true_clearance_m=0.1, footprint=_FP),
+            settle_threshold=0.05, a_max=FROM_PLAN, k_factor=FROM_PLAN,
+            smtt_gains=SimpleNamespace(accel_limit=1.0),
+        ),
+        reference=SimpleNamespace(plan=None), simulation=sim, segments=(), k_factor=1.4,
+        run=1,
+    )  # fmt: skip
+    summary = {"worst": "lost", "state": "lost", "degraded_at_s": 3.0,
+               "first_reason": "why", "events": [{"state": "lost", "t_s": 4.5,
+                                                  "reason": "lost it"}]}  # fmt: skip
+    fake.navigation_status = lambda: NavigationStatus.from_summary(summary)
+    res = TrackResult.verdict(fake)
+    assert res.navigation.lost_at_s == 4.5 and not res.ok
+    assert "navigation lost at 4.50 s: lost it" in res.reasons
