@@ -111,6 +111,7 @@ EQUIVALENT: dict[str, str] = {
     "comfort_planner.io.inputs.x_parse_number__mutmut_15": (
         'lstrip("XX+-XX") strips "X" too, which s.lower() never contains'
     ),
+    f"{_RD}44": _CLOEXEC,  # getattr(None, "O_CLOEXEC", 0) is 0: the flag left out
     f"{_RD}50": _CLOEXEC,
     f"{_RD}51": _CLOEXEC,
     f"{_RD}55": _STRERROR.format("open"),
