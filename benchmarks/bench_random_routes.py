@@ -38,25 +38,11 @@ from comfort_planner.cli.verify import main as verify_main
 from comfort_planner.limits import Limits
 from comfort_planner.trajectory.csv_io import read_trajectory_csv
 from comfort_planner.verification.checks import verify_samples
-from waypoints.generate import HOSTILE_FAMILIES, hostile_family_csv
+from waypoints.generate import HOSTILE_FAMILIES, hostile_family_csv, hostile_limits
 
 FAMILIES = tuple(HOSTILE_FAMILIES)
 MEANING = {0: "planned", 2: "refused input/path", 3: "planner failed", 4: "collision",
            5: "outside limits"}  # fmt: skip
-
-
-def hostile_limits(seed: int) -> Limits:
-    """Default limits for even seeds, random ones for odd seeds."""
-    if seed % 2 == 0:
-        return Limits()
-    rng = np.random.default_rng(10**6 + seed)
-    return Limits(
-        aw_max=float(rng.uniform(0.1, 0.6)),
-        v_max=float(rng.uniform(0.3, 1.9)),
-        a_max=float(rng.uniform(0.3, 1.5)),
-        jerk_max=float(rng.uniform(0.1, 1.5)),
-        k_factor=float(rng.choice([1.0, 1.4])),
-    )
 
 
 def _limit_args(lim: Limits) -> list[str]:

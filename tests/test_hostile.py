@@ -15,7 +15,6 @@ import contextlib
 import io
 import warnings
 
-import numpy as np
 import pytest
 from _hostile import CSV_FAMILIES, EXPECT, hostile_trajectory_csv
 from _planned import bundled_plan
@@ -25,21 +24,7 @@ from comfort_planner.cli.verify import main as verify_main
 from comfort_planner.limits import Limits
 from comfort_planner.trajectory.csv_io import read_trajectory_csv
 from comfort_planner.verification.checks import verify_samples
-from waypoints.generate import HOSTILE_FAMILIES, hostile_family_csv
-
-
-def hostile_limits(seed: int) -> Limits:
-    """Default limits for even seeds, random ones for odd seeds (as the benchmark)."""
-    if seed % 2 == 0:
-        return Limits()
-    rng = np.random.default_rng(10**6 + seed)
-    return Limits(
-        aw_max=float(rng.uniform(0.1, 0.6)),
-        v_max=float(rng.uniform(0.3, 1.9)),
-        a_max=float(rng.uniform(0.3, 1.5)),
-        jerk_max=float(rng.uniform(0.1, 1.5)),
-        k_factor=float(rng.choice([1.0, 1.4])),
-    )
+from waypoints.generate import HOSTILE_FAMILIES, hostile_family_csv, hostile_limits
 
 
 def _cli(main, argv):

@@ -19,9 +19,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from comfort_planner.limits import Limits
 from waypoints.route import Route
 
-__all__ = ["random_route", "hostile_route", "hostile_family_csv", "HOSTILE_FAMILIES"]
+__all__ = [
+    "random_route",
+    "hostile_route",
+    "hostile_family_csv",
+    "hostile_limits",
+    "HOSTILE_FAMILIES",
+]
 
 
 def random_route(n_waypoints: int, seed: int | np.random.Generator = 0) -> Route:
@@ -225,3 +232,25 @@ def _family(family: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
     pick = rng.integers(0, 4, n)
     theta = np.choose(pick, [np.pi, -np.pi, np.pi - 1e-12, -np.pi + 1e-12])
     return np.column_stack([x, y]), theta
+
+
+def hostile_limits(seed: int) -> Limits:
+    """The limits a hostile route of ``seed`` is planned with (tests and benchmark alike):
+    the defaults for even seeds, random ones for odd seeds (a_w 0.1–0.6 m/s², v 0.3–1.9 m/s,
+    a 0.3–1.5 m/s², jerk 0.1–1.5 m/s³, k 1.0 or 1.4).
+
+    Parameters
+    ----------
+    seed : int
+        The route's seed.
+    """
+    if seed % 2 == 0:
+        return Limits()
+    rng = np.random.default_rng(10**6 + seed)
+    return Limits(
+        aw_max=float(rng.uniform(0.1, 0.6)),
+        v_max=float(rng.uniform(0.3, 1.9)),
+        a_max=float(rng.uniform(0.3, 1.5)),
+        jerk_max=float(rng.uniform(0.1, 1.5)),
+        k_factor=float(rng.choice([1.0, 1.4])),
+    )
