@@ -1473,6 +1473,16 @@ class MarkerEKF:
         score = np.where(ok, glr, -np.inf)
         return ok, bst, d21, nub, dx, score, z, P_new
 
+    def _joseph_update(self, Hb, Sb, nut, Rb):
+        """The state and covariance after one detection (innovation ``nut``, its Jacobian
+        ``Hb``, covariance ``Sb`` and noise ``Rb``) for every filter, in Joseph form,
+        from the present state; nothing is assigned."""
+        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
+        x_new = self._x + (K @ nut[..., None])[..., 0]
+        ikh = np.eye(self._n) - K @ Hb
+        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
+        return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+
     def _replay_from_snapshot(self, cand: np.ndarray):
         """Put the filters of ``cand`` back to the snapshot taken before the last fix and
         propagate them over the travels since (the fix left out); the others keep their
@@ -1521,11 +1531,7 @@ class MarkerEKF:
             return ok, None, None, None, None, T
         prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
         Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
-        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
-        x_new = self._x + (K @ nut[..., None])[..., 0]
-        ikh = np.eye(self._n) - K @ Hb
-        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
-        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        x_new, P_new = self._joseph_update(Hb, Sb, nut, Rb)
         self._x = np.where(ok[:, None], x_new, save[0])
         self._P = np.where(ok[:, None, None], P_new, save[1])
         self._Q = np.where(ok[:, None, None], 0.0, save[2])
@@ -1605,11 +1611,7 @@ class MarkerEKF:
         ok &= d2t < self._snap_d2 - margin
         prior = (self._x.copy(), self._P.copy(), self._Q.copy(), self._ds, self._dth)
         Hb, Sb, nut, Rb = H[rows, bst], S[rows, bst], nu[rows, bst], R[rows, bst]
-        K = np.swapaxes(np.linalg.solve(Sb, Hb @ self._P), 1, 2)
-        x_new = self._x + (K @ nut[..., None])[..., 0]
-        ikh = np.eye(self._n) - K @ Hb
-        P_new = ikh @ self._P @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
-        P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+        x_new, P_new = self._joseph_update(Hb, Sb, nut, Rb)
         x_new = np.where(amb[:, None], self._x, x_new)
         P_new = np.where(amb[:, None, None], self._P, P_new)
         Q_new = np.where(amb[:, None, None], self._Q, 0.0)
