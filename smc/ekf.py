@@ -644,7 +644,8 @@ class MarkerEKF:
         self._nav = np.zeros(b, dtype=int)
         self._worst = np.zeros(b, dtype=int)
         self._good = np.zeros(b, dtype=int)
-        self._misses = np.zeros(b, dtype=int)
+        self._misses = np.zeros(b, dtype=int)  # expected markers without a fix, in a row
+        self._doubt = np.zeros(b, dtype=int)  # ... without a consistent fix, in a row
         self._excluded = np.zeros((b, m), dtype=bool)
         self._exp_t = np.full((b, m), np.nan)
         self._near_t = np.full((b, m), -np.inf)  # last rejected detection near a map marker
@@ -1213,7 +1214,19 @@ class MarkerEKF:
                 hist.clear()
         if repaired or d2 > ip.consistent_level:
             self._good[b] = 0
+            self._doubt[b] += 1  # a fix, but not one that vouches for the estimate
+            if self._doubt[b] >= ip.degraded_misses:
+                self._note(
+                    b,
+                    NavState.DEGRADED,
+                    "no-consistent-fix",
+                    f"{self._doubt[b]} expected markers in a row without a consistent fix "
+                    f"(this one " + ("repaired" if repaired else
+                                     f"d² {d2:.1f} > {ip.consistent_level:.1f}") + ")",
+                    marker,
+                )  # fmt: skip
             return
+        self._doubt[b] = 0
         self._lam_acc[b], self._lam_marker[b] = 0.0, -1
         self._good[b] += 1
         if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
@@ -1239,9 +1252,10 @@ class MarkerEKF:
             late = t - self._exp_t > self.params.missed_after
         for b, m in zip(*np.nonzero(late), strict=True):
             self._misses[b] += 1
-            k = int(self._misses[b])
+            self._doubt[b] += 1
+            k, doubt = int(self._misses[b]), int(self._doubt[b])
             level = (NavState.LOST if k >= ip.lost_misses else
-                     NavState.DEGRADED if k >= ip.degraded_misses else NavState.OK)  # fmt: skip
+                     NavState.DEGRADED if doubt >= ip.degraded_misses else NavState.OK)  # fmt: skip
             was = NavState(int(self._nav[b]))
             if was >= NavState.DEGRADED:  # already in doubt and now without a fix: lost
                 level = NavState.LOST
@@ -1263,7 +1277,9 @@ class MarkerEKF:
                 level,
                 "marker-not-detected",
                 f"marker {self.markers[m].name} passed under the bar without a fix "
-                f"({k} in a row" + (", while degraded)" if was else ")"),
+                f"({k} in a row"
+                + (f", {doubt} without a consistent fix" if doubt > k else "")
+                + (", while degraded)" if was else ")"),
                 int(m),
             )
         self._exp_t = np.where(late, np.nan, self._exp_t)

@@ -19,8 +19,10 @@ never on the simulated truth:
   the state replayed without it shows the last fix's marker displaced; it is ignored
   from then on.
 * **Expected markers**: a map marker passed without a fix; seen within 0.5 m and refused,
-  the map or the estimate is wrong (degraded at once), not seen, degraded at 2 in a row
-  and lost at 3, lost at once when already degraded.
+  the map or the estimate is wrong (degraded at once), not seen, lost at 3 in a row and
+  at once when already degraded. Degraded at 2 markers in a row without a *consistent*
+  fix: a fix accepted with d² above ``consistent_level`` moves the estimate without
+  vouching for it, so it counts in that row instead of ending it.
 * **Windowed NIS** over the last fixes.
 
 Every decision is an :class:`IntegrityEvent`; the chair's :class:`NavState` is OK,
@@ -128,7 +130,10 @@ class IntegrityParameters:
     recover_fixes : int
         Consecutive consistent fixes that end a degradation (2).
     degraded_misses : int
-        Consecutive expected markers without a fix that degrade (2).
+        Consecutive expected markers without a consistent fix that degrade (2): a marker
+        passed unseen counts, and so does one whose fix was accepted with d² above
+        :attr:`consistent_level` (or repaired) — a fix that moves the estimate without
+        vouching for it. Only a consistent fix ends the count.
     lost_misses : int
         Consecutive expected markers without a fix that mean lost (3). A chair already
         degraded is lost at the next one.
@@ -255,7 +260,8 @@ class IntegrityEvent:
         The chair's state after the decision.
     code : str
         What happened: ``gyro-fault``, ``marker-excluded``, ``marker-inconsistent``,
-        ``marker-not-detected``, ``nis``, ``recovered``, ``rate-alarm``, ``uncertain``.
+        ``marker-not-detected``, ``nis``, ``no-consistent-fix``, ``recovered``,
+        ``rate-alarm``, ``uncertain``.
     reason : str
         One line saying why, with the statistic and its threshold.
     marker : int

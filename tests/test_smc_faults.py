@@ -37,7 +37,8 @@ from smc.faults import (
     with_faults,
 )
 from smc.gyro import YawGyro, YawGyroSensor
-from smc.msr import FALSE_MARKER
+from smc.integrity import NavState
+from smc.msr import FALSE_MARKER, place_markers
 from smc.navigation import NavigationMode, with_navigation
 from smc.plant import PlantParameters, WheelchairPlant
 from smc.reference import Reference
@@ -295,6 +296,38 @@ def test_a_bias_step_needs_the_monitor(routes):
     _, on = _run(routes, "path1", case)
     assert all(o.detected for o in on)
     assert all(o.reported_s >= o.onset_s for o in on)
+
+
+@pytest.fixture(scope="module")
+def random4():
+    """The benchmark's ``random 4`` route (bench_ekf.py ``_fault_routes``)."""
+    from waypoints.generate import random_route
+
+    traj = comfort_planner.plan(random_route(3 + 4 % 6, 4))
+    lateral = float(np.random.default_rng(4).uniform(-0.1, 0.1))
+    return Reference.from_trajectory(traj, dt=0.01), place_markers(traj.path, 5.0, lateral=lateral)
+
+
+def test_a_fix_that_does_not_vouch_keeps_the_count_of_markers_without_one(random4):
+    """random 4, gyro bias step + M3 missing, run 2 of the benchmark: M3 passes unseen, M4's
+    fix is accepted with d² 10.3 (above χ²₂(0.99) = 9.21, below the gate), then the drift
+    takes the chair past M5 unseen and 0.57 m off. An accepted fix used to end the count
+    of markers without a fix, so the run ended with the navigation ok; a fix that does not
+    vouch for the estimate now keeps it: degraded at M4, lost at M5."""
+    ref, markers = random4
+    case = next(c for c in fault_set(ref, markers) if c.name == "bias + marker missing")
+    run = track_batch(ref, with_faults(_options(markers), case.faults), 3)[2]
+    outcome = assess_run(run, case)
+    assert outcome.max_error_m > 0.5  # the run the rule is for
+    assert outcome.detected and outcome.markers_to_report == 1
+    events = [e for e in run.estimator.integrity_events if e.run == 2]
+    first = next(e for e in events if e.state is not NavState.OK)
+    assert first.code == "no-consistent-fix"
+    log = run.estimator.log
+    fix = (log.run == 2) & log.accepted & (np.abs(log.t - first.t) < 1e-9)
+    consistent = run.estimator.params.integrity.consistent_level
+    assert fix.sum() == 1 and consistent < float(log.d2[fix][0]) < 13.82  # accepted, not consistent
+    assert outcome.worst_state == "lost"  # M5 unseen while degraded
 
 
 def test_assess_run_recomputes_from_the_truth(routes):
