@@ -145,6 +145,21 @@ def test_unavailable_linear_solver_is_a_clear_error(al_path):
         CasadiTiming(linear_solver="nonsense")
 
 
+def test_a_linear_solver_that_crashes_its_probe_reads_as_unavailable(monkeypatch):
+    """Loading ma97 in CasADi 3.8.2's IPOPT is a segmentation fault: probed in this
+    process it took the caller down (exit 139). The probe runs in a child process."""
+    from comfort_planner.timing import casadi as ct
+
+    assert ct._linear_solver_available("mumps") is True
+    assert ct._linear_solver_available("ma97") in (True, False)  # and we are still here
+    ct._linear_solver_available.cache_clear()
+    monkeypatch.setattr(ct, "_PROBE", "import os; os.abort()")  # a crash, whatever solver
+    try:
+        assert ct._linear_solver_available("mumps") is False
+    finally:
+        ct._linear_solver_available.cache_clear()
+
+
 # ----------------------------------------------------------------- κ' spike near a waypoint
 
 

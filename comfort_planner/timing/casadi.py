@@ -197,24 +197,52 @@ def _dips_towards_rest(state: PathState, sign: float, limits: Limits) -> bool:
     return state.v - state.a**2 / (2.0 * limits.jerk_max) < DIP_GRADING_SPEED
 
 
+#: The probe of :func:`_linear_solver_available`, run in a child process: loading some
+#: HSL solvers crashes the process (``ma97`` in CasADi 3.8.2's IPOPT: a segmentation
+#: fault, exit 139), and a crash must not take the caller with it.
+_PROBE = """
+import json
+import sys
+import casadi as ca
+x = ca.SX.sym("x")
+opts = json.loads(sys.argv[1])
+solver = ca.nlpsol("probe", "ipopt", {"x": x, "f": (x - 1) ** 2}, opts)
+try:
+    solver(x0=0.0)
+except RuntimeError:
+    sys.exit(3)
+print(solver.stats().get("return_status"))
+"""
+
+#: Longest the probe may take, s (it needs about 0.3 s: casadi's import and one solve).
+PROBE_TIMEOUT_S = 60.0
+
+
 @cache
 def _linear_solver_available(name: str) -> bool:
-    """Whether this IPOPT build can load the linear solver ``name`` (a 1-variable probe)."""
-    import casadi as ca
+    """Whether this IPOPT build can load the linear solver ``name``: a 1-variable probe
+    in a child process (:data:`_PROBE`), so a solver library that crashes on loading
+    reads as unavailable. Cached per name for the process."""
+    import json
+    import os
+    import subprocess
+    import sys
 
-    _one_thread_for_the_kkt_solves()
-    x = ca.SX.sym("x")
-    solver = ca.nlpsol(
-        "probe",
-        "ipopt",
-        {"x": x, "f": (x - 1) ** 2},
-        {**_ipopt_options(5, 1e-8, name), "ipopt.print_level": 0},
-    )
+    _one_thread_for_the_kkt_solves()  # the child inherits the environment
+    opts = {**_ipopt_options(5, 1e-8, name), "ipopt.print_level": 0}
     try:
-        solver(x0=0.0)
-    except RuntimeError:
+        done = subprocess.run(
+            [sys.executable, "-c", _PROBE, json.dumps(opts)],
+            capture_output=True,
+            text=True,
+            timeout=PROBE_TIMEOUT_S,
+            env=os.environ.copy(),
+            check=False,
+        )
+    except (OSError, subprocess.TimeoutExpired):
         return False
-    return str(solver.stats().get("return_status")) in _OK_STATUS
+    status = done.stdout.strip().splitlines()[-1:] if done.returncode == 0 else []
+    return bool(status) and status[0] in _OK_STATUS
 
 
 # --------------------------------------------------------------------------- method
