@@ -646,6 +646,7 @@ class MarkerEKF:
         self._good = np.zeros(b, dtype=int)
         self._misses = np.zeros(b, dtype=int)  # expected markers without a fix, in a row
         self._doubt = np.zeros(b, dtype=int)  # ... without a consistent fix, in a row
+        self._degraded_by_misses = np.zeros(b, dtype=bool)  # degraded by misses alone
         self._excluded = np.zeros((b, m), dtype=bool)
         self._exp_t = np.full((b, m), np.nan)
         self._near_t = np.full((b, m), -np.inf)  # last rejected detection near a map marker
@@ -1175,6 +1176,8 @@ class MarkerEKF:
 
     def _note(self, b, level, code, reason, marker=-1):
         level = NavState(level)
+        if level >= NavState.DEGRADED and code != "marker-not-detected":
+            self._degraded_by_misses[b] = False  # another test found something wrong
         if level > self._nav[b]:
             self._nav[b] = int(level)
         if level > NavState.OK:
@@ -1215,7 +1218,7 @@ class MarkerEKF:
         if repaired or d2 > ip.consistent_level:
             self._good[b] = 0
             self._doubt[b] += 1  # a fix, but not one that vouches for the estimate
-            if self._doubt[b] >= ip.degraded_misses:
+            if self._doubt[b] >= ip.degraded_unconfirmed:
                 self._note(
                     b,
                     NavState.DEGRADED,
@@ -1231,6 +1234,7 @@ class MarkerEKF:
         self._good[b] += 1
         if self._nav[b] > NavState.OK and self._good[b] >= ip.recover_fixes:
             self._nav[b] = int(NavState.OK)
+            self._degraded_by_misses[b] = False
             self._note(
                 b,
                 NavState.OK,
@@ -1254,11 +1258,16 @@ class MarkerEKF:
             self._misses[b] += 1
             self._doubt[b] += 1
             k, doubt = int(self._misses[b]), int(self._doubt[b])
+            degraded = k >= ip.degraded_misses or doubt >= ip.degraded_unconfirmed
             level = (NavState.LOST if k >= ip.lost_misses else
-                     NavState.DEGRADED if doubt >= ip.degraded_misses else NavState.OK)  # fmt: skip
+                     NavState.DEGRADED if degraded else NavState.OK)  # fmt: skip
             was = NavState(int(self._nav[b]))
-            if was >= NavState.DEGRADED:  # already in doubt and now without a fix: lost
+            # already in doubt for another reason and now without a fix: lost (a
+            # degradation by misses alone escalates at lost_misses in a row)
+            if was >= NavState.DEGRADED and not self._degraded_by_misses[b]:
                 level = NavState.LOST
+            elif was < NavState.DEGRADED and level == NavState.DEGRADED:
+                self._degraded_by_misses[b] = True
             seen = t - self._near_t[b, m] <= self.params.missed_after + 2.0
             if seen:  # it was detected, and refused: not the ruler's miss
                 self._note(

@@ -19,10 +19,11 @@ never on the simulated truth:
   the state replayed without it shows the last fix's marker displaced; it is ignored
   from then on.
 * **Expected markers**: a map marker passed without a fix; seen within 0.5 m and refused,
-  the map or the estimate is wrong (degraded at once), not seen, lost at 3 in a row and
-  at once when already degraded. Degraded at 2 markers in a row without a *consistent*
-  fix: a fix accepted with d² above ``consistent_level`` moves the estimate without
-  vouching for it, so it counts in that row instead of ending it.
+  the map or the estimate is wrong (degraded at once); not seen, degraded (the accuracy
+  is not assured over two marker spacings), lost at 3 in a row and at once when already
+  degraded. Degraded as well at 2 markers in a row without a *consistent* fix: a fix
+  accepted with d² above ``consistent_level`` moves the estimate without vouching for
+  it, so it counts in that row instead of ending it.
 * **Windowed NIS** over the last fixes.
 
 Every decision is an :class:`IntegrityEvent`; the chair's :class:`NavState` is OK,
@@ -130,13 +131,22 @@ class IntegrityParameters:
     recover_fixes : int
         Consecutive consistent fixes that end a degradation (2).
     degraded_misses : int
-        Consecutive expected markers without a consistent fix that degrade (2): a marker
-        passed unseen counts, and so does one whose fix was accepted with d² above
-        :attr:`consistent_level` (or repaired) — a fix that moves the estimate without
-        vouching for it. Only a consistent fix ends the count.
+        Consecutive expected markers passed unseen that degrade (1). After one, the last
+        consistent fix is two marker spacings back: a gyro bias step of 0.5 °/s that no
+        fix has shown yet grows to ½ b v t² ≈ 0.2–0.4 m over such a gap (5 m at
+        1 m/s), beyond the 0.15 m bound, so the accuracy is no longer assured. The price,
+        measured: 5–11 % of fault-free runs on routes of 5–8 markers meet a random miss
+        of the ruler (2 %) and are flagged (docs/sphinx/navigation.md); 2 restores the
+        previous behaviour.
+    degraded_unconfirmed : int
+        Consecutive expected markers without a *consistent* fix that degrade (2): a
+        marker passed unseen counts, and so does one whose fix was accepted with d²
+        above :attr:`consistent_level` (or repaired) — a fix that moves the estimate
+        without vouching for it. Only a consistent fix ends the count.
     lost_misses : int
-        Consecutive expected markers without a fix that mean lost (3). A chair already
-        degraded is lost at the next one.
+        Consecutive expected markers without a fix that mean lost (3). A chair degraded
+        by another test is lost at the next one; degraded by misses alone, at this many
+        in a row.
     lost_sigma : float
         The informational ``uncertain`` event when this many σ of the lateral position
         at the bar exceed the ruler's half-length (3).
@@ -163,7 +173,8 @@ class IntegrityParameters:
     consistent_probability: float = 0.99
     inconsistent_distance: float = 0.5
     recover_fixes: int = 2
-    degraded_misses: int = 2
+    degraded_misses: int = 1
+    degraded_unconfirmed: int = 2
     lost_misses: int = 3
     lost_sigma: float = 3.0
 
@@ -189,7 +200,8 @@ class IntegrityParameters:
             raise ValueError(
                 f"rate_lag must be from the longest window to 10000, got {self.rate_lag}"
             )
-        for name in ("nis_window", "recover_fixes", "degraded_misses", "lost_misses"):
+        for name in ("nis_window", "recover_fixes", "degraded_misses", "degraded_unconfirmed",
+                     "lost_misses"):  # fmt: skip
             v = getattr(self, name)
             if int(v) != v or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")

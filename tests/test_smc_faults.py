@@ -37,7 +37,7 @@ from smc.faults import (
     with_faults,
 )
 from smc.gyro import YawGyro, YawGyroSensor
-from smc.integrity import NavState
+from smc.integrity import IntegrityParameters, NavState
 from smc.msr import FALSE_MARKER, place_markers
 from smc.navigation import NavigationMode, with_navigation
 from smc.plant import PlantParameters, WheelchairPlant
@@ -278,11 +278,17 @@ TARGETS = [
 def test_each_fault_reaches_a_target(routes, fault, route):
     ref, markers = routes[route]
     case = next(c for c in fault_set(ref, markers) if c.name == fault)
-    _, outcomes = _run(routes, route, case)
+    runs, outcomes = _run(routes, route, case)
     assert all(o.met for o in outcomes), [o.as_dict() for o in outcomes]
     if fault in ("none", "+2 % right radius", "+2 % both radii", "5 % slip bursts"):
-        # the tuned faults: bounded, and the monitor raises no alarm
-        assert all(o.bounded and o.worst_state == "ok" for o in outcomes)
+        # the tuned faults: bounded, and no test raises an alarm; a degradation comes
+        # only from a marker the ruler really missed (its 2 % miss rate)
+        assert all(o.bounded for o in outcomes)
+        for r in runs:
+            flagged = [e for e in r.estimator.integrity_events
+                       if e.run == r.run and e.state is not NavState.OK]  # fmt: skip
+            assert all(e.code == "marker-not-detected" for e in flagged), flagged
+            assert not flagged or r.estimator.sensor.missed[r.run] > 0
 
 
 def test_a_bias_step_needs_the_monitor(routes):
@@ -312,11 +318,15 @@ def test_a_fix_that_does_not_vouch_keeps_the_count_of_markers_without_one(random
     """random 4, gyro bias step + M3 missing, run 2 of the benchmark: M3 passes unseen, M4's
     fix is accepted with d² 10.3 (above χ²₂(0.99) = 9.21, below the gate), then the drift
     takes the chair past M5 unseen and 0.57 m off. An accepted fix used to end the count
-    of markers without a fix, so the run ended with the navigation ok; a fix that does not
-    vouch for the estimate now keeps it: degraded at M4, lost at M5."""
+    of markers without a fix, so with two misses needed to degrade the run ended with the
+    navigation ok; a fix that does not vouch for the estimate now keeps the count of
+    markers without a *consistent* fix (``degraded_unconfirmed``): degraded at M4, lost
+    at M5. Judged with ``degraded_misses=2`` so that the single miss of M3 does not
+    degrade first (that rule has its own test below)."""
     ref, markers = random4
     case = next(c for c in fault_set(ref, markers) if c.name == "bias + marker missing")
-    run = track_batch(ref, with_faults(_options(markers), case.faults), 3)[2]
+    params = EKFParameters(integrity=IntegrityParameters(degraded_misses=2))
+    run = track_batch(ref, with_faults(_options(markers, params=params), case.faults), 3)[2]
     outcome = assess_run(run, case)
     assert outcome.max_error_m > 0.5  # the run the rule is for
     assert outcome.detected and outcome.markers_to_report == 1
@@ -327,7 +337,54 @@ def test_a_fix_that_does_not_vouch_keeps_the_count_of_markers_without_one(random
     fix = (log.run == 2) & log.accepted & (np.abs(log.t - first.t) < 1e-9)
     consistent = run.estimator.params.integrity.consistent_level
     assert fix.sum() == 1 and consistent < float(log.d2[fix][0]) < 13.82  # accepted, not consistent
-    assert outcome.worst_state == "lost"  # M5 unseen while degraded
+    assert outcome.worst_state == "lost"  # M5 unseen while degraded by that fix
+
+
+@pytest.fixture(scope="module")
+def random10():
+    """The benchmark's ``random 10`` route (the fifth with ≥ 5 markers)."""
+    from waypoints.generate import random_route
+
+    traj = comfort_planner.plan(random_route(3 + 10 % 6, 10))
+    lateral = float(np.random.default_rng(10).uniform(-0.1, 0.1))
+    return Reference.from_trajectory(traj, dt=0.01), place_markers(traj.path, 5.0, lateral=lateral)
+
+
+def test_one_expected_marker_passed_unseen_degrades(random10):
+    """random 10, gyro bias +0.5 °/s, seed 1 (held out: not the benchmark's seed): the
+    bias step comes 4.6 s before M4, whose fix looks fine (d² 1.9–8.4), and by M5 the
+    chair is 0.3 m off and passes it unseen; the route ends before the next marker. No
+    fix can show the fault in time, so it is the miss that must: after one, the last
+    consistent fix is two spacings back, over which such a step can grow beyond 0.15 m.
+    With two misses needed (``degraded_misses=2``, the previous default) no run is
+    reported."""
+    ref, markers = random10
+    case = next(c for c in fault_set(ref, markers) if c.name == "gyro bias +0.5 °/s")
+    runs = track_batch(ref, with_faults(_options(markers, seed=1), case.faults), 4)
+    now = [assess_run(r, case) for r in runs]
+    assert all(not o.bounded for o in now)  # detection is all that is left
+    assert all(o.detected for o in now), [o.as_dict() for o in now]
+    two = EKFParameters(integrity=IntegrityParameters(degraded_misses=2))
+    opts = with_faults(_options(markers, seed=1, params=two), case.faults)
+    assert not any(assess_run(r, case).detected for r in track_batch(ref, opts, 4))
+
+
+def test_a_row_of_misses_alone_is_lost_at_lost_misses(routes):
+    """path1 with M3 and M4 off the floor: one miss degrades, the second (degraded by the
+    misses themselves, not by another test) does not mean lost; a third does."""
+    ref, markers = routes["path1"]
+    ip = IntegrityParameters()
+    assert (ip.degraded_misses, ip.lost_misses) == (1, 3)
+    two = track_batch(ref, with_faults(_options(markers),
+                                       [MissingMarker("M3"), MissingMarker("M4")]), 2)  # fmt: skip
+    three = track_batch(ref, with_faults(_options(markers), [MissingMarker("M3"),
+                        MissingMarker("M4"), MissingMarker("M5")]), 2)  # fmt: skip
+    for r in two:
+        codes = [(e.code, e.state) for e in r.estimator.integrity_events if e.run == r.run]
+        assert ("marker-not-detected", NavState.DEGRADED) in codes
+        assert r.estimator.integrity_summary(r.run)["worst"] == "degraded", codes
+    for r in three:
+        assert r.estimator.integrity_summary(r.run)["worst"] == "lost"
 
 
 def test_assess_run_recomputes_from_the_truth(routes):
