@@ -86,8 +86,8 @@ def test_the_coordinate_limit_is_2_to_the_23_metres_exactly():
     for beyond in (np.nextafter(edge, math.inf), 1.5 * edge, -3.0 * edge, 1e300):
         with pytest.raises(SizeError, match="too large"):
             sizing.check_coordinates([0.0, beyond])
-    with pytest.raises(SizeError):
-        sizing.check_coordinates([0.0, math.nan])
+    with pytest.raises(SizeError, match=r"^coordinate is not a number \(NaN\)"):
+        sizing.check_coordinates([0.0, math.nan])  # not "inf m is too large"
 
 
 def test_plan_refuses_a_route_beyond_the_coordinate_limit(tmp_path, capsys):
@@ -116,7 +116,7 @@ def test_the_coordinate_message_names_the_figure_and_the_resolution():
     )
     with warnings.catch_warnings():  # only NaN: refused, without numpy's All-NaN warning
         warnings.simplefilter("error")
-        with pytest.raises(SizeError, match="too large"):
+        with pytest.raises(SizeError, match="not a number"):
             sizing.check_coordinates(np.full(3, math.nan))
 
 
@@ -394,5 +394,9 @@ def test_the_speed_the_trip_check_advises_is_enough_at_both_steps():
     with pytest.raises(SizeError) as err:  # 200 km at 1 ms: 2e8 samples, 2e7 at 10 ms
         sizing.check_trip(2.0e5, 1.0, 1e-3)
     assert "2e+08 samples at 0.001 s" in str(err.value)
-    assert "raise it to v_max=200 m/s or more" in str(err.value)
-    sizing.check_trip(2.0e5, 200.0, 1e-3)
+    # 200 m/s would be enough, but Limits accepts at most 100 m/s: no speed to advise
+    assert str(err.value).endswith(
+        "shorten the route (no v_max up to the maximum 100 m/s is enough)"
+    )
+    assert "raise it" not in str(err.value)
+    sizing.check_trip(2.0e5, 200.0, 1e-3)  # (a v_max Limits would refuse)

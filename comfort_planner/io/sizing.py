@@ -85,11 +85,14 @@ def check_coordinates(values: Any, what: str = "coordinate") -> None:
     Raises
     ------
     SizeError
-        If some ``|value| > 2^23`` m, i.e. ``numpy.spacing(value) > 1e-9`` m.
+        If some ``|value| > 2^23`` m, i.e. ``numpy.spacing(value) > 1e-9`` m (infinity
+        included), or some value is NaN (named as such).
     """
     a = np.abs(np.asarray(values, dtype=float))
     if a.size and not np.all(a <= MAX_ABS_COORDINATE_M):
-        worst = float(np.nanmax(a)) if np.isfinite(a).any() else float("inf")
+        if np.isnan(a).any():  # callers refuse these first; say what it is if they did not
+            raise SizeError(f"{what} is not a number (NaN): every coordinate must be finite")
+        worst = float(a.max())
         raise SizeError(
             f"{what} {worst:.6g} m is too large: beyond ±{MAX_ABS_COORDINATE_M:.0f} m a float "
             f"resolves only {float(np.spacing(min(worst, 1e300))):.1e} m (coarser than "
@@ -167,15 +170,23 @@ def check_trip(length_m: float, v_max: float, dt_s: float) -> None:
     dt_s : float
         Sampling step, s.
     """
+    from comfort_planner.limits import LIMIT_RANGES
+
     t_min = length_m / v_max
+    top = LIMIT_RANGES["v_max"][1]  # the largest v_max Limits accepts
     # The finer step first: the speed it asks for satisfies the coarser one too.
     for dt in sorted({dt_s, 0.01}):
         if t_min / dt > MAX_SAMPLES:
+            need = _round_up(length_m / (MAX_SAMPLES * dt))
+            advice = (
+                f"raise it to v_max={need} m/s or more, or shorten the route"
+                if float(need) <= top
+                else f"shorten the route (no v_max up to the maximum {top:g} m/s is enough)"
+            )
             raise SizeError(
                 f"at v_max={v_max:g} m/s the {length_m:.6g} m route lasts at least "
                 f"{t_min:.3g} s, {t_min / dt:.3g} samples at {dt:g} s, more than the maximum "
-                f"{MAX_SAMPLES}; raise it to v_max={_round_up(length_m / (MAX_SAMPLES * dt))} "
-                "m/s or more, or shorten the route"
+                f"{MAX_SAMPLES}; {advice}"
             )
 
 
