@@ -99,8 +99,7 @@ _ALLOWANCE = (
 #: a change to a listed function renumbers its mutants, so re-read these (``mutmut show``)
 #: after one (the ``read_input_text`` keys moved by 6 with its NUL check).
 EQUIVALENT: dict[str, str] = {
-    f"{_SZ}check_coordinates__mutmut_21": 'float("INF") is float("inf") (case-insensitive)',
-    f"{_SZ}check_coordinates__mutmut_29": "1e+300 is the same literal as 1e300",
+    f"{_SZ}check_coordinates__mutmut_24": "1e+300 is the same literal as 1e300",
     f"{_SZ}check_nesting__mutmut_15": f"in_string, escaped start as {_FALSY}",
     f"{_SZ}check_nesting__mutmut_17": f"escaped reset to {_FALSY}",
     f"{_SZ}check_nesting__mutmut_25": f"in_string reset to {_FALSY}",
