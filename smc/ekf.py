@@ -1262,13 +1262,17 @@ class MarkerEKF:
             level = (NavState.LOST if k >= ip.lost_misses else
                      NavState.DEGRADED if degraded else NavState.OK)  # fmt: skip
             was = NavState(int(self._nav[b]))
-            # already in doubt for another reason and now without a fix: lost (a
-            # degradation by misses alone escalates at lost_misses in a row)
-            if was >= NavState.DEGRADED and not self._degraded_by_misses[b]:
-                level = NavState.LOST
-            elif was < NavState.DEGRADED and level == NavState.DEGRADED:
-                self._degraded_by_misses[b] = True
             seen = t - self._near_t[b, m] <= self.params.missed_after + 2.0
+            # Already in doubt and now without a fix: lost — unless the doubt is that
+            # of misses alone (then lost at lost_misses in a row). Evidence of another
+            # kind: another test degraded the chair, a fix of the current row was not
+            # consistent (doubt > k, whatever the order), or this marker was seen and
+            # refused.
+            other = not self._degraded_by_misses[b] or doubt > k or seen
+            if was >= NavState.DEGRADED and other:
+                level = NavState.LOST
+            elif was < NavState.DEGRADED and k >= ip.degraded_misses:
+                self._degraded_by_misses[b] = True
             if seen:  # it was detected, and refused: not the ruler's miss
                 self._note(
                     b,

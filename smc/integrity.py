@@ -19,11 +19,15 @@ never on the simulated truth:
   the state replayed without it shows the last fix's marker displaced; it is ignored
   from then on.
 * **Expected markers**: a map marker passed without a fix; seen within 0.5 m and refused,
-  the map or the estimate is wrong (degraded at once); not seen, degraded (the accuracy
-  is not assured over two marker spacings), lost at 3 in a row and at once when already
-  degraded. Degraded as well at 2 markers in a row without a *consistent* fix: a fix
-  accepted with d² above ``consistent_level`` moves the estimate without vouching for
-  it, so it counts in that row instead of ending it.
+  the map or the estimate is wrong (degraded at once, lost when already degraded); not
+  seen, degraded (the accuracy is not assured over two marker spacings), lost at 3 in a
+  row, or at once when the doubt is not that of misses alone (another test degraded the
+  chair, or a fix of the row was not consistent). Degraded as well at 2 markers in a row
+  without a *consistent* fix: a fix accepted with d² above ``consistent_level`` moves
+  the estimate without vouching for it, so it counts in that row instead of ending it
+  (a row that ends in a miss is reported as ``marker-not-detected``, its reason giving
+  both counts). One consistent fix between misses neither recovers nor loses the chair:
+  a miss at every other marker keeps it degraded.
 * **Windowed NIS** over the last fixes.
 
 Every decision is an :class:`IntegrityEvent`; the chair's :class:`NavState` is OK,
@@ -132,9 +136,10 @@ class IntegrityParameters:
         Consecutive consistent fixes that end a degradation (2).
     degraded_misses : int
         Consecutive expected markers passed unseen that degrade (1). After one, the last
-        consistent fix is two marker spacings back: a gyro bias step of 0.5 °/s that no
-        fix has shown yet grows to ½ b v t² ≈ 0.2–0.4 m over such a gap (5 m at
-        1 m/s), beyond the 0.15 m bound, so the accuracy is no longer assured. The price,
+        consistent fix is two marker spacings back (10 m, 7–10 s at the speeds here): a
+        gyro bias step of 0.5 °/s that no fix has shown yet grows to ½ b v t² ≈
+        0.2–0.4 m over such a gap, beyond the 0.15 m bound (over one spacing, ≈ 0.1 m),
+        so the accuracy is no longer assured. The price,
         measured: 5–11 % of fault-free runs on routes of 5–8 markers meet a random miss
         of the ruler (2 %) and are flagged (docs/sphinx/navigation.md); 2 restores the
         previous behaviour.
@@ -145,8 +150,8 @@ class IntegrityParameters:
         without vouching for it. Only a consistent fix ends the count.
     lost_misses : int
         Consecutive expected markers without a fix that mean lost (3). A chair degraded
-        by another test is lost at the next one; degraded by misses alone, at this many
-        in a row.
+        by another test, or after a fix of the row that was not consistent, is lost at
+        the next miss; degraded by misses alone, at this many in a row.
     lost_sigma : float
         The informational ``uncertain`` event when this many σ of the lateral position
         at the bar exceed the ruler's half-length (3).

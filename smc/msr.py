@@ -212,6 +212,8 @@ class MagneticRulerSensor:
     ----------
     missed : numpy.ndarray, (B,)
         Markers that passed under the bar and were not reported, per chair.
+    dropped : list of (int, str)
+        Each of those: the chair and the marker's name, in the order they happened.
     out_of_range : numpy.ndarray, (B,)
         Markers that crossed the bar's line just beyond its ends (length/2 < |λ| ≤
         length), so were not seen, per chair.
@@ -240,6 +242,7 @@ class MagneticRulerSensor:
         self._prev: np.ndarray | None = None
         self._t_prev: float | None = None
         self.missed = np.zeros(b, dtype=int)
+        self.dropped: list[tuple[int, str]] = []
         self.out_of_range = np.zeros(b, dtype=int)
         self.false_reported = np.zeros(b, dtype=int)
 
@@ -277,6 +280,8 @@ class MagneticRulerSensor:
             if run.size:
                 miss = rng.random(run.size) < r.miss_rate
                 np.add.at(self.missed, run[miss], 1)
+                self.dropped += [(int(c), self.markers[k].name)
+                                 for c, k in zip(run[miss], idx[miss], strict=True)]  # fmt: skip
                 keep = ~miss
                 rows.append(run[keep])
                 laterals.append(lat[run[keep], idx[keep]])

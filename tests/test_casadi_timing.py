@@ -145,19 +145,41 @@ def test_unavailable_linear_solver_is_a_clear_error(al_path):
         CasadiTiming(linear_solver="nonsense")
 
 
-def test_a_linear_solver_that_crashes_its_probe_reads_as_unavailable(monkeypatch):
+def test_a_linear_solver_that_crashes_its_probe_reads_as_unavailable(monkeypatch, al_path):
     """Loading ma97 in CasADi 3.8.2's IPOPT is a segmentation fault: probed in this
-    process it took the caller down (exit 139). The probe runs in a child process."""
+    process it took the caller down (exit 139). The probe runs in a child process; a
+    crash there is "not available", with the signal in the message."""
     from comfort_planner.timing import casadi as ct
 
-    assert ct._linear_solver_available("mumps") is True
-    assert ct._linear_solver_available("ma97") in (True, False)  # and we are still here
-    ct._linear_solver_available.cache_clear()
+    assert ct._probe_linear_solver("mumps") == (True, "")
+    # reaching the next line at all is the point: the in-process probe segfaulted here
+    assert ct._linear_solver_available("ma97") in (True, False)
+    monkeypatch.setattr(ct, "_PROBED", {})
     monkeypatch.setattr(ct, "_PROBE", "import os; os.abort()")  # a crash, whatever solver
-    try:
-        assert ct._linear_solver_available("mumps") is False
-    finally:
-        ct._linear_solver_available.cache_clear()
+    assert ct._probe_linear_solver("spral") == (False, "loading it crashed IPOPT (signal 6)")
+    with pytest.raises(PlanningError, match=r"'spral' is not available .*crashed IPOPT"):
+        CasadiTiming(linear_solver="spral").parameterize(al_path, Limits())
+
+
+def test_a_probe_that_does_not_finish_is_reported_and_asked_again(monkeypatch):
+    from comfort_planner.timing import casadi as ct
+
+    monkeypatch.setattr(ct, "_PROBED", {})
+    monkeypatch.setattr(ct, "_PROBE", "import time; time.sleep(30)")
+    monkeypatch.setattr(ct, "PROBE_TIMEOUT_S", 0.5)
+    assert ct._probe_linear_solver("spral") == (False, "its probe did not finish in 0.5 s")
+    assert "spral" not in ct._PROBED  # a transient failure is not remembered
+
+
+def test_the_probe_sees_this_interpreters_packages(monkeypatch, tmp_path):
+    """The child gets this sys.path, and not the working directory first (-P): a
+    casadi.py in the working directory does not shadow the real one."""
+    from comfort_planner.timing import casadi as ct
+
+    (tmp_path / "casadi.py").write_text("raise SystemExit(7)\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(ct, "_PROBED", {})
+    assert ct._probe_linear_solver("mumps") == (True, "")
 
 
 # ----------------------------------------------------------------- κ' spike near a waypoint

@@ -282,13 +282,16 @@ def test_each_fault_reaches_a_target(routes, fault, route):
     assert all(o.met for o in outcomes), [o.as_dict() for o in outcomes]
     if fault in ("none", "+2 % right radius", "+2 % both radii", "5 % slip bursts"):
         # the tuned faults: bounded, and no test raises an alarm; a degradation comes
-        # only from a marker the ruler really missed (its 2 % miss rate)
+        # only from a marker the ruler really dropped (its 2 % miss rate)
         assert all(o.bounded for o in outcomes)
         for r in runs:
-            flagged = [e for e in r.estimator.integrity_events
-                       if e.run == r.run and e.state is not NavState.OK]  # fmt: skip
+            ekf = r.estimator
+            info = ("rate-alarm", "uncertain", "recovered")  # events that change nothing
+            flagged = [e for e in ekf.integrity_events if e.run == r.run
+                       and e.state is not NavState.OK and e.code not in info]  # fmt: skip
             assert all(e.code == "marker-not-detected" for e in flagged), flagged
-            assert not flagged or r.estimator.sensor.missed[r.run] > 0
+            for e in flagged:
+                assert (r.run, ekf.markers[e.marker].name) in ekf.sensor.dropped, e
 
 
 def test_a_bias_step_needs_the_monitor(routes):

@@ -265,3 +265,92 @@ def test_degraded_passes_flagged_and_lost_is_one_failed_check():
     assert not v.ok and v.reasons == ("navigation lost at 9.50 s: gone",)
     assert v.check(NAVIGATION_CHECK).value == 9.5 and v.check(NAVIGATION_CHECK).unit == "s"
     assert v.describe() == "OUTSIDE LIMITS: navigation lost at 9.50 s: gone"  # said once
+
+
+# ------------------------------------------------------- the expected-marker state machine
+def _state_machine(**integrity):
+    """A real MarkerEKF (one chair standing still far from its map) whose expected-marker
+    rules are driven directly: ``miss(m)`` is map marker m passed unseen, ``miss(m,
+    seen=True)`` passed, detected and refused, ``fix(m, d2)`` an accepted fix."""
+    from smc.ekf import MarkerEKF
+    from waypoints import Marker
+
+    ekf = MarkerEKF([Marker(f"M{i}", 100.0 + 5.0 * i, 50.0) for i in range(12)],
+                    params=EKFParameters(integrity=IntegrityParameters(**integrity)))  # fmt: skip
+    clock = [0.0]
+
+    def step():
+        clock[0] += 5.0
+        ekf._t_prev = clock[0]
+        return clock[0]
+
+    def miss(m, seen=False):
+        t = step()
+        ekf._exp_t[0, m] = t - 2.0 * ekf.params.missed_after  # passed under the bar
+        if seen:
+            ekf._near_t[0, m], ekf._near_d2[0, m] = t - 0.5, 20.0
+        ekf._watch_expected(t)
+        return ekf.integrity_events[-1]
+
+    def fix(m, d2):
+        ekf._after_fix(0, step(), m, d2, False)
+
+    return ekf, miss, fix
+
+
+def test_one_miss_degrades_and_misses_alone_are_lost_at_the_third():
+    ekf, miss, fix = _state_machine()
+    assert miss(0).state is NavState.DEGRADED
+    assert miss(1).state is NavState.DEGRADED  # degraded by misses alone: not yet lost
+    assert miss(2).state is NavState.LOST
+    ekf, miss, fix = _state_machine(degraded_misses=2)  # the previous rule
+    assert miss(0).state is NavState.OK and miss(1).state is NavState.DEGRADED
+
+
+@pytest.mark.parametrize("order", ["bad fix, miss, miss", "miss, bad fix, miss"])
+def test_an_inconsistent_fix_and_two_misses_are_lost_in_either_order(order):
+    """The same evidence — one fix accepted with d² 10.3 (> χ²₂(0.99)) and two markers
+    passed unseen — gives the same state whatever its order."""
+    ekf, miss, fix = _state_machine()
+    steps = {"bad fix": lambda m: fix(m, 10.3), "miss": miss}
+    for m, name in enumerate(order.split(", ")):
+        steps[name](m)
+    assert ekf.nav_state[0] == NavState.LOST
+
+
+def test_a_refused_marker_after_a_miss_is_lost():
+    """Seen and refused is stronger evidence than a miss: while degraded it is lost."""
+    ekf, miss, fix = _state_machine()
+    miss(0)
+    event = miss(1, seen=True)
+    assert (event.code, event.state) == ("marker-inconsistent", NavState.LOST)
+
+
+def test_two_inconsistent_fixes_degrade_and_consistent_ones_recover():
+    ekf, miss, fix = _state_machine()
+    fix(0, 10.3)
+    assert ekf.nav_state[0] == NavState.OK  # one: the ruler's noise, 1 % of fixes
+    fix(1, 10.3)
+    assert ekf.integrity_events[-1].code == "no-consistent-fix"
+    assert ekf.nav_state[0] == NavState.DEGRADED
+    fix(2, 1.0)
+    fix(3, 1.0)
+    assert ekf.nav_state[0] == NavState.OK  # two consistent fixes: recovered
+    assert miss(4).state is NavState.DEGRADED  # a new row: degraded, not lost
+
+
+def test_a_miss_at_every_other_marker_keeps_the_chair_degraded():
+    """Documented: one consistent fix between misses neither recovers nor loses it."""
+    ekf, miss, fix = _state_machine()
+    for m in range(0, 10, 2):
+        miss(m)
+        fix(m + 1, 1.0)
+    assert ekf.nav_state[0] == NavState.DEGRADED
+
+
+def test_another_test_degrading_after_a_miss_makes_the_next_miss_lost():
+    ekf, miss, fix = _state_machine()
+    miss(0)
+    fix(1, 1.0)  # consistent, but one is not enough to recover
+    ekf._note(0, NavState.DEGRADED, "nis", "windowed NIS over its threshold")
+    assert miss(2).state is NavState.LOST  # the doubt is no longer that of misses alone

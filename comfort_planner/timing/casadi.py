@@ -117,7 +117,6 @@ from __future__ import annotations
 
 import time
 from enum import Enum
-from functools import cache
 
 import numpy as np
 
@@ -198,8 +197,8 @@ def _dips_towards_rest(state: PathState, sign: float, limits: Limits) -> bool:
 
 
 #: The probe of :func:`_linear_solver_available`, run in a child process: loading some
-#: HSL solvers crashes the process (``ma97`` in CasADi 3.8.2's IPOPT: a segmentation
-#: fault, exit 139), and a crash must not take the caller with it.
+#: HSL solvers crashes the process (observed with CasADi 3.8.2's IPOPT and ``ma97``: a
+#: segmentation fault, exit 139), and a crash must not take the caller with it.
 _PROBE = """
 import json
 import sys
@@ -217,12 +216,25 @@ print(solver.stats().get("return_status"))
 #: Longest the probe may take, s (it needs about 0.3 s: casadi's import and one solve).
 PROBE_TIMEOUT_S = 60.0
 
+_PROBED: dict[str, tuple[bool, str]] = {}  # definite answers only, per process
 
-@cache
+
 def _linear_solver_available(name: str) -> bool:
-    """Whether this IPOPT build can load the linear solver ``name``: a 1-variable probe
-    in a child process (:data:`_PROBE`), so a solver library that crashes on loading
-    reads as unavailable. Cached per name for the process."""
+    """Whether this IPOPT build can load the linear solver ``name``
+    (:func:`_probe_linear_solver`)."""
+    return _probe_linear_solver(name)[0]
+
+
+def _probe_linear_solver(name: str) -> tuple[bool, str]:
+    """``(available, why not)`` for the IPOPT linear solver ``name``: a 1-variable solve
+    in a child process (:data:`_PROBE`) running this interpreter with this ``sys.path``,
+    so that a solver library that crashes on loading reads as unavailable. Definite
+    answers are remembered for the process; a timeout or a child that could not start is
+    reported and asked again next time. In a frozen application (``sys.frozen``, or no
+    ``sys.executable``) there is no interpreter to start: the probe runs in this process,
+    where such a crash cannot be caught."""
+    if name in _PROBED:
+        return _PROBED[name]
     import json
     import os
     import subprocess
@@ -230,19 +242,48 @@ def _linear_solver_available(name: str) -> bool:
 
     _one_thread_for_the_kkt_solves()  # the child inherits the environment
     opts = {**_ipopt_options(5, 1e-8, name), "ipopt.print_level": 0}
+    if getattr(sys, "frozen", False) or not sys.executable:
+        return _remember(name, *_probe_here(opts))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     try:
         done = subprocess.run(
-            [sys.executable, "-c", _PROBE, json.dumps(opts)],
+            [sys.executable, "-P", "-c", _PROBE, json.dumps(opts)],
             capture_output=True,
             text=True,
             timeout=PROBE_TIMEOUT_S,
-            env=os.environ.copy(),
+            env=env,
             check=False,
+            creationflags=getattr(subprocess, "CREATE_NO_WINDOW", 0),  # Windows: no console
         )
-    except (OSError, subprocess.TimeoutExpired):
-        return False
+    except subprocess.TimeoutExpired:
+        return False, f"its probe did not finish in {PROBE_TIMEOUT_S:g} s"
+    except OSError as exc:
+        return False, f"its probe could not start ({exc.strerror or exc})"
     status = done.stdout.strip().splitlines()[-1:] if done.returncode == 0 else []
-    return bool(status) and status[0] in _OK_STATUS
+    if status and status[0] in _OK_STATUS:
+        return _remember(name, True, "")
+    if done.returncode < 0:  # killed by a signal: the library crashed IPOPT on loading
+        return _remember(name, False, f"loading it crashed IPOPT (signal {-done.returncode})")
+    return _remember(name, False, "its library cannot be loaded")
+
+
+def _probe_here(opts: dict) -> tuple[bool, str]:
+    """The probe in this process (frozen applications)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    solver = ca.nlpsol("probe", "ipopt", {"x": x, "f": (x - 1) ** 2}, opts)
+    try:
+        solver(x0=0.0)
+    except RuntimeError:
+        return False, "its library cannot be loaded"
+    ok = str(solver.stats().get("return_status")) in _OK_STATUS
+    return ok, "" if ok else "its library cannot be loaded"
+
+
+def _remember(name: str, ok: bool, why: str) -> tuple[bool, str]:
+    _PROBED[name] = (ok, why)
+    return ok, why
 
 
 # --------------------------------------------------------------------------- method
@@ -434,12 +475,14 @@ class CasadiTiming:
                 )
             if not np.all((seg_aw > 0.0) & (seg_aw <= limits.aw_max)):
                 raise ValueError(f"segment_aw_max must lie in (0, aw_max = {limits.aw_max:g}] m/s²")
-        if self.linear_solver != "mumps" and not _linear_solver_available(self.linear_solver):
-            raise PlanningError(
-                f"IPOPT linear solver {self.linear_solver!r} is not available in this "
-                f"installation (its library cannot be loaded); 'mumps' always is",
-                status="linear_solver_unavailable",
-            )
+        if self.linear_solver != "mumps":
+            available, why = _probe_linear_solver(self.linear_solver)
+            if not available:
+                raise PlanningError(
+                    f"IPOPT linear solver {self.linear_solver!r} is not available in this "
+                    f"installation ({why}); 'mumps' always is",
+                    status="linear_solver_unavailable",
+                )
         _sizing.check_grid(float(path.length), self.ds)  # SizeError beyond the maximum
         require_feasible(path, limits, start, end)  # boundary states (boundary.py)
         # Graded: a rest end, and an end near a jerk-limited dip towards v = 0 (a slow
