@@ -307,14 +307,19 @@ def test_a_bias_step_needs_the_monitor(routes):
     assert all(o.reported_s >= o.onset_s for o in on)
 
 
-@pytest.fixture(scope="module")
-def random4():
-    """The benchmark's ``random 4`` route (bench_ekf.py ``_fault_routes``)."""
+def _benchmark_route(seed: int):
+    """The fault benchmark's ``random <seed>`` route and markers (bench_ekf.py
+    ``_fault_routes``: markers every 5 m at a seeded lateral offset)."""
     from waypoints.generate import random_route
 
-    traj = comfort_planner.plan(random_route(3 + 4 % 6, 4))
-    lateral = float(np.random.default_rng(4).uniform(-0.1, 0.1))
+    traj = comfort_planner.plan(random_route(3 + seed % 6, seed))
+    lateral = float(np.random.default_rng(seed).uniform(-0.1, 0.1))
     return Reference.from_trajectory(traj, dt=0.01), place_markers(traj.path, 5.0, lateral=lateral)
+
+
+@pytest.fixture(scope="module")
+def random4():
+    return _benchmark_route(4)
 
 
 def test_a_fix_that_does_not_vouch_keeps_the_count_of_markers_without_one(random4):
@@ -345,12 +350,7 @@ def test_a_fix_that_does_not_vouch_keeps_the_count_of_markers_without_one(random
 
 @pytest.fixture(scope="module")
 def random10():
-    """The benchmark's ``random 10`` route (the fifth with ≥ 5 markers)."""
-    from waypoints.generate import random_route
-
-    traj = comfort_planner.plan(random_route(3 + 10 % 6, 10))
-    lateral = float(np.random.default_rng(10).uniform(-0.1, 0.1))
-    return Reference.from_trajectory(traj, dt=0.01), place_markers(traj.path, 5.0, lateral=lateral)
+    return _benchmark_route(10)  # the fourth with ≥ 5 markers: held out
 
 
 def test_one_expected_marker_passed_unseen_degrades(random10):
