@@ -8,19 +8,23 @@ one process run:
 1. a bare in-process loop of :func:`comfort_planner.run_case` (the floor: no Dask), twice
    (before and after the 1-worker runs; the better one is the floor);
 2. ``run_campaign`` on a ``LocalCluster`` of 1 worker process started as the campaign
-   starts its own (``comfort_planner.app.campaign.workers``);
-3. the same on a default ``LocalCluster`` without the campaign's worker plugin (the code
-   before issue 25: ``MALLOC_TRIM_THRESHOLD_`` set, the stack profiler on);
-4. as 2. with 2 worker processes;
-5. a shell-style loop of ``plan`` processes, one per case (what the issue replaced).
+   starts its own (``comfort_planner.app.campaign.workers``), short cases batched;
+3. the same with one case per task (``MAX_BATCH = 1``: the submission before batching);
+4. one case per task on a default ``LocalCluster`` without the campaign's worker plugin
+   (the code before issue 25: ``MALLOC_TRIM_THRESHOLD_`` set, the stack profiler on);
+5. as 2. with 2 worker processes;
+6. a shell-style loop of ``plan`` processes, one per case (what the issue replaced).
 
 Worker system time and minor page faults per case (``resource.getrusage`` on the
 workers) are the deterministic signal of the allocator setting.
 
 Cluster start-up is timed apart from the campaign itself (the campaign is given the
 cluster's address). Wall time and CPU time (this process plus its children or the
-workers) are printed; per-case overhead is the campaign's wall time per case minus the
-bare loop's. The machine is shared and noisy: compare ratios within one run.
+workers) are printed, and the CPU of this process while the cases run: with a
+``LocalCluster`` it holds the scheduler, the client and the nannies, whose work per task
+competes with the workers for the machine's cores; per-case overhead is the campaign's
+wall time per case minus the bare loop's. The machine is shared and noisy: compare
+ratios within one run.
 """
 
 from __future__ import annotations
@@ -104,10 +108,13 @@ def _worker_usage(client) -> tuple[float, int]:
     return sum(u[0] for u in got), sum(u[1] for u in got)
 
 
-def bench_cluster(spec, n_workers: int, out: Path, dask_defaults: bool = False) -> dict:
+def bench_cluster(
+    spec, n_workers: int, out: Path, dask_defaults: bool = False, batch: int | None = None
+) -> dict:
     """One campaign on a fresh LocalCluster, started as ``run_campaign`` starts its own
     (workers.py: no MALLOC_TRIM_THRESHOLD_, no profiler, the worker plugin) or, with
-    ``dask_defaults``, as a default LocalCluster without the plugin (the code before)."""
+    ``dask_defaults``, as a default LocalCluster without the plugin (the code before);
+    ``batch`` overrides ``MAX_BATCH`` (1: one case per task)."""
     import contextlib
 
     import dask
@@ -134,20 +141,22 @@ def bench_cluster(spec, n_workers: int, out: Path, dask_defaults: bool = False) 
     client.run(_warm_imports)
     start = time.perf_counter() - t0
     cpu0, (sys0, flt0) = _worker_cpu(client), _worker_usage(client)
-    t1 = time.perf_counter()
+    t1, me0 = time.perf_counter(), time.process_time()
     with contextlib.ExitStack() as stack:
         if dask_defaults:  # the campaign as before: no worker plugin
             stack.enter_context(_patched(campaign_run, "_adjust_workers", lambda c: None))
+        if batch is not None:
+            stack.enter_context(_patched(campaign_run, "MAX_BATCH", batch))
         outcome = run_campaign(spec, out, scheduler=cluster.scheduler_address)
-    wall = time.perf_counter() - t1
+    wall, me = time.perf_counter() - t1, time.process_time() - me0
     cpu = _worker_cpu(client) - cpu0
     sys1, flt1 = _worker_usage(client)
     builds = client.run(_nlp_builds)
     # The fixed cost of a campaign (reading the parts, writing the results and
     # summary.png): a rerun on the finished folder does only that.
-    t2 = time.perf_counter()
+    t2, me2 = time.perf_counter(), time.process_time()
     again = run_campaign(spec, out, scheduler=cluster.scheduler_address)
-    fixed = time.perf_counter() - t2
+    fixed, me_fixed = time.perf_counter() - t2, time.process_time() - me2
     # Dask's own cost per task, measured apart: no-op tasks on the same workers.
     cpu1, t3 = _worker_cpu(client), time.perf_counter()
     client.gather([client.submit(_noop, i, pure=False) for i in range(NOOPS)])
@@ -159,6 +168,7 @@ def bench_cluster(spec, n_workers: int, out: Path, dask_defaults: bool = False) 
     assert outcome.ok, outcome.counts()
     assert again.ran == 0
     return {"start": start, "wall": wall, "cpu": cpu, "outcome": outcome,
+            "me": me - me_fixed,
             "builds": sorted(builds.values()), "fixed": fixed, "noop_wall": noop_wall,
             "noop_cpu": noop_cpu, "sys": sys1 - sys0, "faults": flt1 - flt0}  # fmt: skip
 
@@ -218,14 +228,14 @@ def main() -> None:
         runs: dict = {}
         # Interleaved: bare, 1 worker (campaign settings), 1 worker (Dask defaults), bare
         # again, then 2 workers; the bare figure is the better of its two loops.
-        order = [("bare", None), ("1", False), ("1 default", True), ("bare2", None)]
-        order += [("2", False)]
-        for label, defaults in order:
+        order = [("bare", None, None), ("1", False, None), ("1 one per task", False, 1)]
+        order += [("1 default", True, 1), ("bare2", None, None), ("2", False, None)]
+        for label, defaults, batch in order:
             if defaults is None:
                 runs[label] = bare()
                 continue
             w = int(label[0])
-            runs[label] = bench_cluster(spec, w, folder / f"out{label}", defaults)
+            runs[label] = bench_cluster(spec, w, folder / f"out{label}", defaults, batch)
         b1, b2 = runs.pop("bare"), runs.pop("bare2")
         best = b1 if b1["cpu"] <= b2["cpu"] else b2
         bare_wall, bare_cpu = best["wall"], best["cpu"]
@@ -241,7 +251,8 @@ def main() -> None:
                 assert abs(row["trip_time_s"] - trips[row["case_id"]]) < 1e-9
             per_case = (r["wall"] - r["fixed"]) / n
             name = f"campaign {w} worker{'s' if w > 1 else ''}"
-            name += ", Dask defaults" if "default" in label else ""
+            name += ", one case per task" if "one per task" in label else ""
+            name += ", one case per task, Dask defaults" if "default" in label else ""
             print(
                 f"{name} : {r['wall']:7.2f} s wall "
                 f"{r['cpu']:7.2f} s CPU  {n / r['wall']:6.2f} cases/s  "
@@ -255,6 +266,10 @@ def main() -> None:
                 f"{r['cpu'] / bare_cpu:.2f}x bare; sys {r['sys'] / n * 1e3:.1f} ms/case, "
                 f"{r['faults'] / n:.0f} faults/case; "
                 f"NLP (builds, reuses) per worker {r['builds']}"
+            )
+            print(
+                f"  this process (scheduler, client, nannies) while the cases ran: "
+                f"{r['me'] / n * 1e3:.1f} ms CPU/case"
             )
             print(
                 f"  Dask alone ({NOOPS} no-op tasks): {r['noop_wall'] * 1e3:.2f} ms wall, "

@@ -246,6 +246,103 @@ def test_a_transient_failure_is_retried_and_then_runs(threads_cluster, tmp_path,
     assert sorted(committed_ids(tmp_path / "out")) == sorted(c.case_id for c in spec.cases())
 
 
+def _fast_rows(log: Path, doomed: str | None = None):
+    """An ``_execute`` that logs its case, takes 10 ms of recorded time and fails for
+    ``doomed`` (as a case whose worker dies)."""
+
+    def execute(params, route, obstacles, markers=None):
+        with open(log, "a") as f:
+            f.write(params.case_id + "\n")
+        if params.case_id == doomed:
+            raise ConnectionResetError("the worker's connection was lost")
+        row = run_mod._base_row(params)
+        row.update(status="ok", error="", elapsed_s=0.01, worker="")
+        return row
+
+    return execute
+
+
+def _sizes_logged(log: Path):
+    real = run_mod._execute_batch
+
+    def execute_batch(params, routes, obstacles, markers=None):
+        with open(log, "a") as f:
+            f.write(f"{len(params)}\n")
+        return real(params, routes, obstacles, markers)
+
+    return execute_batch
+
+
+MANY = 'routes = ["corner.csv"]\n[limits]\naw_max = [{}]\n'.format(
+    ", ".join(f"{0.2 + 0.002 * i:.3f}" for i in range(40))
+)
+
+
+def test_short_cases_run_several_to_a_task_and_each_is_committed_once(
+    threads_cluster, tmp_path, monkeypatch
+):
+    """40 cases of 10 ms: the first runs alone (not timed yet), then batches of up to
+    MAX_BATCH; the 40 still end as 40 rows, committed once."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", MANY))
+    calls, sizes = tmp_path / "calls.txt", tmp_path / "sizes.txt"
+    monkeypatch.setattr(run_mod, "_execute", _fast_rows(calls))
+    monkeypatch.setattr(run_mod, "_execute_batch", _sizes_logged(sizes))
+    outcome = run_campaign(spec, tmp_path / "out")
+    ids = sorted(c.case_id for c in spec.cases())
+    assert outcome.ok and outcome.ran == 40
+    assert sorted(calls.read_text().split()) == ids  # each case run once
+    assert sorted(committed_ids(tmp_path / "out")) == ids
+    batched = [int(n) for n in sizes.read_text().split()]
+    assert batched and max(batched) <= run_mod.MAX_BATCH and max(batched) > 1
+    assert sum(batched) < 40  # some ran alone: the first, and the last few
+    assert 40 - sum(batched) + len(batched) < 20  # far fewer tasks than cases
+
+
+def test_a_failed_batch_is_split_and_only_the_failing_case_is_lost(
+    threads_cluster, tmp_path, monkeypatch
+):
+    """A case failing inside a batch takes the batch down once; its cases are submitted
+    again alone: the others run to the end, the failing one is submitted MAX_ATTEMPTS
+    times in all and recorded as ``worker_lost``."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", MANY))
+    doomed = list(spec.cases())[10].case_id  # well after the first, timed case
+    calls, sizes = tmp_path / "calls.txt", tmp_path / "sizes.txt"
+    monkeypatch.setattr(run_mod, "_execute", _fast_rows(calls, doomed))
+    monkeypatch.setattr(run_mod, "_execute_batch", _sizes_logged(sizes))
+    outcome = run_campaign(spec, tmp_path / "out")
+    runs = calls.read_text().split()
+    assert runs.count(doomed) == MAX_ATTEMPTS  # once in its batch, then twice alone
+    by = {r["case_id"]: r for r in outcome.rows}
+    assert len(by) == 40 and outcome.lost == 0
+    assert by[doomed]["status"] == "worker_lost" and "3 submissions" in by[doomed]["error"]
+    assert all(r["status"] == "ok" for k, r in by.items() if k != doomed)
+    assert sorted(committed_ids(tmp_path / "out")) == sorted(by)
+    assert max(int(n) for n in sizes.read_text().split()) > 1  # it did run in a batch
+
+
+@pytest.mark.parametrize(
+    ("times", "left", "workers", "size"),
+    [
+        ([], 100, 1, 1),  # nothing timed yet: one case
+        ([0.025] * 5, 100, 1, run_mod.MAX_BATCH),  # 20 would fit: capped
+        ([0.1, 0.1, 0.1], 100, 1, 5),  # 0.5 s / 0.1 s
+        ([1.5], 100, 1, 1),  # long cases run alone
+        ([0.025] * 5, 12, 1, 6),  # the 12 left shared as two tasks at least
+        ([0.025] * 5, 12, 3, 2),  # ... per worker
+        ([0.025] * 5, 1, 4, 1),
+        ([0.01, 0.01, 1.0], 100, 1, run_mod.MAX_BATCH),  # the median, not the mean
+        ([float("nan"), float("inf"), None, -1.0], 100, 1, 1),  # not times
+    ],
+)
+def test_batch_size(times, left, workers, size):
+    b = run_mod._Batcher()
+    for t in times:
+        b.observe(t)
+    assert b.size(left, workers) == size
+
+
 def test_resume_submits_only_the_cases_not_recorded(tmp_path, monkeypatch):
     """The resume's skip: a folder holding some cases' rows gets only the others
     submitted; a folder holding all of them connects to no cluster at all."""

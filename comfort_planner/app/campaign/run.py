@@ -15,6 +15,10 @@ What a dying worker cannot take with it
   connection), the client submits it again, up to :data:`MAX_ATTEMPTS` times in all;
   then it is recorded as a ``worker_lost`` row with the reason. Every case of the spec
   ends as exactly one row: a committed case is never committed again.
+* Short cases run several to a task (:class:`_Batcher`: about :data:`BATCH_TARGET_S`
+  of work each), since Dask's own cost per task would otherwise rival a 25 ms planning
+  case. A task that fails has each of its cases submitted again alone (its attempts
+  counted), so a case that kills its worker takes only itself down after that.
 * With no worker in the cluster for :data:`NO_WORKER_TIMEOUT_S`, the run stops; the
   cases not finished are reported as lost and a rerun resumes them.
 * The output folder is checked before any case runs by creating a file in it (a
@@ -65,6 +69,8 @@ __all__ = [
     "run_campaign",
     "MAX_ATTEMPTS",
     "NO_WORKER_TIMEOUT_S",
+    "MAX_BATCH",
+    "BATCH_TARGET_S",
 ]
 
 #: Submissions of one case from the client (each one rescheduled by Dask itself up to
@@ -74,6 +80,16 @@ MAX_ATTEMPTS = 3
 #: With no worker in the cluster for this long (s), the run stops; the unfinished cases
 #: are lost for this run and resumed by the next.
 NO_WORKER_TIMEOUT_S = 120.0
+#: Tasks kept queued per worker: one running, one waiting, one in transit.
+QUEUED_PER_WORKER = 3
+#: Cases of one task at most.
+MAX_BATCH = 16
+#: The wall time a task of several cases aims at, s. Dask costs about 10 ms of the
+#: campaign process's CPU (scheduler and client) and 2 ms of the worker's per task,
+#: whatever the task: a planning case of 25 ms run alone pays that again and again,
+#: and on a machine of few cores the scheduler's share is taken from the workers. Half
+#: a second makes it ~2 %; what a lost worker or Ctrl-C takes is at most that much work.
+BATCH_TARGET_S = 0.5
 
 
 def _same(value):
@@ -444,7 +460,15 @@ def _clean_temporaries(out: Path) -> None:
 
 
 def _submit_all(client, spec, todo, committer, skipped, total, failed, progress, lost_reasons):
-    from distributed import as_completed
+    """Run ``todo`` on ``client``'s cluster, committing each row as it arrives.
+
+    Cases are submitted as they are needed (a few tasks queued per worker), in batches
+    sized by :class:`_Batcher`; a batch that fails is split and its cases are submitted
+    again one by one, so a case that kills its worker takes only itself down.
+    """
+    from collections import deque
+
+    from distributed import wait
 
     from comfort_planner.verification.obstacles import load_obstacles
 
@@ -465,57 +489,69 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
     if markers is not None:
         markers = hold(markers, "markers")
     attempts: dict[str, int] = {}
+    pending: dict = {}  # future -> the cases it runs
+    fresh, again = deque(todo), deque()  # never submitted; to submit alone after a failure
+    batcher = _Batcher()
+    serial = iter(range(1 << 62))
 
-    def submit(case):
-        n = attempts[case.case_id] = attempts.get(case.case_id, 0) + 1
-        fut = client.submit(
-            _execute,
-            case.params(),
-            routes[case.route.label],
-            obstacles,
-            markers,
-            key=f"case-{case.case_id}-{n}-{token}",
-            pure=False,
-        )
-        pending[fut] = case
-        return fut
+    def submit(cases):
+        for case in cases:
+            attempts[case.case_id] = attempts.get(case.case_id, 0) + 1
+        key = f"case-{cases[0].case_id}-{next(serial)}-{token}"
+        if len(cases) == 1:
+            args = (_execute, cases[0].params(), routes[cases[0].route.label])
+        else:
+            args = (_execute_batch, tuple(c.params() for c in cases),
+                    tuple(routes[c.route.label] for c in cases))  # fmt: skip
+        pending[client.submit(*args, obstacles, markers, key=key, pure=False)] = cases
 
-    pending: dict = {}
-    ac = as_completed([submit(c) for c in todo])
+    def top_up(workers):
+        queued = max(2, QUEUED_PER_WORKER * workers)  # keeps every worker busy
+        while (fresh or again) and len(pending) < queued:
+            if again:
+                submit([again.popleft()])
+                continue
+            n = batcher.size(len(fresh), workers)
+            submit([fresh.popleft() for _ in range(n)])
+
     ran, done = 0, skipped
     if progress is not None:
         progress(done, total, failed)
     watch = _Watchdog(client)
     try:
-        while pending:
-            batch = ac.next_batch(block=False)
-            if not batch:
-                if watch.idle_too_long():
-                    if not lost_reasons:
-                        idle = f"no worker in the cluster for {NO_WORKER_TIMEOUT_S:g} s"
-                        lost_reasons.append(idle)
-                    break
-                time.sleep(0.05)
-                continue
-            for fut in batch:
-                case = pending.pop(fut)
-                row = None
+        while fresh or again or pending:
+            top_up(watch.workers())
+            try:
+                finished = wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                finished = ()
+            if not finished and watch.idle_too_long():
+                if not lost_reasons:
+                    lost_reasons.append(f"no worker in the cluster for {NO_WORKER_TIMEOUT_S:g} s")
+                break
+            for fut in finished:
+                cases = pending.pop(fut)
+                rows = []
                 try:
-                    row = fut.result()
+                    got = fut.result()
+                    rows = got if isinstance(got, list) else [got]
                 except Exception as exc:  # noqa: BLE001 - KilledWorker, cancelled input, ...
                     reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-                    if attempts[case.case_id] < MAX_ATTEMPTS:
-                        ac.add(submit(case))
-                    else:
-                        row = _lost_row(case.params(), attempts[case.case_id], reason)
+                    for case in cases:
+                        if attempts[case.case_id] < MAX_ATTEMPTS:
+                            again.append(case)
+                        else:
+                            rows.append(_lost_row(case.params(), attempts[case.case_id], reason))
                 finally:
                     fut.release()
-                if row is not None and committer.add(row):
-                    ran += 1
-                    done += 1
-                    failed += row["status"] != Status.OK.value
-                    if progress is not None:
-                        progress(done, total, failed)
+                for row in rows:
+                    batcher.observe(row.get("elapsed_s"))
+                    if committer.add(row):
+                        ran += 1
+                        done += 1
+                        failed += row["status"] != Status.OK.value
+                        if progress is not None:
+                            progress(done, total, failed)
     except BaseException:
         with contextlib.suppress(Exception):
             client.cancel(list(pending))
@@ -523,6 +559,36 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
     with contextlib.suppress(Exception):
         client.cancel(list(pending))
     return ran, failed
+
+
+def _execute_batch(params: tuple, routes: tuple, obstacles, markers=None) -> list[dict]:
+    """Run several cases on a worker, one after the other (:func:`_execute` each)."""
+    return [_execute(p, r, obstacles, markers) for p, r in zip(params, routes, strict=True)]
+
+
+class _Batcher:
+    """How many cases the next task runs: one until cases have been timed, then as many
+    as fit in :data:`BATCH_TARGET_S` at the median case time of the last 32 cases (at
+    most :data:`MAX_BATCH`), and never so many that the cases left cannot be shared
+    among the workers (two tasks each at least)."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+
+    def observe(self, elapsed_s) -> None:
+        """Record one finished case's wall time, s (None and non-finite values ignored)."""
+        if isinstance(elapsed_s, (int, float)) and 0.0 <= elapsed_s < float("inf"):
+            self.times = [*self.times[-31:], float(elapsed_s)]
+
+    def size(self, left: int, workers: int) -> int:
+        """Cases for the next task, with ``left`` cases not yet submitted."""
+        if not self.times:
+            return 1
+        ordered = sorted(self.times)
+        median = ordered[len(ordered) // 2]
+        fit = int(BATCH_TARGET_S / median) if median > 0 else MAX_BATCH
+        share = left // (2 * max(workers, 1))
+        return max(1, min(fit, MAX_BATCH, share, left))
 
 
 def _lost_row(params: _Params, attempts: int, reason: str) -> dict:
@@ -538,24 +604,31 @@ def _lost_row(params: _Params, attempts: int, reason: str) -> dict:
 
 
 class _Watchdog:
-    """Notices a cluster left without workers for :data:`NO_WORKER_TIMEOUT_S`."""
+    """Counts the cluster's workers (every ``every_s``) and notices a cluster left without
+    any for :data:`NO_WORKER_TIMEOUT_S`."""
 
     def __init__(self, client, every_s: float = 2.0):
         self.client, self.every_s = client, every_s
-        self.checked = time.monotonic()
+        self.checked = -float("inf")
         self.since: float | None = None
+        self.count = 0
+
+    def workers(self) -> int:
+        """The workers in the cluster, as last counted (counted again every ``every_s``)."""
+        now = time.monotonic()
+        if now - self.checked >= self.every_s:
+            self.checked = now
+            try:
+                self.count = len(self.client.scheduler_info().get("workers", {}))
+            except Exception:  # noqa: BLE001 - a scheduler that does not answer has none
+                self.count = 0
+            if self.count:
+                self.since = None
+            elif self.since is None:
+                self.since = now
+        return self.count
 
     def idle_too_long(self) -> bool:
-        now = time.monotonic()
-        if now - self.checked < self.every_s:
-            return False
-        self.checked = now
-        try:
-            workers = len(self.client.scheduler_info().get("workers", {}))
-        except Exception:  # noqa: BLE001 - a scheduler that does not answer has no workers
-            workers = 0
-        if workers:
-            self.since = None
-            return False
-        self.since = now if self.since is None else self.since
-        return now - self.since >= NO_WORKER_TIMEOUT_S
+        """No worker for :data:`NO_WORKER_TIMEOUT_S`."""
+        self.workers()
+        return self.since is not None and time.monotonic() - self.since >= NO_WORKER_TIMEOUT_S
