@@ -15,6 +15,11 @@ one process run:
 5. as 2. with 2 worker processes;
 6. a shell-style loop of ``plan`` processes, one per case (what the issue replaced).
 
+Steady state on both sides: the bare loops follow an untimed one, and each cluster runs
+the spec once untimed before its two timed campaigns (a fresh worker process pays
+deferred imports, IPOPT's plugin and its caches once, reported apart); every timed loop
+and campaign builds its NLPs anew, and each side's figure is the better of its two.
+
 Worker system time and minor page faults per case (``resource.getrusage`` on the
 workers) are the deterministic signal of the allocator setting.
 
@@ -88,6 +93,13 @@ def _noop(i: int) -> int:
     return i
 
 
+def _forget_nlps() -> None:
+    """Empty this process's NLP cache (each timed loop builds its NLPs anew)."""
+    from comfort_planner.timing import casadi_nlp
+
+    casadi_nlp._build_solver.cache_clear()
+
+
 def _nlp_builds():
     """(NLP builds, cached reuses) in this process, if the CasADi module caches with
     functools.lru_cache (None otherwise)."""
@@ -136,22 +148,33 @@ def bench_cluster(
             silence_logs=logging.CRITICAL,
         )
     client = Client(cluster)
-    # Import on every worker what the bare loop's process has imported before timing (a
-    # worker process starts cold); NLP builds are not warmed: both pay them.
     client.run(_warm_imports)
     start = time.perf_counter() - t0
-    cpu0, (sys0, flt0) = _worker_cpu(client), _worker_usage(client)
-    t1, me0 = time.perf_counter(), time.process_time()
     with contextlib.ExitStack() as stack:
         if dask_defaults:  # the campaign as before: no worker plugin
             stack.enter_context(_patched(campaign_run, "_adjust_workers", lambda c: None))
         if batch is not None:
             stack.enter_context(_patched(campaign_run, "MAX_BATCH", batch))
-        outcome = run_campaign(spec, out, scheduler=cluster.scheduler_address)
-    wall, me = time.perf_counter() - t1, time.process_time() - me0
-    cpu = _worker_cpu(client) - cpu0
-    sys1, flt1 = _worker_usage(client)
-    builds = client.run(_nlp_builds)
+        # A fresh worker process pays its first-time costs (deferred imports, IPOPT's
+        # plugin, caches) once: a warm-up campaign pays them, as the bare loop's process
+        # has paid them before its timed loops; the NLP builds are then forgotten, so
+        # that both pay those again.
+        w0 = _worker_cpu(client)
+        run_campaign(spec, out.with_name(out.name + "-warm"), scheduler=cluster.scheduler_address)
+        warm = _worker_cpu(client) - w0
+        timed = []
+        for k in range(2):  # the better of two, as the bare loop's figure
+            client.run(_forget_nlps)
+            cpu0, (sys0, flt0) = _worker_cpu(client), _worker_usage(client)
+            t1, me0 = time.perf_counter(), time.process_time()
+            folder = out if k == 0 else out.with_name(out.name + "-again")
+            outcome = run_campaign(spec, folder, scheduler=cluster.scheduler_address)
+            wall, me = time.perf_counter() - t1, time.process_time() - me0
+            cpu = _worker_cpu(client) - cpu0
+            sys1, flt1 = _worker_usage(client)
+            builds = client.run(_nlp_builds)
+            timed.append((cpu, wall, me, sys1 - sys0, flt1 - flt0, outcome, builds))
+    cpu, wall, me, sys_s, faults, outcome, builds = min(timed, key=lambda t: t[0])
     # The fixed cost of a campaign (reading the parts, writing the results and
     # summary.png): a rerun on the finished folder does only that.
     t2, me2 = time.perf_counter(), time.process_time()
@@ -168,9 +191,10 @@ def bench_cluster(
     assert outcome.ok, outcome.counts()
     assert again.ran == 0
     return {"start": start, "wall": wall, "cpu": cpu, "outcome": outcome,
-            "me": me - me_fixed,
+            "me": me - me_fixed, "warm": warm,
             "builds": sorted(builds.values()), "fixed": fixed, "noop_wall": noop_wall,
-            "noop_cpu": noop_cpu, "sys": sys1 - sys0, "faults": flt1 - flt0}  # fmt: skip
+            "noop_cpu": noop_cpu, "sys": sys_s, "faults": faults,
+            "cpus": [t[0] for t in timed]}  # fmt: skip
 
 
 class _patched:
@@ -207,9 +231,7 @@ def main() -> None:
 
         # 1. Bare in-process loop (this process; NLPs built on first use, as on a worker).
         def bare():
-            from comfort_planner.timing import casadi_nlp
-
-            casadi_nlp._build_solver.cache_clear()  # each loop builds, as a fresh worker
+            _forget_nlps()  # each loop builds, as the workers' timed campaigns
             r0 = resource.getrusage(resource.RUSAGE_SELF)
             c0, t0 = time.process_time(), time.perf_counter()
             for c in cases:
@@ -228,6 +250,7 @@ def main() -> None:
         runs: dict = {}
         # Interleaved: bare, 1 worker (campaign settings), 1 worker (Dask defaults), bare
         # again, then 2 workers; the bare figure is the better of its two loops.
+        bare()  # the first-time costs of this process (the workers' warm-up campaign)
         order = [("bare", None, None), ("1", False, None), ("1 one per task", False, 1)]
         order += [("1 default", True, 1), ("bare2", None, None), ("2", False, None)]
         for label, defaults, batch in order:
@@ -263,13 +286,16 @@ def main() -> None:
                 f"  without that fixed cost {per_case * 1e3:.1f} ms/case: "
                 f"+{(per_case - bare_wall / n / w) * 1e3:.1f} ms/case over bare/{w}; "
                 f"worker CPU {r['cpu'] / n * 1e3:.1f} ms/case = "
-                f"{r['cpu'] / bare_cpu:.2f}x bare; sys {r['sys'] / n * 1e3:.1f} ms/case, "
+                f"{r['cpu'] / bare_cpu:.2f}x bare (the better of "
+                f"{' / '.join(f'{c / n * 1e3:.1f}' for c in r['cpus'])} ms); "
+                f"sys {r['sys'] / n * 1e3:.1f} ms/case, "
                 f"{r['faults'] / n:.0f} faults/case; "
                 f"NLP (builds, reuses) per worker {r['builds']}"
             )
             print(
                 f"  this process (scheduler, client, nannies) while the cases ran: "
-                f"{r['me'] / n * 1e3:.1f} ms CPU/case"
+                f"{r['me'] / n * 1e3:.1f} ms CPU/case; the warm-up campaign on the fresh "
+                f"worker{'s' if w > 1 else ''}: {r['warm']:.2f} s worker CPU"
             )
             print(
                 f"  Dask alone ({NOOPS} no-op tasks): {r['noop_wall'] * 1e3:.2f} ms wall, "
