@@ -464,8 +464,10 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
 
     Cases are submitted as they are needed (a few tasks queued per worker), in batches
     sized by :class:`_Batcher`; a batch that fails is split and its cases are submitted
-    again one by one, so a case that kills its worker takes only itself down.
+    again one by one, so a case that kills its worker takes its batch down once and then
+    only itself.
     """
+    import itertools
     from collections import deque
 
     from distributed import wait
@@ -492,7 +494,7 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
     pending: dict = {}  # future -> the cases it runs
     fresh, again = deque(todo), deque()  # never submitted; to submit alone after a failure
     batcher = _Batcher()
-    serial = iter(range(1 << 62))
+    serial = itertools.count()
 
     def submit(cases):
         for case in cases:
