@@ -294,8 +294,9 @@ def main() -> None:
             )
             print(
                 f"  this process (scheduler, client, nannies) while the cases ran: "
-                f"{r['me'] / n * 1e3:.1f} ms CPU/case; the warm-up campaign on the fresh "
-                f"worker{'s' if w > 1 else ''}: {r['warm']:.2f} s worker CPU"
+                f"{r['me'] / n * 1e3:.1f} ms CPU/case; workers and this process "
+                f"{(r['cpu'] + r['me']) / bare_cpu:.2f}x bare; the warm-up campaign on the "
+                f"fresh worker{'s' if w > 1 else ''}: {r['warm']:.2f} s worker CPU"
             )
             print(
                 f"  Dask alone ({NOOPS} no-op tasks): {r['noop_wall'] * 1e3:.2f} ms wall, "

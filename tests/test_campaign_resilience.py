@@ -262,12 +262,13 @@ def _fast_rows(log: Path, doomed: str | None = None):
     return execute
 
 
-def _sizes_logged(log: Path):
+def _sizes_logged(log: Path, ids: bool = False):
+    """An ``_execute_batch`` that logs each batch: its size, or its case ids."""
     real = run_mod._execute_batch
 
     def execute_batch(params, routes, obstacles, markers=None):
         with open(log, "a") as f:
-            f.write(f"{len(params)}\n")
+            f.write((" ".join(p.case_id for p in params) if ids else str(len(params))) + "\n")
         return real(params, routes, obstacles, markers)
 
     return execute_batch
@@ -310,8 +311,10 @@ def test_a_failed_batch_is_split_and_only_the_failing_case_is_lost(
     doomed = list(spec.cases())[10].case_id  # well after the first, timed case
     calls, sizes = tmp_path / "calls.txt", tmp_path / "sizes.txt"
     monkeypatch.setattr(run_mod, "_execute", _fast_rows(calls, doomed))
-    monkeypatch.setattr(run_mod, "_execute_batch", _sizes_logged(sizes))
+    monkeypatch.setattr(run_mod, "_execute_batch", _sizes_logged(sizes, ids=True))
     outcome = run_campaign(spec, tmp_path / "out")
+    batches = [line.split() for line in sizes.read_text().splitlines()]
+    assert any(doomed in b and len(b) > 1 for b in batches)  # it did fail inside a batch
     runs = calls.read_text().split()
     assert runs.count(doomed) == MAX_ATTEMPTS  # once in its batch, then twice alone
     by = {r["case_id"]: r for r in outcome.rows}
@@ -319,7 +322,6 @@ def test_a_failed_batch_is_split_and_only_the_failing_case_is_lost(
     assert by[doomed]["status"] == "worker_lost" and "3 submissions" in by[doomed]["error"]
     assert all(r["status"] == "ok" for k, r in by.items() if k != doomed)
     assert sorted(committed_ids(tmp_path / "out")) == sorted(by)
-    assert max(int(n) for n in sizes.read_text().split()) > 1  # it did run in a batch
 
 
 @pytest.mark.parametrize(
@@ -332,15 +334,130 @@ def test_a_failed_batch_is_split_and_only_the_failing_case_is_lost(
         ([0.025] * 5, 12, 1, 6),  # the 12 left shared as two tasks at least
         ([0.025] * 5, 12, 3, 2),  # ... per worker
         ([0.025] * 5, 1, 4, 1),
-        ([0.01, 0.01, 1.0], 100, 1, run_mod.MAX_BATCH),  # the median, not the mean
+        ([0.01] * 7 + [1.0], 100, 1, run_mod.MAX_BATCH),  # one slow case: a quartile, not the max
+        ([0.01, 0.01, 0.1, 0.1], 100, 1, 5),  # the third quartile, not the median
         ([float("nan"), float("inf"), None, -1.0], 100, 1, 1),  # not times
     ],
 )
 def test_batch_size(times, left, workers, size):
     b = run_mod._Batcher()
     for t in times:
-        b.observe(t)
-    assert b.size(left, workers) == size
+        b.observe(("r", "casadi"), t)
+    assert b.size(("r", "casadi"), left, workers) == size
+    assert b.size(("other route", "casadi"), left, workers) == 1  # its own times, none yet
+
+
+def test_a_batch_holds_one_route_and_method(threads_cluster, tmp_path, monkeypatch):
+    """Cases of two routes, one of them slow: the slow route's cases are never batched
+    on the fast route's times, and no task mixes the two."""
+    write(tmp_path / "corner.csv", CORNER)
+    write(tmp_path / "slow.csv", CORNER.replace("C,6,2", "C,7,2"))
+    spec = load_spec(
+        write(tmp_path / "s.toml", MANY.replace('["corner.csv"]', '["corner.csv", "slow.csv"]'))
+    )
+    calls, sizes = tmp_path / "calls.txt", tmp_path / "sizes.txt"
+    fast = _fast_rows(calls)
+
+    def execute(params, route, obstacles, markers=None):
+        row = fast(params, route, obstacles, markers)
+        row["elapsed_s"] = 0.6 if params.route == "slow.csv" else 0.01
+        return row
+
+    monkeypatch.setattr(run_mod, "_execute", execute)
+    monkeypatch.setattr(run_mod, "_execute_batch", _sizes_logged(sizes, ids=True))
+    outcome = run_campaign(spec, tmp_path / "out")
+    assert outcome.ok and outcome.ran == 80
+    batches = [line.split() for line in sizes.read_text().splitlines()]
+    routes = {c.case_id: c.route.label for c in spec.cases()}
+    assert any(len(b) > 1 for b in batches)
+    for b in batches:
+        assert len({routes[i] for i in b}) == 1  # one route per task
+        assert all(routes[i] != "slow.csv" for i in b)  # 0.6 s cases run alone
+
+
+def test_a_cancelled_case_is_submitted_again(threads_cluster, tmp_path, monkeypatch):
+    """A case's future cancelled under the campaign (a lost scheduler connection, a lost
+    input) is retried like any failed submission, not the end of the run."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", SWEEP))
+    victim = list(spec.cases())[1].case_id
+    calls = tmp_path / "calls.txt"
+    fast = _fast_rows(calls)
+
+    def execute(params, route, obstacles, markers=None):
+        row = fast(params, route, obstacles, markers)
+        if params.case_id == victim and calls.read_text().split().count(victim) == 1:
+            from distributed import Future, default_client
+
+            client = default_client()  # the campaign's own (an in-process cluster)
+            mine = [k for k in client.futures if str(k).startswith(f"case-{victim}-")]
+            client.cancel([Future(k, client) for k in mine])
+            (tmp_path / "cancelled.txt").write_text(str(len(mine)))
+            time.sleep(0.5)  # the cancellation reaches the client before this returns
+        return row
+
+    monkeypatch.setattr(run_mod, "_execute", execute)
+    outcome = run_campaign(spec, tmp_path / "out")
+    assert (tmp_path / "cancelled.txt").read_text() == "1"  # its one future, cancelled
+    assert outcome.ok and outcome.lost == 0
+    assert calls.read_text().split().count(victim) == 2  # cancelled once, then run
+    assert sorted(committed_ids(tmp_path / "out")) == sorted(c.case_id for c in spec.cases())
+
+
+def test_cases_are_fed_a_few_tasks_per_worker(threads_cluster, tmp_path, monkeypatch):
+    """The client keeps at most QUEUED_PER_WORKER tasks per worker in flight (2 at
+    least), not the whole spec: counted as tasks submitted minus cases run."""
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", MANY))
+    calls = tmp_path / "calls.txt"
+    fast = _fast_rows(calls)
+    submitted: list[int] = []
+    seen: list[int] = []
+
+    def execute(params, route, obstacles, markers=None):
+        time.sleep(0.005)
+        return fast(params, route, obstacles, markers)
+
+    def one_at_a_time(self, group, left, workers):  # each task one case: easy to count
+        return 1
+
+    import distributed
+
+    orig = distributed.Client.submit
+
+    def counting(self, func, *args, **kwargs):
+        if str(kwargs.get("key", "")).startswith("case-"):
+            ran = len(calls.read_text().split()) if calls.exists() else 0
+            submitted.append(1)
+            seen.append(len(submitted) - ran)
+        return orig(self, func, *args, **kwargs)
+
+    monkeypatch.setattr(run_mod, "_execute", execute)
+    monkeypatch.setattr(run_mod._Batcher, "size", one_at_a_time)
+    monkeypatch.setattr(distributed.Client, "submit", counting)
+    outcome = run_campaign(spec, tmp_path / "out")
+    assert outcome.ok and len(submitted) == 40
+    assert max(seen) <= max(2, run_mod.QUEUED_PER_WORKER * 1)  # one worker
+
+
+def test_a_cluster_without_workers_stops_after_the_timeout(tmp_path, monkeypatch):
+    """No worker ever: the run stops after NO_WORKER_TIMEOUT_S with every case lost for
+    this run (a rerun resumes them) and the reason."""
+    from distributed import Client, LocalCluster
+
+    def connect(workers, scheduler):
+        cluster = LocalCluster(n_workers=0, processes=False, dashboard_address=":0")
+        return Client(cluster), cluster
+
+    write(tmp_path / "corner.csv", CORNER)
+    spec = load_spec(write(tmp_path / "s.toml", SWEEP))
+    monkeypatch.setattr(run_mod, "_connect", connect)
+    monkeypatch.setattr(run_mod, "NO_WORKER_TIMEOUT_S", 1.0)
+    t0 = time.monotonic()
+    outcome = run_campaign(spec, tmp_path / "out")
+    assert outcome.ran == 0 and outcome.lost == 3
+    assert outcome.lost_reason == "no worker in the cluster for 1 s"
+    assert time.monotonic() - t0 < 30
 
 
 def test_resume_submits_only_the_cases_not_recorded(tmp_path, monkeypatch):

@@ -462,15 +462,15 @@ def _clean_temporaries(out: Path) -> None:
 def _submit_all(client, spec, todo, committer, skipped, total, failed, progress, lost_reasons):
     """Run ``todo`` on ``client``'s cluster, committing each row as it arrives.
 
-    Cases are submitted as they are needed (a few tasks queued per worker), in batches
-    sized by :class:`_Batcher`; a batch that fails is split and its cases are submitted
-    again one by one, so a case that kills its worker takes its batch down once and then
-    only itself.
+    Cases are submitted as they are needed (a few tasks queued per worker), in batches of
+    one route and method sized by :class:`_Batcher`; a batch that fails is split and its
+    cases are submitted again one by one, so a case that kills its worker takes its batch
+    down once and then only itself.
     """
     import itertools
     from collections import deque
 
-    from distributed import wait
+    from distributed import as_completed
 
     from comfort_planner.verification.obstacles import load_obstacles
 
@@ -513,24 +513,35 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
             if again:
                 submit([again.popleft()])
                 continue
-            n = batcher.size(len(fresh), workers)
-            submit([fresh.popleft() for _ in range(n)])
+            group = _group(fresh[0])
+            n = batcher.size(group, len(fresh), workers)
+            cases = [fresh.popleft()]
+            while fresh and len(cases) < n and _group(fresh[0]) == group:
+                cases.append(fresh.popleft())
+            submit(cases)
 
+    # as_completed: bound to these futures' client; a cancelled or erred future comes
+    # out as finished (its result() raises, and the case is retried), a lost one when it
+    # has been computed again.
+    ac = as_completed()
     ran, done = 0, skipped
     if progress is not None:
         progress(done, total, failed)
     watch = _Watchdog(client)
     try:
         while fresh or again or pending:
+            before = set(pending)
             top_up(watch.workers())
-            try:
-                finished = wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED").done
-            except TimeoutError:
-                finished = ()
-            if not finished and watch.idle_too_long():
-                if not lost_reasons:
-                    lost_reasons.append(f"no worker in the cluster for {NO_WORKER_TIMEOUT_S:g} s")
-                break
+            ac.update([f for f in pending if f not in before])
+            finished = ac.next_batch(block=False)
+            if not finished:
+                if watch.idle_too_long():
+                    if not lost_reasons:
+                        idle = f"no worker in the cluster for {NO_WORKER_TIMEOUT_S:g} s"
+                        lost_reasons.append(idle)
+                    break
+                time.sleep(0.05)
+                continue
             for fut in finished:
                 cases = pending.pop(fut)
                 rows = []
@@ -547,7 +558,7 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
                 finally:
                     fut.release()
                 for row in rows:
-                    batcher.observe(row.get("elapsed_s"))
+                    batcher.observe(_group(cases[0]), row.get("elapsed_s"))
                     if committer.add(row):
                         ran += 1
                         done += 1
@@ -568,27 +579,34 @@ def _execute_batch(params: tuple, routes: tuple, obstacles, markers=None) -> lis
     return [_execute(p, r, obstacles, markers) for p, r in zip(params, routes, strict=True)]
 
 
+def _group(case) -> tuple[str, str]:
+    """Cases expected to take alike long: one route, one method (the spec's tracking
+    options are the same for all its cases)."""
+    return case.route.label, case.method
+
+
 class _Batcher:
-    """How many cases the next task runs: one until cases have been timed, then as many
-    as fit in :data:`BATCH_TARGET_S` at the median case time of the last 32 cases (at
-    most :data:`MAX_BATCH`), and never so many that the cases left cannot be shared
-    among the workers (two tasks each at least)."""
+    """How many cases of one group (:func:`_group`) the next task runs: one until cases of
+    the group have been timed, then as many as fit in :data:`BATCH_TARGET_S` at the
+    third quartile of the group's last 32 case times (at most :data:`MAX_BATCH`), and
+    never so many that the cases left cannot be shared among the workers (two tasks each
+    at least)."""
 
     def __init__(self) -> None:
-        self.times: list[float] = []
+        self.times: dict[tuple, list[float]] = {}
 
-    def observe(self, elapsed_s) -> None:
+    def observe(self, group: tuple, elapsed_s) -> None:
         """Record one finished case's wall time, s (None and non-finite values ignored)."""
         if isinstance(elapsed_s, (int, float)) and 0.0 <= elapsed_s < float("inf"):
-            self.times = [*self.times[-31:], float(elapsed_s)]
+            self.times[group] = [*self.times.get(group, [])[-31:], float(elapsed_s)]
 
-    def size(self, left: int, workers: int) -> int:
-        """Cases for the next task, with ``left`` cases not yet submitted."""
-        if not self.times:
+    def size(self, group: tuple, left: int, workers: int) -> int:
+        """Cases of ``group`` for the next task, with ``left`` cases not yet submitted."""
+        times = sorted(self.times.get(group, ()))
+        if not times:
             return 1
-        ordered = sorted(self.times)
-        median = ordered[len(ordered) // 2]
-        fit = int(BATCH_TARGET_S / median) if median > 0 else MAX_BATCH
+        typical = times[(3 * len(times)) // 4]
+        fit = int(BATCH_TARGET_S / typical) if typical > 0 else MAX_BATCH
         share = left // (2 * max(workers, 1))
         return max(1, min(fit, MAX_BATCH, share, left))
 
