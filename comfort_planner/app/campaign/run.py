@@ -17,8 +17,9 @@ What a dying worker cannot take with it
   ends as exactly one row: a committed case is never committed again.
 * Short cases run several to a task (:class:`_Batcher`: about :data:`BATCH_TARGET_S`
   of work each), since Dask's own cost per task would otherwise rival a 25 ms planning
-  case. A task that fails has each of its cases submitted again alone (its attempts
-  counted), so a case that kills its worker takes only itself down after that.
+  case. A task that fails, or whose future is cancelled, has each of its cases submitted
+  again alone (its attempts counted), so a case that kills its worker takes only itself
+  down after that.
 * With no worker in the cluster for :data:`NO_WORKER_TIMEOUT_S`, the run stops; the
   cases not finished are reported as lost and a rerun resumes them.
 * The output folder is checked before any case runs by creating a file in it (a
@@ -71,6 +72,7 @@ __all__ = [
     "NO_WORKER_TIMEOUT_S",
     "MAX_BATCH",
     "BATCH_TARGET_S",
+    "QUEUED_PER_WORKER",
 ]
 
 #: Submissions of one case from the client (each one rescheduled by Dask itself up to
@@ -495,6 +497,10 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
     fresh, again = deque(todo), deque()  # never submitted; to submit alone after a failure
     batcher = _Batcher()
     serial = itertools.count()
+    # as_completed: bound to these futures' client; a cancelled or erred future comes
+    # out as finished (its result() raises, and the case is retried), a lost one when it
+    # has been computed again.
+    ac = as_completed()
 
     def submit(cases):
         for case in cases:
@@ -505,7 +511,9 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
         else:
             args = (_execute_batch, tuple(c.params() for c in cases),
                     tuple(routes[c.route.label] for c in cases))  # fmt: skip
-        pending[client.submit(*args, obstacles, markers, key=key, pure=False)] = cases
+        fut = client.submit(*args, obstacles, markers, key=key, pure=False)
+        pending[fut] = cases
+        ac.add(fut)
 
     def top_up(workers):
         queued = max(2, QUEUED_PER_WORKER * workers)  # keeps every worker busy
@@ -520,19 +528,13 @@ def _submit_all(client, spec, todo, committer, skipped, total, failed, progress,
                 cases.append(fresh.popleft())
             submit(cases)
 
-    # as_completed: bound to these futures' client; a cancelled or erred future comes
-    # out as finished (its result() raises, and the case is retried), a lost one when it
-    # has been computed again.
-    ac = as_completed()
     ran, done = 0, skipped
     if progress is not None:
         progress(done, total, failed)
     watch = _Watchdog(client)
     try:
         while fresh or again or pending:
-            before = set(pending)
             top_up(watch.workers())
-            ac.update([f for f in pending if f not in before])
             finished = ac.next_batch(block=False)
             if not finished:
                 if watch.idle_too_long():
