@@ -23,7 +23,7 @@ from comfort_planner.errors import PlanningError
 from comfort_planner.trajectory.csv_io import read_trajectory_csv
 from comfort_planner.verification.checks import verify_samples
 from waypoints import format_route
-from waypoints.generate import hostile_route, random_route
+from waypoints.generate import hostile_route, random_limits, random_route
 
 _RESULTS: list[bool] = []
 
@@ -64,16 +64,6 @@ def test_random_routes_were_mostly_planned():
     assert sum(_RESULTS) >= 0.9 * len(_RESULTS), _RESULTS
 
 
-def _hostile_limits(rng: np.random.Generator) -> Limits:
-    return Limits(
-        aw_max=float(rng.uniform(0.1, 0.6)),
-        v_max=float(rng.uniform(0.3, 1.9)),
-        a_max=float(rng.uniform(0.3, 1.5)),
-        jerk_max=float(rng.uniform(0.1, 1.5)),
-        k_factor=float(rng.choice([1.0, 1.4])),
-    )
-
-
 def test_hostile_campaign_every_exit_0_plan_holds(tmp_path):
     """Seeded campaign through the ``plan`` command: short legs, sharp turns, random limits.
 
@@ -85,7 +75,7 @@ def test_hostile_campaign_every_exit_0_plan_holds(tmp_path):
     codes = collections.Counter()
     for seed in range(16):
         route = hostile_route(1000 + seed)
-        lim = Limits() if seed % 2 == 0 else _hostile_limits(rng)
+        lim = Limits() if seed % 2 == 0 else random_limits(rng)
         src, out = tmp_path / f"r{seed}.csv", tmp_path / f"t{seed}.csv"
         src.write_text(format_route(route))
         argv = [str(src), "-o", str(out)] + [

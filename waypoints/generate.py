@@ -27,6 +27,7 @@ __all__ = [
     "hostile_route",
     "hostile_family_csv",
     "hostile_limits",
+    "random_limits",
     "HOSTILE_FAMILIES",
 ]
 
@@ -246,7 +247,18 @@ def hostile_limits(seed: int) -> Limits:
     """
     if seed % 2 == 0:
         return Limits()
-    rng = np.random.default_rng(10**6 + seed)
+    return random_limits(np.random.default_rng(10**6 + seed))
+
+
+def random_limits(rng: np.random.Generator) -> Limits:
+    """Limits drawn from ``rng``: a_w 0.1–0.6 m/s², v 0.3–1.9 m/s, a 0.3–1.5 m/s², jerk
+    0.1–1.5 m/s³ (uniform), k 1.0 or 1.4.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Five draws are taken from it, in the order of the fields above.
+    """
     return Limits(
         aw_max=float(rng.uniform(0.1, 0.6)),
         v_max=float(rng.uniform(0.3, 1.9)),
