@@ -316,10 +316,17 @@ class NavigationStatus:
 
     @property
     def flag(self) -> str | None:
-        """One line when the navigation left ``ok`` at some instant (None otherwise)."""
+        """One line when the navigation left ``ok`` at some instant (None otherwise): when
+        and why it did, and when and why it was lost if it was."""
         if self.worst is NavState.OK:
             return None
-        return f"navigation {self.worst.label.upper()} at {self.degraded_at_s:.2f} s: {self.reason}"
+        if self.worst is not NavState.LOST or self.lost_at_s is None:
+            state = self.worst.label.upper()
+            return f"navigation {state} at {self.degraded_at_s:.2f} s: {self.reason}"
+        lost = f"LOST at {self.lost_at_s:.2f} s: {self.lost_reason}"
+        if self.degraded_at_s is None or self.degraded_at_s >= self.lost_at_s:
+            return f"navigation {lost}"
+        return f"navigation degraded at {self.degraded_at_s:.2f} s: {self.reason}; {lost}"
 
     def as_dict(self) -> dict:
         """Plain-JSON form (the verdict's ``navigation``)."""
@@ -427,7 +434,8 @@ class TrackVerdict:
         flag = self.navigation.flag
         if not self.ok:
             text = "OUTSIDE LIMITS: " + "; ".join(self.reasons)
-            lost_only = flag is not None and self.navigation.failure in self.reasons
+            failure = self.navigation.failure  # also inside a trial's prefixed reason
+            lost_only = failure is not None and any(failure in r for r in self.reasons)
             return text if flag is None or lost_only else f"{text}; {flag}"
         return "ok" if flag is None else f"ok, {flag}"
 

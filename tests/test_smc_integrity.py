@@ -238,7 +238,9 @@ def test_navigation_status_from_a_summary():
     n = NavigationStatus.from_summary(s)
     assert n.worst is NavState.LOST and n.final is NavState.OK
     assert n.failure == "navigation lost at 9.50 s: gone"
-    assert n.flag == "navigation LOST at 4.00 s: why"
+    assert n.flag == "navigation degraded at 4.00 s: why; LOST at 9.50 s: gone"
+    straight = NavigationStatus.from_summary({**s, "degraded_at_s": 9.5, "first_reason": "gone"})
+    assert straight.flag == "navigation LOST at 9.50 s: gone"  # lost at once
     ok = NavigationStatus.from_summary({**s, "worst": "ok", "events": []})
     assert ok.failure is None and ok.flag is None
     assert NavigationStatus.worst_of([ok, n, ok]) is n
@@ -265,6 +267,11 @@ def test_degraded_passes_flagged_and_lost_is_one_failed_check():
     assert not v.ok and v.reasons == ("navigation lost at 9.50 s: gone",)
     assert v.check(NAVIGATION_CHECK).value == 9.5 and v.check(NAVIGATION_CHECK).unit == "s"
     assert v.describe() == "OUTSIDE LIMITS: navigation lost at 9.50 s: gone"  # said once
+    trial = lost.check().prefixed("trial 2 (seed 0, run 1)")  # as TrialsResult names it
+    v = TrackVerdict((held, trial), TrackThresholds(), lost)
+    assert v.describe() == (  # said once, inside the trial's reason
+        "OUTSIDE LIMITS: trial 2 (seed 0, run 1): navigation lost at 9.50 s: gone"
+    )
 
 
 # ------------------------------------------------------- the expected-marker state machine
