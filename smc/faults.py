@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from comfort_planner.io.inputs import parse_number
+from comfort_planner.io.inputs import finite_number, parse_number
 from smc.gyro import GyroBiasStep, GyroScaleStep
 from smc.plant import RadiusStep
 from waypoints import Marker
@@ -82,14 +82,6 @@ __all__ = [
 ]
 
 
-def _finite(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {v!r}")
-    if not low <= v <= high:
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
-    return float(v)
-
-
 def _marker_key(v) -> int | str:
     if isinstance(v, str) and v:
         return v
@@ -105,7 +97,7 @@ class RadiusError:
     Parameters
     ----------
     right, left : float
-        Relative radius errors (0.02 = +2 %), in (−0.5, 0.5).
+        Relative radius errors (0.02 = +2 %), in [−0.5, 0.5].
     """
 
     right: float = 0.0
@@ -113,7 +105,7 @@ class RadiusError:
 
     def __post_init__(self) -> None:
         for n in ("right", "left"):
-            object.__setattr__(self, n, _finite(n, getattr(self, n), low=-0.5, high=0.5))
+            object.__setattr__(self, n, finite_number(n, getattr(self, n), low=-0.5, high=0.5))
 
 
 @dataclass(frozen=True)
@@ -123,13 +115,15 @@ class TrackWidthError:
     Parameters
     ----------
     fraction : float
-        Relative track error (0.05 = 5 % wider), in (−0.5, 0.5).
+        Relative track error (0.05 = 5 % wider), in [−0.5, 0.5].
     """
 
     fraction: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "fraction", _finite("fraction", self.fraction, low=-0.5, high=0.5))
+        object.__setattr__(
+            self, "fraction", finite_number("fraction", self.fraction, low=-0.5, high=0.5)
+        )
 
 
 @dataclass(frozen=True)
@@ -151,9 +145,9 @@ class SlipBursts:
     duration: float = 0.5
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rate", _finite("rate", self.rate, low=0.0))
-        object.__setattr__(self, "loss", _finite("loss", self.loss, low=0.0, high=0.99))
-        object.__setattr__(self, "duration", _finite("duration", self.duration, low=1e-3))
+        object.__setattr__(self, "rate", finite_number("rate", self.rate, low=0.0))
+        object.__setattr__(self, "loss", finite_number("loss", self.loss, low=0.0, high=0.99))
+        object.__setattr__(self, "duration", finite_number("duration", self.duration, low=1e-3))
 
 
 @dataclass(frozen=True)
@@ -175,7 +169,7 @@ class DisplacedMarker:
     def __post_init__(self) -> None:
         object.__setattr__(self, "marker", _marker_key(self.marker))
         for n in ("dx", "dy"):
-            object.__setattr__(self, n, _finite(n, getattr(self, n), low=-10.0, high=10.0))
+            object.__setattr__(self, n, finite_number(n, getattr(self, n), low=-10.0, high=10.0))
 
 
 @dataclass(frozen=True)

@@ -41,15 +41,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from comfort_planner.io.inputs import finite_number
+
 __all__ = ["YawGyro", "YawGyroSensor", "GyroBiasStep", "GyroScaleStep"]
-
-
-def _finite(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {v!r}")
-    if not low <= v <= high:
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
-    return float(v)
 
 
 @dataclass(frozen=True)
@@ -68,8 +62,8 @@ class GyroBiasStep:
     rate: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
-        object.__setattr__(self, "rate", _finite("rate", self.rate, low=-0.1, high=0.1))
+        object.__setattr__(self, "t_s", finite_number("t_s", self.t_s, low=0.0))
+        object.__setattr__(self, "rate", finite_number("rate", self.rate, low=-0.1, high=0.1))
 
 
 @dataclass(frozen=True)
@@ -88,8 +82,8 @@ class GyroScaleStep:
     scale: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
-        object.__setattr__(self, "scale", _finite("scale", self.scale, low=-0.5, high=0.5))
+        object.__setattr__(self, "t_s", finite_number("t_s", self.t_s, low=0.0))
+        object.__setattr__(self, "scale", finite_number("scale", self.scale, low=-0.5, high=0.5))
 
 
 @dataclass(frozen=True)

@@ -46,12 +46,12 @@ step (tested).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import cont2discrete
 
+from comfort_planner.io.inputs import finite_number
 from comfort_planner.limits import ROBCHAIR, Wheelchair
 from smc.odometry import arc_step
 from smc.variation import TrialVariation, castor_forces
@@ -195,14 +195,6 @@ class EncoderParameters:
     counts_per_wheel_rev: int = 64000
 
 
-def _finite(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {v!r}")
-    if not low <= v <= high:
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
-    return float(v)
-
-
 @dataclass(frozen=True)
 class RadiusStep:
     """From ``t_s`` on the true radii are further multiplied by (1 + right), (1 + left):
@@ -213,7 +205,7 @@ class RadiusStep:
     t_s : float
         When, s from the start (≥ 0).
     right, left : float
-        Relative radius changes, in (−0.5, 0.5).
+        Relative radius changes, in [−0.5, 0.5].
     """
 
     t_s: float
@@ -221,9 +213,9 @@ class RadiusStep:
     left: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t_s", _finite("t_s", self.t_s, low=0.0))
+        object.__setattr__(self, "t_s", finite_number("t_s", self.t_s, low=0.0))
         for n in ("right", "left"):
-            object.__setattr__(self, n, _finite(n, getattr(self, n), low=-0.5, high=0.5))
+            object.__setattr__(self, n, finite_number(n, getattr(self, n), low=-0.5, high=0.5))
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,11 @@ Input (:func:`read_input_text`)
     (``/dev/zero``), a socket or a folder is refused at once: nothing ever blocks or
     reads without end.
 
-Numbers (:func:`parse_number`)
+Numbers (:func:`parse_number`, :func:`finite_number`)
     One grammar for files and command-line options: an ASCII decimal literal
     ``[+-]digits[.digits][e[+-]digits]`` — no ``_`` separators, no digits of other
-    scripts, no ``nan``/``inf``/hex — whose value is finite.
+    scripts, no ``nan``/``inf``/hex — whose value is finite. A library argument that must
+    be a number is checked by :func:`finite_number` (a real, finite, in its range).
 
 Output (:class:`AtomicOutputs`, :func:`check_outputs`)
     * Each output is written to a temporary file in its destination's folder and moved
@@ -47,6 +48,7 @@ from comfort_planner.errors import InputError
 __all__ = [
     "read_input_text",
     "parse_number",
+    "finite_number",
     "NUMBER_PATTERN",
 ]
 
@@ -162,6 +164,32 @@ def parse_number(text: str) -> float:
     if s.lower().lstrip("+-") in {"nan", "inf", "infinity"}:
         raise ValueError(f"non-finite value {_short(s)!r} (NaN/inf not allowed)")
     raise ValueError(f"not a number: {_short(s)!r} (plain ASCII decimal, e.g. 1.5 or 2e-3)")
+
+
+def finite_number(name: str, v, *, low: float = -math.inf, high: float = math.inf) -> float:
+    """``v`` as a float, if it is a real number (not a bool), finite and in
+    [``low``, ``high``].
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    v : object
+        The value given.
+    low, high : float
+        The closed range allowed.
+
+    Raises
+    ------
+    ValueError
+        One line: ``"rate must be a finite number, got nan"``, ``"loss must be in [0,
+        0.99], got 1.5"``.
+    """
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if not low <= v <= high:
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {v!r}")
+    return float(v)
 
 
 def _short(text: str, limit: int = 40) -> str:
