@@ -200,11 +200,27 @@ def test_plan_track_takes_the_fault_option(tmp_path, capsys):
     code = plan_main([str(bundled("path1.csv")), "--track", "--navigation", "markers",
                       "--gyro", "--fault", "gyro-bias-step:12,0.5deg",
                       "--fault", "track-width:0.05", "--report", str(report)])  # fmt: skip
-    capsys.readouterr()
+    err = capsys.readouterr().err
     assert code in (0, 5)
     rep = json.loads(report.read_text())["track"]
     assert rep["navigation"]["integrity"]["worst"] != "ok"
     assert rep["odometry_errors"]["track_width"] == 0.05
+    assert "navigation" in err and err.count("\n") == 1, err  # said, in one line
+
+
+def test_plan_track_says_a_degraded_pass_on_stderr(tmp_path, capsys):
+    """A tracked plan that holds its thresholds with the navigation degraded (a marker
+    missing from the floor) exits 0 and says so in one line on stderr, as ``track``
+    does."""
+    from comfort_planner.cli.plan import main as plan_main
+
+    code = plan_main([str(bundled("path1.csv")), "--track", "--navigation", "markers",
+                      "--gyro", "--fault", "missing-marker:M4", "--aw-tolerance", "0.2",
+                      "--true-clearance", "0.5", "-o", str(tmp_path / "p.csv")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0
+    assert err.count("\n") == 1 and "tracking ok, navigation DEGRADED at " in err, err
+    assert "marker M4 passed under the bar" in err
 
 
 def test_trials_table_and_figure_show_the_navigation(path1):

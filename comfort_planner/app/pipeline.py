@@ -298,6 +298,9 @@ class CaseResult:
     certification : ClosedLoopCertificate or None
         The closed-loop certificate (``case.certify``), granted or refused; None if not
         asked or if the open-loop plan failed.
+    warning : str
+        One line when the tracking passed but not cleanly (its navigation degraded:
+        :attr:`smc.verdict.TrackVerdict.clean`), "" otherwise.
     """
 
     case: Case
@@ -312,6 +315,7 @@ class CaseResult:
     driven_clearance: tuple = ()
     elapsed_s: float = 0.0
     certification: ClosedLoopCertificate | None = None
+    warning: str = ""
 
     @property
     def ok(self) -> bool:
@@ -435,6 +439,8 @@ def run_case(case: Case, stage=None) -> CaseResult:
             verdict = tracking.verdict()
             if not verdict.ok:
                 track_failure = f"{source}: {name}: tracking {verdict.describe()}"
+            elif not verdict.clean:  # passed, with the navigation degraded: said
+                partial["warning"] = f"{source}: {name}: tracking {verdict.describe()}"
             if obstacles is not None:  # the pose the chair drove, not only the plan's
                 driven = _driven_sweeps(traj, tracking, obstacles, path.segment_names)
                 partial["driven_clearance"] = driven

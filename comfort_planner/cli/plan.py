@@ -471,6 +471,8 @@ def run(args) -> int:
             extra = note if r.status is Status.COLLISION else ""
             note = "" if extra else note
             print(cli_terms(f"plan: {r.error}{extra}"), file=sys.stderr)
+        elif r.warning:  # a degraded navigation is said, not passed over (exit 0)
+            print(cli_terms(f"plan: {r.warning}"), file=sys.stderr)
     return status.exit_code
 
 
