@@ -1185,7 +1185,7 @@ class MarkerEKF:
         self._worst[b] = max(self._worst[b], self._nav[b])
         self._nav_events.append(
             IntegrityEvent(float(self._t_prev), int(b), NavState(int(self._nav[b])), code, reason,
-                           int(marker))
+                           int(marker), level)
         )  # fmt: skip
 
     def _after_fix(self, b, t, marker, d2, repaired):

@@ -539,7 +539,9 @@ class FaultOutcome:
         step time of a step, the chair's first pass over the faulty marker for a map
         fault; for a pair the later of the two (from when both are present).
     reported_s : float or None
-        First time at or after the onset the navigation left ``ok``, s from the start.
+        First decision at or after the onset that itself degraded the navigation or
+        declared it lost (not a note made while it was already degraded), s from the
+        start.
     markers_to_report : int or None
         True detections from the onset up to that report (1: at the first marker).
     bounded : bool
@@ -634,7 +636,7 @@ def assess_run(result, case: FaultCase) -> FaultOutcome:
     if summary is not None:
         reported = next(
             (e["t_s"] - float(sim.t[0]) for e in summary["events"]
-             if e["state"] != "ok" and e["t_s"] - float(sim.t[0]) >= onset - 1e-9),
+             if e["level"] != "ok" and e["t_s"] - float(sim.t[0]) >= onset - 1e-9),
             None,
         )  # fmt: skip
     n_mk = None

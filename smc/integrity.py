@@ -283,6 +283,10 @@ class IntegrityEvent:
         One line saying why, with the statistic and its threshold.
     marker : int
         The map marker concerned (−1: none).
+    level : NavState
+        What this decision itself says (``ok`` for a note such as ``rate-alarm`` or
+        ``uncertain``, whatever state the chair was already in); ``state`` is at least
+        this.
     """
 
     t: float
@@ -291,11 +295,12 @@ class IntegrityEvent:
     code: str
     reason: str
     marker: int = -1
+    level: NavState = NavState.OK
 
     def as_dict(self) -> dict:
         """Plain-JSON form."""
-        return {"t_s": self.t, "state": self.state.label, "code": self.code,
-                "reason": self.reason, "marker": self.marker}  # fmt: skip
+        return {"t_s": self.t, "state": self.state.label, "level": self.level.label,
+                "code": self.code, "reason": self.reason, "marker": self.marker}  # fmt: skip
 
 
 class HeadingRateMonitor:

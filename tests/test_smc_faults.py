@@ -418,3 +418,22 @@ def test_the_plausible_variation_is_validated():
         TrialVariation(radius_std=-0.1)
     assert not TrialVariation().active and TrialVariation.plausible().active
     assert dataclasses.replace(TrialVariation(), command_jitter=0.005).active
+
+
+def test_a_report_is_a_decision_that_itself_degrades(routes):
+    """An event made while the chair is already degraded carries that state; only an
+    event whose own level is degraded (or lost) reports a fault."""
+    from smc.integrity import IntegrityEvent, NavState
+
+    ref, markers = routes["path2"]
+    case = next(c for c in fault_set(ref, markers) if c.name == "none")
+    (run,), (before,) = _run(routes, "path2", case, trials=1)
+    assert before.reported_s is None  # this run's navigation stayed ok
+    ekf, t0 = run.estimator, float(run.simulation.t[0])
+    note = IntegrityEvent(t0 + 5.0, run.run, NavState.DEGRADED, "rate-alarm", "x",
+                          level=NavState.OK)  # fmt: skip
+    ekf._nav_events.append(note)
+    assert ekf.integrity_summary(run.run)["events"][-1]["level"] == "ok"
+    assert assess_run(run, case).reported_s is None  # a note, not a report
+    ekf._nav_events.append(dataclasses.replace(note, t=t0 + 6.0, level=NavState.DEGRADED))
+    assert assess_run(run, case).reported_s == pytest.approx(6.0)
