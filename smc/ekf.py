@@ -239,8 +239,14 @@ order, and the first that holds repairs the state:
    ln det S − d²_without − ln det S_without > χ²₂(1 − 1e-3) (the present detection's d²
    capped at the gate: beyond it, it may just be false) excludes that marker for the run.
 
-Each repair degrades the navigation. Expected markers (the estimate's ℓ crossing 0 under
-the bar), the windowed NIS and the recovery rule are in :mod:`smc.integrity`. The
+Each repair degrades the navigation. Two doubts degrade it without a repair, when none
+of the three holds: the GLR of 2 above χ²₁(1 − 1e-2) with the same conditions (a gyro
+change *suspected*, ``gyro-suspect``: enough to doubt the accuracy, not to change the
+state), and an accepted fix above χ²₂(0.95) after a heading-rate alarm since the last fix
+(``heading-disagreement``: the gyro and the encoders disagreed and the markers confirm
+that one changed; a wheel-radius step shows so). Expected markers (the estimate's ℓ
+crossing 0 under the bar), the windowed NIS and the recovery rule are in
+:mod:`smc.integrity`. The
 monitor's CPU (path1, 8 runs, gyro): ×1.40 of the filter without it, of which the
 branch ×0.12.
 
@@ -656,6 +662,7 @@ class MarkerEKF:
         self._nis: list[list[float]] = [[] for _ in range(b)]
         self._nav_events: list[IntegrityEvent] = []
         self._rate_alarms = np.zeros(b, dtype=int)
+        self._alarm_t = np.full(b, np.nan)  # the last rate alarm since the last fix, s
         self._uncertain_noted = np.zeros(b, dtype=bool)
 
     def predict(self, d_right: np.ndarray, d_left: np.ndarray) -> None:
@@ -706,6 +713,7 @@ class MarkerEKF:
             # an event only: a slip burst looks the same (the markers decide, see update)
             for b in np.flatnonzero(fire):
                 self._rate_alarms[b] += 1
+                self._alarm_t[b] = np.nan if self._t_prev is None else self._t_prev
                 self._note(
                     b,
                     NavState.OK,
@@ -1067,6 +1075,7 @@ class MarkerEKF:
         sw = np.zeros_like(valid)
         h1 = np.zeros_like(valid)
         excl = np.zeros_like(valid)
+        doubts: dict[int, tuple[str, str, int]] = {}  # chair: degrading note, no repair
         cand = valid & ~accept
         # an accepted fix that fits badly is tested too, from its prior (issue 24)
         sus = valid & accept & ~retract & (d2b > ip.gyro_test_level)
@@ -1094,7 +1103,7 @@ class MarkerEKF:
                 sw, bst_e, d2_e, nu_e, lam = self._branch_choice(
                     cand | sus, lat_j, age_j, res, dt, used, d2_plain, ldb, T_x
                 )
-            h1, bst, d2t, nut, info = self._gyro_hypothesis(
+            h1, bst, d2t, nut, info, weak, weak_z = self._gyro_hypothesis(
                 (cand | sus) & ~sw, lat_j, age_j, res, dt, used
             )
             if sw.any():
@@ -1142,6 +1151,30 @@ class MarkerEKF:
                         f"scale {dsc:+.4f} re-estimated",
                         int(bst[b]),
                     )
+            # evidence too weak to repair: the state stands, the accuracy is in doubt
+            # (noted below unless the exclusion repairs the detection)
+            for b in np.flatnonzero((cand | sus) & ~h1 & (weak > ip.suspect_threshold)):
+                how = f"fits badly (d² {d2_plain[b]:.1f})" if sus[b] else "rejected"
+                doubts[int(b)] = (
+                    "gyro-suspect",
+                    f"marker {self.markers[bst[b]].name} {how}; a gyro change would "
+                    f"explain it (GLR {weak[b]:.1f} > {ip.suspect_threshold:.1f}, encoders "
+                    f"agree z = {weak_z[b]:+.1f}), not surely enough to re-estimate it "
+                    f"(GLR ≤ {ip.gyro_threshold:.1f})",
+                    int(bst[b]),
+                )
+            # a fix that fits badly after the gyro and the encoders disagreed, and that
+            # neither hypothesis explains: one of the two heading sources changed
+            alarmed = np.isfinite(self._alarm_t) & ip.heading_disagreement
+            for b in np.flatnonzero(sus & ~h1 & alarmed):
+                doubts.setdefault(int(b), (
+                    "heading-disagreement",
+                    f"marker {self.markers[best[b]].name} fits badly (d² "
+                    f"{d2_plain[b]:.1f} > {ip.gyro_test_level:.2f}) after the gyro and "
+                    f"encoder heading rates disagreed ({self._alarm_t[b]:.2f} s), and "
+                    f"neither a gyro change nor the encoders' heading explains it",
+                    int(best[b]),
+                ))  # fmt: skip
         cand = cand_x & ~h1
         if cand.any():
             excl, bst, d2t, nut, prior_x, T = self._exclusion(
@@ -1172,6 +1205,9 @@ class MarkerEKF:
                 nub = np.where(excl[:, None], nut, nub)
                 accept |= excl
                 self._rejects = np.where(excl, 0, self._rejects)
+        for b, (code, reason, marker) in doubts.items():
+            if not excl[b]:
+                self._note(b, NavState.DEGRADED, code, reason, marker)
         return accept, best, d2b, nub, prior, h1 | excl, sw
 
     def _note(self, b, level, code, reason, marker=-1):
@@ -1200,6 +1236,7 @@ class MarkerEKF:
             self._mon.mark(sel)
         self._fixed_at[b, marker] = t
         self._uncertain_noted[b] = False
+        self._alarm_t[b] = np.nan
         self._exp_t[b, marker] = np.nan
         self._misses[b] = 0
         hist = self._nis[b]
@@ -1426,9 +1463,15 @@ class MarkerEKF:
         or the one before (a fitted factor a on the propagated change covariance G; GLR
         against a = 0, plus the encoders' log-likelihood ratio)."""
         best = None
+        weak = np.full(cand.shape, -np.inf)
+        weak_z = np.zeros(cand.shape)
         for back, g in ((1, self._g), (2, self._g2)):
             G = g @ np.swapaxes(g, 1, 2)
             res_k = self._gyro_test(cand, lateral, age, res, dt, used, G, back)
+            stronger = res_k[8] > weak
+            weak = np.where(stronger, res_k[8], weak)
+            weak_z = np.where(stronger, res_k[6], weak_z)
+            res_k = res_k[:8]
             if best is None:
                 best = res_k
             else:
@@ -1442,7 +1485,7 @@ class MarkerEKF:
         self._Q = np.where(ok[:, None, None], 0.0, self._Q)
         info = {int(b): (float(glr[b]), float(z[b]), float(dx[b, n - 2]), float(dx[b, n - 1]))
                 for b in np.flatnonzero(ok)}  # fmt: skip
-        return ok, bst, d21, nub, info
+        return ok, bst, d21, nub, info, weak, weak_z
 
     def _gyro_test(self, cand, lateral, age, res, dt, used, G, back):
         ip = self.params.integrity
@@ -1457,9 +1500,9 @@ class MarkerEKF:
         cand = cand & (d2m[rows, bst] <= ip.consistent_level)
         n = self._n
         if not cand.any():
-            z = np.zeros(bsz)
+            z, none = np.zeros(bsz), np.full(bsz, -np.inf)
             return (cand, bst, np.full(bsz, np.inf), nu[rows, bst], np.zeros((bsz, n)),
-                    np.full(bsz, -np.inf), z, self._P)  # fmt: skip
+                    none, z, self._P, none)  # fmt: skip
         Hb, Rb, nub = H[rows, bst], R[rows, bst], nu[rows, bst]
 
         def f(a):
@@ -1500,7 +1543,9 @@ class MarkerEKF:
         P_new = ikh @ P_use @ np.swapaxes(ikh, 1, 2) + K @ Rb @ np.swapaxes(K, 1, 2)
         P_new = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
         score = np.where(ok, glr, -np.inf)
-        return ok, bst, d21, nub, dx, score, z, P_new
+        # the same evidence below the re-estimate's threshold: a suspicion (flag only)
+        weak = np.where(cand & (d21 <= ip.consistent_level) & agree, glr, -np.inf)
+        return ok, bst, d21, nub, dx, score, z, P_new, weak
 
     def _joseph_update(self, Hb, Sb, nut, Rb):
         """The state and covariance after one detection (innovation ``nut``, its Jacobian

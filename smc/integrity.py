@@ -93,9 +93,22 @@ class IntegrityParameters:
         left out of the windows.
     gyro_alpha : float
         Gyro-change hypothesis at a marker: false-alarm probability (GLR, χ²₁; 10.8).
+    suspect_alpha : float
+        A gyro change *suspected*: the same GLR above χ²₁(1 − this) (1e-2: 6.63), with
+        d²(â) ≤ 9.21 and the encoders agreeing as for the re-estimate, degrades the
+        navigation without re-estimating (``gyro-suspect``): the evidence that the
+        accuracy is in doubt, not yet enough to change the state. At least
+        ``gyro_alpha``.
     gyro_test_probability : float
         An accepted fix with d² above χ²₂ of this (0.95: 5.99) is tested against the
         gyro-change hypothesis and the encoder branch too, not only rejected ones.
+    heading_disagreement : bool
+        A fix that fits badly (d² above χ²₂(``gyro_test_probability``)) after a
+        heading-rate alarm since the last fix, and that neither a gyro change nor the
+        encoder branch explains, degrades the navigation (``heading-disagreement``;
+        True): the gyro and the encoders disagreed and the markers confirm that one of
+        them changed — a wheel-radius step shows so, as the encoders' heading is the one
+        that is wrong.
     gyro_bias_step : float
         Size of the gyro bias change the hypothesis allows for, rad/s (1 °/s).
     gyro_scale_step : float
@@ -162,7 +175,9 @@ class IntegrityParameters:
     rate_lag: int = 80
     rate_outlier_z: float = 3.0
     gyro_alpha: float = 1e-3
+    suspect_alpha: float = 1e-2
     gyro_test_probability: float = 0.95
+    heading_disagreement: bool = True
     gyro_bias_step: float = math.radians(1.0)
     gyro_scale_step: float = 0.05
     gyro_agree_z: float = 2.0
@@ -184,11 +199,17 @@ class IntegrityParameters:
     lost_sigma: float = 3.0
 
     def __post_init__(self) -> None:
-        for name in ("rate_alpha", "gyro_alpha", "branch_alpha", "exclude_alpha", "nis_alpha",
-                     "gyro_test_probability", "consistent_probability"):  # fmt: skip
+        for name in ("rate_alpha", "gyro_alpha", "suspect_alpha", "branch_alpha",
+                     "exclude_alpha", "nis_alpha", "gyro_test_probability",
+                     "consistent_probability"):  # fmt: skip
             v = getattr(self, name)
             if not 0.0 < v < 1.0:
                 raise ValueError(f"{name} must be a probability in (0, 1), got {v!r}")
+        if self.suspect_alpha < self.gyro_alpha:
+            raise ValueError(
+                f"suspect_alpha ({self.suspect_alpha}) must be at least gyro_alpha "
+                f"({self.gyro_alpha}): a suspicion needs less evidence than a re-estimate"
+            )
         for name in ("gyro_bias_step", "gyro_scale_step", "gyro_max_factor", "gyro_agree_z",
                      "branch_max_along_std", "exclude_window", "inconsistent_distance",
                      "lost_sigma", "rate_outlier_z"):  # fmt: skip
@@ -237,6 +258,11 @@ class IntegrityParameters:
         return float(chi2.ppf(1.0 - self.gyro_alpha, 1))
 
     @functools.cached_property
+    def suspect_threshold(self) -> float:
+        """χ²₁(1 − ``suspect_alpha``) of the gyro-change GLR for a suspicion."""
+        return float(chi2.ppf(1.0 - self.suspect_alpha, 1))
+
+    @functools.cached_property
     def exclude_threshold(self) -> float:
         """χ²₂(1 − ``exclude_alpha``) of the marker exclusion."""
         return float(chi2.ppf(1.0 - self.exclude_alpha, 2))
@@ -257,7 +283,8 @@ class IntegrityParameters:
         out["rate_windows"] = list(self.rate_windows)
         out.update(
             rate_chi2=self.rate_threshold, gyro_chi2=self.gyro_threshold,
-            branch_chi2=self.branch_threshold, exclude_chi2=self.exclude_threshold,
+            suspect_chi2=self.suspect_threshold, branch_chi2=self.branch_threshold,
+            exclude_chi2=self.exclude_threshold,
             nis_chi2=self.nis_threshold, consistent_chi2=self.consistent_level,
         )  # fmt: skip
         return out
@@ -276,9 +303,9 @@ class IntegrityEvent:
     state : NavState
         The chair's state after the decision.
     code : str
-        What happened: ``gyro-fault``, ``marker-excluded``, ``marker-inconsistent``,
-        ``marker-not-detected``, ``nis``, ``no-consistent-fix``, ``recovered``,
-        ``rate-alarm``, ``uncertain``.
+        What happened: ``gyro-fault``, ``gyro-suspect``, ``heading-disagreement``,
+        ``marker-excluded``, ``marker-inconsistent``, ``marker-not-detected``, ``nis``,
+        ``no-consistent-fix``, ``recovered``, ``rate-alarm``, ``uncertain``.
     reason : str
         One line saying why, with the statistic and its threshold.
     marker : int

@@ -437,3 +437,80 @@ def test_a_report_is_a_decision_that_itself_degrades(routes):
     assert assess_run(run, case).reported_s is None  # a note, not a report
     ekf._nav_events.append(dataclasses.replace(note, t=t0 + 6.0, level=NavState.DEGRADED))
     assert assess_run(run, case).reported_s == pytest.approx(6.0)
+
+
+def _first_report(run):
+    return next(e for e in run.estimator.integrity_events
+                if e.run == run.run and e.level is not NavState.OK)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def random9():
+    return _benchmark_route(9)  # the third with ≥ 5 markers
+
+
+def test_a_suspected_gyro_change_degrades_without_re_estimating(random9):
+    """random 9, gyro bias step + track width 5 %, seed 1 (the held-out run): runs 1 and 2
+    fix M4 after the onset and M5 at d² 8.0 and 10.6; the gyro-change GLR there is 9.5
+    and 10.3 with the encoders agreeing (z ≥ 2), below the re-estimate's 10.8, and M6
+    showed the fault — one marker late. A GLR above χ²₁(1 − 1e-2) = 6.63 now degrades
+    at M5 (``gyro-suspect``) and changes nothing in the estimate."""
+    ref, markers = random9
+    case = next(c for c in fault_set(ref, markers) if c.name == "bias + track 5 %")
+    opts = with_faults(_options(markers, seed=1), case.faults)
+    now = track_batch(ref, opts, 4)[1:3]  # the benchmark's batch of 4
+    for run in now:
+        o = assess_run(run, case)
+        assert o.detected and o.markers_to_report == 2, o.as_dict()
+        first = _first_report(run)
+        assert first.code == "gyro-suspect" and "encoders agree" in first.reason
+    off = EKFParameters(integrity=IntegrityParameters(suspect_alpha=1e-3))  # = gyro_alpha
+    before = track_batch(ref, with_faults(_options(markers, seed=1, params=off), case.faults), 4)
+    for run, old in zip(now, before[1:3], strict=True):
+        assert assess_run(old, case).markers_to_report == 3  # late without the suspicion
+        assert np.array_equal(run.estimator.log.pose_after, old.estimator.log.pose_after)
+        assert np.array_equal(run.simulation.x_true, old.simulation.x_true)
+
+
+@pytest.fixture(scope="module")
+def random5():
+    return _benchmark_route(5)
+
+
+def test_a_bad_fix_after_a_rate_alarm_degrades(random5):
+    """random 5, right wheel radius step −2 %, seed 1, run 0 (the held-out run): the
+    heading-rate monitor alarms after the step (gyro and encoders disagree), M5's fix is
+    accepted at d² 9.3 and neither the gyro change (the encoders disagree with the
+    wrong sign: they are the faulty ones) nor the encoder branch explains it; M6 was
+    refused, one marker late. A fix that fits badly (d² > 5.99) after an alarm since the
+    last fix now degrades at M5 (``heading-disagreement``)."""
+    ref, markers = random5
+    case = next(c for c in fault_set(ref, markers) if c.name == "radius step −2 % right")
+    run = track_batch(ref, with_faults(_options(markers, seed=1), case.faults), 4)[0]
+    o = assess_run(run, case)
+    assert o.detected and o.markers_to_report == 2, o.as_dict()
+    first = _first_report(run)
+    assert first.code == "heading-disagreement"
+    events = run.estimator.integrity_events
+    assert any(e.code == "rate-alarm" and e.run == 0 and e.t < first.t for e in events)
+    off = EKFParameters(integrity=IntegrityParameters(heading_disagreement=False))
+    opts = with_faults(_options(markers, seed=1, params=off), case.faults)
+    old = track_batch(ref, opts, 4)[0]
+    assert assess_run(old, case).markers_to_report == 3
+    assert _first_report(old).code == "marker-inconsistent"
+
+
+def test_a_rate_alarm_answered_by_a_fix_that_fits_is_not_held_against_a_later_one(random5):
+    """random 5, gyro scale −2 %, seed 0, run 0: the heading-rate monitor alarms at 27.35 s,
+    M5's fix at 28.35 s fits (d² 3.0) and M6's comes in at d² 6.9. The alarm was answered
+    by M5: the navigation stays ok (held against M6, it flagged this run)."""
+    ref, markers = random5
+    case = next(c for c in fault_set(ref, markers) if c.name == "gyro scale −2 %")
+    run = track_batch(ref, with_faults(_options(markers), case.faults), 4)[0]
+    events = [e for e in run.estimator.integrity_events if e.run == 0]
+    alarm = next(e for e in events if e.code == "rate-alarm")
+    log = run.estimator.log
+    fixes = (log.run == 0) & log.accepted & (log.t > alarm.t)
+    level = run.estimator.params.integrity.gyro_test_level
+    assert log.d2[fixes][0] < level < log.d2[fixes][1]  # fits, then fits badly
+    assert all(e.level is NavState.OK for e in events)

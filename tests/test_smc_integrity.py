@@ -61,6 +61,9 @@ def test_thresholds_are_the_documented_chi2_quantiles():
     assert p.nis_threshold == pytest.approx(chi2.ppf(1 - 1e-3, 6))
     assert p.consistent_level == pytest.approx(chi2.ppf(0.99, 2))
     assert p.branch_threshold == pytest.approx(chi2.ppf(1 - 1e-3, 1))
+    assert p.suspect_threshold == pytest.approx(chi2.ppf(1 - 1e-2, 1))
+    with pytest.raises(ValueError, match="suspect_alpha"):
+        IntegrityParameters(suspect_alpha=1e-4)  # a suspicion needs less than a repair
     with pytest.raises(ValueError, match="rate_alpha"):
         IntegrityParameters(rate_alpha=0.0)
     with pytest.raises(ValueError, match="lost_misses"):
