@@ -242,9 +242,11 @@ order, and the first that holds repairs the state:
 Each repair degrades the navigation. Two doubts degrade it without a repair, when none
 of the three holds: the GLR of 2 above χ²₁(1 − 1e-2) with the same conditions (a gyro
 change *suspected*, ``gyro-suspect``: enough to doubt the accuracy, not to change the
-state), and an accepted fix above χ²₂(0.95) after a heading-rate alarm since the last fix
-(``heading-disagreement``: the gyro and the encoders disagreed and the markers confirm
-that one changed; a wheel-radius step shows so). Expected markers (the estimate's ℓ
+state; the gyro bias and scale variances grow by one step), and an accepted fix above
+χ²₂(0.95) after a heading-rate alarm since the last fix (``heading-disagreement``: the
+gyro and the encoders disagreed and the markers confirm that one changed, as a
+wheel-radius step shows; each wheel's radius variance grows by ``wheel_step``²).
+Expected markers (the estimate's ℓ
 crossing 0 under the bar), the windowed NIS and the recovery rule are in
 :mod:`smc.integrity`. The
 monitor's CPU (path1, 8 runs, gyro): ×1.40 of the filter without it, of which the
@@ -1207,8 +1209,25 @@ class MarkerEKF:
                 self._rejects = np.where(excl, 0, self._rejects)
         for b, (code, reason, marker) in doubts.items():
             if not excl[b]:
+                reason += self._widen(b, code)
                 self._note(b, NavState.DEGRADED, code, reason, marker)
         return accept, best, d2b, nub, prior, h1 | excl, sw
+
+    def _widen(self, b, code):
+        """A doubt without a repair: the estimate stands, the suspected source's
+        calibration variances grow by one change (the gyro's bias and scale, or each
+        wheel's radius) so that the next markers can re-estimate it. Returns what the
+        reason adds."""
+        ip, n = self.params.integrity, self._n
+        if code == "gyro-suspect":
+            self._P[b, n - 2, n - 2] += ip.gyro_bias_step**2
+            self._P[b, n - 1, n - 1] += ip.gyro_scale_step**2
+            return "; bias and scale widened"
+        if not self._cal:
+            return ""
+        self._P[b, 3, 3] += ip.wheel_step**2
+        self._P[b, 4, 4] += ip.wheel_step**2
+        return f"; wheel radii widened by {ip.wheel_step:.0%}"
 
     def _note(self, b, level, code, reason, marker=-1):
         level = NavState(level)

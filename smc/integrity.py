@@ -14,7 +14,12 @@ never on the simulated truth:
   choose the heading source.
 * **Gyro-change hypothesis**: the same detections against the prior widened by a gyro
   bias/scale change since the last fix or the one before (generalised likelihood ratio,
-  one fitted factor), accepted only if the encoders agree.
+  one fitted factor), accepted only if the encoders agree. Below the re-estimate's
+  threshold but above χ²₁(1 − ``suspect_alpha``), a change *suspected*: degraded,
+  nothing re-estimated.
+* **Heading disagreement** (with a gyro): a fix that fits badly after a heading-rate
+  alarm since the last fix, which neither hypothesis explains, degrades: one of the two
+  heading sources changed (a wheel-radius step shows so).
 * **Marker exclusion**: a detection inconsistent with the last fix but consistent with
   the state replayed without it shows the last fix's marker displaced; it is ignored
   from then on.
@@ -97,8 +102,9 @@ class IntegrityParameters:
         A gyro change *suspected*: the same GLR above χ²₁(1 − this) (1e-2: 6.63), with
         d²(â) ≤ 9.21 and the encoders agreeing as for the re-estimate, degrades the
         navigation without re-estimating (``gyro-suspect``): the evidence that the
-        accuracy is in doubt, not yet enough to change the state. At least
-        ``gyro_alpha``.
+        accuracy is in doubt, not yet enough to change the state; only the gyro bias
+        and scale variances grow by one step (``gyro_bias_step``, ``gyro_scale_step``),
+        the uncertainty of the change. At least ``gyro_alpha``.
     gyro_test_probability : float
         An accepted fix with d² above χ²₂ of this (0.95: 5.99) is tested against the
         gyro-change hypothesis and the encoder branch too, not only rejected ones.
@@ -108,7 +114,12 @@ class IntegrityParameters:
         encoder branch explains, degrades the navigation (``heading-disagreement``;
         True): the gyro and the encoders disagreed and the markers confirm that one of
         them changed — a wheel-radius step shows so, as the encoders' heading is the one
-        that is wrong.
+        that is wrong. The wheel calibration's variances then grow by
+        ``wheel_step``², the uncertainty of the change, so that the next markers can
+        re-estimate it.
+    wheel_step : float
+        Size of the wheel-radius change a heading disagreement allows for, per wheel
+        (0.02; the calibration prior is 0.03).
     gyro_bias_step : float
         Size of the gyro bias change the hypothesis allows for, rad/s (1 °/s).
     gyro_scale_step : float
@@ -178,6 +189,7 @@ class IntegrityParameters:
     suspect_alpha: float = 1e-2
     gyro_test_probability: float = 0.95
     heading_disagreement: bool = True
+    wheel_step: float = 0.02
     gyro_bias_step: float = math.radians(1.0)
     gyro_scale_step: float = 0.05
     gyro_agree_z: float = 2.0
@@ -210,7 +222,8 @@ class IntegrityParameters:
                 f"suspect_alpha ({self.suspect_alpha}) must be at least gyro_alpha "
                 f"({self.gyro_alpha}): a suspicion needs less evidence than a re-estimate"
             )
-        for name in ("gyro_bias_step", "gyro_scale_step", "gyro_max_factor", "gyro_agree_z",
+        for name in ("gyro_bias_step", "gyro_scale_step", "wheel_step", "gyro_max_factor",
+                     "gyro_agree_z",
                      "branch_max_along_std", "exclude_window", "inconsistent_distance",
                      "lost_sigma", "rate_outlier_z"):  # fmt: skip
             v = getattr(self, name)

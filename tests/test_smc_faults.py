@@ -454,7 +454,9 @@ def test_a_suspected_gyro_change_degrades_without_re_estimating(random9):
     fix M4 after the onset and M5 at d² 8.0 and 10.6; the gyro-change GLR there is 9.5
     and 10.3 with the encoders agreeing (z ≥ 2), below the re-estimate's 10.8, and M6
     showed the fault — one marker late. A GLR above χ²₁(1 − 1e-2) = 6.63 now degrades
-    at M5 (``gyro-suspect``) and changes nothing in the estimate."""
+    at M5 (``gyro-suspect``) without re-estimating: the estimate up to and after that
+    detection is the one without the rule; only the gyro's bias and scale variances
+    grow (they change what comes later)."""
     ref, markers = random9
     case = next(c for c in fault_set(ref, markers) if c.name == "bias + track 5 %")
     opts = with_faults(_options(markers, seed=1), case.faults)
@@ -468,8 +470,12 @@ def test_a_suspected_gyro_change_degrades_without_re_estimating(random9):
     before = track_batch(ref, with_faults(_options(markers, seed=1, params=off), case.faults), 4)
     for run, old in zip(now, before[1:3], strict=True):
         assert assess_run(old, case).markers_to_report == 3  # late without the suspicion
-        assert np.array_equal(run.estimator.log.pose_after, old.estimator.log.pose_after)
-        assert np.array_equal(run.simulation.x_true, old.simulation.x_true)
+        t = _first_report(run).t
+        upto = run.estimator.log.t <= t + 1e-9
+        assert upto.sum() < run.estimator.log.t.size  # detections after it differ
+        assert np.array_equal(run.estimator.log.pose_after[upto],
+                              old.estimator.log.pose_after[upto])  # fmt: skip
+        assert "bias and scale widened" in _first_report(run).reason
 
 
 @pytest.fixture(scope="module")
@@ -490,7 +496,7 @@ def test_a_bad_fix_after_a_rate_alarm_degrades(random5):
     o = assess_run(run, case)
     assert o.detected and o.markers_to_report == 2, o.as_dict()
     first = _first_report(run)
-    assert first.code == "heading-disagreement"
+    assert first.code == "heading-disagreement" and "wheel radii widened by 2%" in first.reason
     events = run.estimator.integrity_events
     assert any(e.code == "rate-alarm" and e.run == 0 and e.t < first.t for e in events)
     off = EKFParameters(integrity=IntegrityParameters(heading_disagreement=False))
@@ -514,3 +520,23 @@ def test_a_rate_alarm_answered_by_a_fix_that_fits_is_not_held_against_a_later_on
     level = run.estimator.params.integrity.gyro_test_level
     assert log.d2[fixes][0] < level < log.d2[fixes][1]  # fits, then fits badly
     assert all(e.level is NavState.OK for e in events)
+
+
+def test_a_heading_disagreement_widens_the_wheel_calibration(random4):
+    """random 4, right wheel radius step −2 %, seed 2, runs 0 and 2: a heading
+    disagreement degrades at M4 (20.8 s) and the chair stays within 0.1 m. Unless the
+    wheel calibration is widened by the change it suspects, M5 is refused (d² 17–25) and
+    the chair, already degraded, is declared lost: a failed run for a chair that was
+    fine. Widened by 2 % per wheel, M5's fix is taken and the navigation is degraded,
+    not lost."""
+    ref, markers = random4
+    case = next(c for c in fault_set(ref, markers) if c.name == "radius step −2 % right")
+    runs = track_batch(ref, with_faults(_options(markers, seed=2), case.faults), 4)
+    narrow = EKFParameters(integrity=IntegrityParameters(wheel_step=1e-9))
+    before = track_batch(ref, with_faults(_options(markers, seed=2, params=narrow), case.faults), 4)
+    for k in (0, 2):
+        assert _first_report(runs[k]).code == "heading-disagreement"
+        assert _first_report(before[k]).code == "heading-disagreement"
+        now, old = assess_run(runs[k], case), assess_run(before[k], case)
+        assert now.bounded and now.worst_state == "degraded"
+        assert old.bounded and old.worst_state == "lost"

@@ -64,6 +64,8 @@ def test_thresholds_are_the_documented_chi2_quantiles():
     assert p.suspect_threshold == pytest.approx(chi2.ppf(1 - 1e-2, 1))
     with pytest.raises(ValueError, match="suspect_alpha"):
         IntegrityParameters(suspect_alpha=1e-4)  # a suspicion needs less than a repair
+    with pytest.raises(ValueError, match="wheel_step"):
+        IntegrityParameters(wheel_step=0.0)
     with pytest.raises(ValueError, match="rate_alpha"):
         IntegrityParameters(rate_alpha=0.0)
     with pytest.raises(ValueError, match="lost_misses"):
@@ -380,3 +382,28 @@ def test_another_test_degrading_after_a_miss_makes_the_next_miss_lost():
     fix(1, 1.0)  # consistent, but one is not enough to recover
     ekf._note(0, NavState.DEGRADED, "nis", "windowed NIS over its threshold")
     assert miss(2).state is NavState.LOST  # the doubt is no longer that of misses alone
+
+
+def test_a_doubt_widens_the_suspected_source_and_nothing_else():
+    """``gyro-suspect`` grows the gyro bias and scale variances by one step each,
+    ``heading-disagreement`` each wheel's radius variance by ``wheel_step``²; the state
+    and every other covariance entry stay."""
+    from smc.ekf import MarkerEKF
+    from smc.gyro import YawGyro
+    from waypoints import Marker
+
+    ip = IntegrityParameters()
+    ekf = MarkerEKF([Marker("M0", 5.0, 0.0)], params=EKFParameters(integrity=ip), gyro=YawGyro())
+    ekf.reset(np.zeros((2, 3)))
+    n = ekf._x.shape[1]
+    gyro = {n - 2: ip.gyro_bias_step**2, n - 1: ip.gyro_scale_step**2}
+    wheels = {3: ip.wheel_step**2, 4: ip.wheel_step**2}
+    for code, grown in (("gyro-suspect", gyro), ("heading-disagreement", wheels)):
+        x, P = ekf._x.copy(), ekf._P.copy()
+        ekf._widen(1, code)
+        dP = ekf._P - P
+        expect = np.zeros_like(P)
+        for i, v in grown.items():
+            expect[1, i, i] = v
+        assert np.array_equal(ekf._x, x)
+        np.testing.assert_allclose(dP, expect, atol=1e-15)
