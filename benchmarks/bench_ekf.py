@@ -51,12 +51,19 @@ monitor off, the baseline). Each run is judged by :func:`smc.faults.assess_run`:
 the third fix, those beyond 0.5 m, those in the lost state, those beyond 0.5 m *not* in
 the lost state, the four categories, the largest error and which target the fault meets.
 
+``--flags N`` (issue 24, the price of the monitor) runs the fault set's first five rows —
+no fault, the three tuned faults, the track-width error: a chair that should stay ``ok``
+— on the N random routes past the first four of ``--faults`` (``--trials`` runs each,
+seed ``--seed``) and prints how many runs were flagged (worst state not ``ok``), by the
+code of the first decision that degraded them, and how many were lost.
+
 Usage::
 
     python benchmarks/bench_ekf.py [--trials 10] [--seed 0] [--al-trials 6] [--json rows.json]
     python benchmarks/bench_ekf.py --seeds 6     # seeds 0-5 pooled into one table
     python benchmarks/bench_ekf.py --random-routes 30
     python benchmarks/bench_ekf.py --faults --trials 8 --fault-routes 4 [--json rows.json]
+    python benchmarks/bench_ekf.py --flags 12 --trials 4 --seed 1
 """
 
 from __future__ import annotations
@@ -347,6 +354,39 @@ def _fault_rows(trials: int, seed: int, n_random: int, gyro: bool, integrity: bo
     return rows
 
 
+def _flag_rows(trials: int, seed: int, n_routes: int) -> list[dict]:
+    """The first five rows of the fault set on the random routes past the first four
+    (module notes, ``--flags``): flagged runs and the decision that flagged each."""
+    from smc.faults import fault_set, with_faults
+
+    rows, codes = [], {}
+    for name, ref, markers in _fault_routes(4 + n_routes)[6:]:
+        for case in fault_set(ref, markers)[:5]:
+            opts = with_navigation(
+                TrackOptions(plant=PlantParameters.realistic(), seed=seed),
+                NavigationMode.MARKERS, markers, params=EKFParameters(), gyro=YawGyro(),
+            )  # fmt: skip
+            for r in track_batch(ref, with_faults(opts, case.faults), trials):
+                s = r.estimator.integrity_summary(r.run)
+                first = next((e for e in s["events"] if e["level"] != "ok"), None)
+                code = None if first is None else first["code"]
+                codes[code] = codes.get(code, 0) + (code is not None)
+                why = None if first is None else first["reason"]
+                rows.append({"route": name, "fault": case.name, "run": r.run,
+                             "worst_state": s["worst"], "first_code": code,
+                             "first_reason": why})  # fmt: skip
+                if code is not None:
+                    print(f"  {name:10} {case.name:22} run {r.run}: {s['worst']:8} {code}",
+                          flush=True)  # fmt: skip
+    flagged = sum(r["worst_state"] != "ok" for r in rows)
+    lost = sum(r["worst_state"] == "lost" for r in rows)
+    routes = sorted({r["route"] for r in rows}, key=lambda n: int(n.split()[1]))
+    print(f"routes: {', '.join(routes)}")
+    print(f"flagged {flagged} of {len(rows)} runs, lost {lost}; first degrading decision: "
+          + ", ".join(f"{c} {k}" for c, k in codes.items() if c is not None))  # fmt: skip
+    return rows
+
+
 def _fault_table(rows: list[dict]) -> None:
     """Pooled over the routes, per fault (module notes)."""
     print(
@@ -395,8 +435,16 @@ def main() -> None:
                     help="random routes (>= 5 markers) beside path1 and path2 (4)")  # fmt: skip
     ap.add_argument("--no-gyro", action="store_true", help="--faults: encoders-only filter")
     ap.add_argument("--no-integrity", action="store_true", help="--faults: monitor off")
+    ap.add_argument("--flags", type=int, default=None, metavar="N",
+                    help="fault-free and tuned-fault runs flagged on N more routes")  # fmt: skip
     args = ap.parse_args()
-    if args.faults:
+    if args.flags is not None:
+        if args.trials < 1 or args.flags < 1:
+            raise SystemExit("bench_ekf: --trials and --flags must be >= 1")
+        print(f"flags: the fault set's first five rows, {args.trials} runs each (seed "
+              f"{args.seed}), on {args.flags} random routes past the first four")  # fmt: skip
+        rows = _flag_rows(args.trials, args.seed, args.flags)
+    elif args.faults:
         if args.trials < 1 or args.fault_routes < 0:
             raise SystemExit("bench_ekf: --trials must be >= 1 and --fault-routes >= 0")
         what = "encoders only" if args.no_gyro else "gyro-aided"
