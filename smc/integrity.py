@@ -223,9 +223,8 @@ class IntegrityParameters:
                 f"({self.gyro_alpha}): a suspicion needs less evidence than a re-estimate"
             )
         for name in ("gyro_bias_step", "gyro_scale_step", "wheel_step", "gyro_max_factor",
-                     "gyro_agree_z",
-                     "branch_max_along_std", "exclude_window", "inconsistent_distance",
-                     "lost_sigma", "rate_outlier_z"):  # fmt: skip
+                     "gyro_agree_z", "branch_max_along_std", "exclude_window",
+                     "inconsistent_distance", "lost_sigma", "rate_outlier_z"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
