@@ -245,10 +245,10 @@ change *suspected*, ``gyro-suspect``: enough to doubt the accuracy, not to chang
 state; the gyro bias and scale variances grow by one step), and an accepted fix above
 χ²₂(0.95) after a heading-rate alarm since the last fix (``heading-disagreement``: the
 gyro and the encoders disagreed and the markers confirm that one changed, as a
-wheel-radius step shows; each wheel's radius variance grows by ``wheel_step``²).
-Expected markers (the estimate's ℓ crossing 0 under the bar), the windowed NIS and the
-recovery rule are in :mod:`smc.integrity`. The monitor's CPU (path1, 8 runs, gyro):
-×1.40 of the filter without it, of which the branch ×0.12.
+wheel-radius step shows; each wheel's radius variance grows by the square of
+``wheel_step``). Expected markers (the estimate's ℓ crossing 0 under the bar), the
+windowed NIS and the recovery rule are in :mod:`smc.integrity`. The monitor's CPU
+(path1, 8 runs, gyro): ×1.40 of the filter without it, of which the branch ×0.12.
 
 :class:`MarkerEKF` implements the :class:`~smc.odometry.Estimator` protocol: its
 ``observe`` simulates the ruler over the true pose (:class:`~smc.msr.MagneticRulerSensor`)

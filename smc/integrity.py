@@ -114,8 +114,8 @@ class IntegrityParameters:
         encoder branch explains, degrades the navigation (``heading-disagreement``;
         True): the gyro and the encoders disagreed and the markers confirm that one of
         them changed — a wheel-radius step shows so, as the encoders' heading is the one
-        that is wrong. The wheel calibration's variances then grow by
-        ``wheel_step``², the uncertainty of the change, so that the next markers can
+        that is wrong. The wheel calibration's variances then grow by the square of
+        ``wheel_step``, the uncertainty of the change, so that the next markers can
         re-estimate it.
     wheel_step : float
         Size of the wheel-radius change a heading disagreement allows for, per wheel
