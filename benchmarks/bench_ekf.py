@@ -370,7 +370,8 @@ def _flag_rows(trials: int, seed: int, n_routes: int) -> list[dict]:
                 s = r.estimator.integrity_summary(r.run)
                 first = next((e for e in s["events"] if e["level"] != "ok"), None)
                 code = None if first is None else first["code"]
-                codes[code] = codes.get(code, 0) + (code is not None)
+                if code is not None:
+                    codes[code] = codes.get(code, 0) + 1
                 why = None if first is None else first["reason"]
                 rows.append({"route": name, "fault": case.name, "run": r.run,
                              "worst_state": s["worst"], "first_code": code,
@@ -383,7 +384,7 @@ def _flag_rows(trials: int, seed: int, n_routes: int) -> list[dict]:
     routes = sorted({r["route"] for r in rows}, key=lambda n: int(n.split()[1]))
     print(f"routes: {', '.join(routes)}")
     print(f"flagged {flagged} of {len(rows)} runs, lost {lost}; first degrading decision: "
-          + ", ".join(f"{c} {k}" for c, k in codes.items() if c is not None))  # fmt: skip
+          + ", ".join(f"{c} {k}" for c, k in codes.items()))  # fmt: skip
     return rows
 
 

@@ -444,6 +444,12 @@ def _first_report(run):
                 if e.run == run.run and e.level is not NavState.OK)  # fmt: skip
 
 
+def _poses(run, t, upto):
+    """The chair's estimated poses after each of its detections up to ``t`` (or after)."""
+    log = run.estimator.log
+    return log.pose_after[(log.run == run.run) & ((log.t <= t + 1e-9) == upto)]
+
+
 @pytest.fixture(scope="module")
 def random9():
     return _benchmark_route(9)  # the third with ≥ 5 markers
@@ -454,7 +460,7 @@ def test_a_suspected_gyro_change_degrades_without_re_estimating(random9):
     fix M4 after the onset and M5 at d² 8.0 and 10.6; the gyro-change GLR there is 9.5
     and 10.3 with the encoders agreeing (z ≥ 2), below the re-estimate's 10.8, and M6
     showed the fault — one marker late. A GLR above χ²₁(1 − 1e-2) = 6.63 now degrades
-    at M5 (``gyro-suspect``) without re-estimating: the estimate up to and after that
+    at M5 (``gyro-suspect``) without re-estimating: the estimate up to and at that
     detection is the one without the rule; only the gyro's bias and scale variances
     grow (they change what comes later)."""
     ref, markers = random9
@@ -471,10 +477,11 @@ def test_a_suspected_gyro_change_degrades_without_re_estimating(random9):
     for run, old in zip(now, before[1:3], strict=True):
         assert assess_run(old, case).markers_to_report == 3  # late without the suspicion
         t = _first_report(run).t
-        upto = run.estimator.log.t <= t + 1e-9
-        assert upto.sum() < run.estimator.log.t.size  # detections after it differ
-        assert np.array_equal(run.estimator.log.pose_after[upto],
-                              old.estimator.log.pose_after[upto])  # fmt: skip
+        assert np.array_equal(_poses(run, t, True), _poses(old, t, True))  # not re-estimated
+        after, after_old = _poses(run, t, False), _poses(old, t, False)
+        assert after.size and after_old.size
+        # the widened variances change what comes later
+        assert after.shape != after_old.shape or not np.array_equal(after, after_old)
         assert "bias and scale widened" in _first_report(run).reason
 
 
